@@ -1,0 +1,124 @@
+"""The ``fishmotion`` command line. Bad input: one line on stderr, exit status 2, nothing written."""
+
+from __future__ import annotations
+
+import sys
+from contextlib import contextmanager
+
+import click
+
+from .errors import FishmotionError
+from .motions import MOTION_NAMES
+
+OUTPUT_HELP = "Output file; its suffix picks the format (.csv, .parquet, .glb, .mp4, .gif, .png)."
+
+
+@contextmanager
+def progress_bar(label: str):
+    """A rich progress bar on stderr (only on a terminal); yields a ``progress(done, total)`` callback."""
+    if not sys.stderr.isatty():
+        yield None
+        return
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    with Progress(TextColumn(label), BarColumn(), TextColumn("{task.completed}/{task.total} frames"),
+                  TimeRemainingColumn(), console=Console(stderr=True), transient=True) as bar:
+        task = bar.add_task(label, total=None)
+        yield lambda done, total: bar.update(task, completed=done, total=total)
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="fishmotion")
+def cli():
+    """Fish that burst, glide, brake and turn as real fish do (Ueng & Chen 2014)."""
+
+
+@cli.command()
+@click.argument("name")
+@click.option("--out", "out", required=True, help=OUTPUT_HELP)
+@click.option("--species", default="rainbow-trout", show_default=True, help="Species (see `fishmotion species`).")
+@click.option("--seconds", default=3.0, show_default=True, type=float, help="Length of the clip.")
+@click.option("--fps", default=30.0, show_default=True, type=float, help="Frames recorded per second.")
+@click.option("--angle", type=float, default=None, help="Turning angle in degrees (c-turn: up to the species' limit).")
+@click.option("--side", type=str, default="left", show_default=True, help="left or right (turns).")
+@click.option("--offset", type=float, default=None, help="Sideways offset of an s-turn, metres.")
+@click.option("--height", type=float, default=None, help="Height climbed or dived (ascend/descend), metres.")
+@click.option("--gestures", type=str, default=None, help="TOML file replacing the motion's key frames.")
+@click.option("--seed", default=0, show_default=True, type=int, help="Random seed (initial tail-beat phase).")
+def motion(name, out, species, seconds, fps, angle, side, offset, height, gestures, seed):
+    """Simulate one fish performing motion NAME and write it to --out.
+
+    NAME is one of: cruise burst glide brake c-turn l-turn s-turn ascend descend.
+    The fish starts at the origin heading +X, upright, cruising.
+    """
+    from .api import write_motion
+
+    if name not in MOTION_NAMES:
+        raise FishmotionError(f"unknown motion {name!r}; choose one of: {', '.join(MOTION_NAMES)}")
+    if side not in ("left", "right"):
+        raise FishmotionError(f"--side must be left or right, got {side!r}")
+    params = {"side": 1.0 if side == "left" else -1.0}
+    for key, value in (("angle", angle), ("offset", offset), ("height", height)):
+        if value is not None:
+            params[key] = value
+    with progress_bar(f"{name}") as progress:
+        info = write_motion(name, out, seconds=seconds, fps=fps, species=species, seed=seed,
+                            gestures=gestures, progress=progress, **params)
+    click.echo(f"wrote {out}: {info.n_frames} frames of {name} ({species}) at {fps:g} fps", err=True)
+
+
+@cli.command("species")
+def species_cmd():
+    """List the shipped species and their key parameters."""
+    from .species import get_species, species_names
+
+    click.echo(f"{'name':16} {'length':>8} {'λ':>8} {'v':>9} {'u/v':>5} {'cruise':>9} {'beat':>7} {'b':>5}  build")
+    for name in species_names():
+        s = get_species(name)
+        click.echo(
+            f"{s.name:16} {s.length_m * 1000:6.1f}mm {s.wavelength_m * 1000:6.2f}mm {s.wave_speed_mps:6.3f}m/s "
+            f"{s.speed_ratio:5.2f} {s.cruise_speed_mps:6.3f}m/s {s.tail_beat_hz:5.2f}Hz {s.glide_drag:5.2f}  {s.build}"
+        )
+
+
+@cli.command()
+@click.argument("name")
+@click.option("--out", "out", required=True, help="PNG file to write.")
+@click.option("--species", default="rainbow-trout", show_default=True)
+def figure(name, out, species):
+    """Draw figure NAME: envelope, controllable-wave, speed (and trajectories)."""
+    from .figures import FIGURES, draw_figure
+
+    if name not in FIGURES:
+        raise FishmotionError(f"unknown figure {name!r}; choose one of: {', '.join(FIGURES)}")
+    draw_figure(name, out, species=species)
+    click.echo(f"wrote {out}", err=True)
+
+
+def main(argv=None) -> int:
+    """Entry point: runs the CLI and turns every bad input into one line and exit status 2."""
+    try:
+        cli.main(args=argv, prog_name="fishmotion", standalone_mode=False)
+    except FishmotionError as exc:
+        click.echo(f"fishmotion: error: {exc}", err=True)
+        return 2
+    except click.exceptions.Abort:
+        click.echo("fishmotion: interrupted", err=True)
+        return 130
+    except click.ClickException as exc:  # usage errors: one line, not a usage dump
+        click.echo(f"fishmotion: error: {exc.format_message()}", err=True)
+        return 2
+    except OSError as exc:
+        click.echo(f"fishmotion: error: {exc}", err=True)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+
+
+def console() -> None:
+    """Console-script wrapper: exit with main()'s status."""
+    sys.exit(main())

@@ -1,0 +1,54 @@
+"""Outputs, chosen by the file suffix (a registry: a new format is one module and one entry here).
+
+Every exporter is a sink (``open(info)``, ``write(frame)``, ``close()``, ``abort()``) that writes to a temporary
+file beside the target and renames it into place on ``close``, so an interrupted run leaves nothing half-written.
+Modules are imported only when their suffix is asked for, so optional dependencies stay optional.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import tempfile
+from pathlib import Path
+
+from ..errors import FishmotionError
+
+# suffix -> (module, class, what it writes)
+EXPORTERS = {
+    ".csv": ("table", "CsvWriter", "kinematics table, CSV"),
+    ".parquet": ("table", "ParquetWriter", "kinematics table, Parquet"),
+}
+
+
+def register(suffix: str, module: str, cls: str, what: str) -> None:
+    EXPORTERS[suffix] = (module, cls, what)
+
+
+def exporter_for(path: str | Path, **options):
+    """A sink writing ``path``, by its suffix; FishmotionError for an unknown suffix."""
+    suffix = Path(path).suffix.lower()
+    if suffix not in EXPORTERS:
+        choices = ", ".join(sorted(EXPORTERS))
+        raise FishmotionError(f"cannot write {str(path)!r}: unknown output suffix {suffix or '(none)'!r}; use {choices}")
+    module, cls, _ = EXPORTERS[suffix]
+    return getattr(importlib.import_module(f".{module}", __name__), cls)(Path(path), **options)
+
+
+class AtomicFile:
+    """A temporary file beside ``path``, renamed onto it by ``commit`` or removed by ``discard``."""
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        if not self.path.parent.is_dir():
+            raise FishmotionError(f"cannot write {str(path)!r}: folder {str(self.path.parent)!r} does not exist")
+        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".part" + self.path.suffix,
+                                   dir=self.path.parent)
+        os.close(fd)
+        self.tmp = Path(tmp)
+
+    def commit(self) -> None:
+        os.replace(self.tmp, self.path)
+
+    def discard(self) -> None:
+        self.tmp.unlink(missing_ok=True)

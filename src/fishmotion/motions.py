@@ -1,0 +1,246 @@
+"""The motion library: every motion is a short program of stages, read from TOML files (key frames are data).
+
+A stage says how hard the body wave is driven (the target of the square wave I(t), Eq. 2), which drag
+coefficient b acts (Eq. 3), which gesture (key frame of joint angles, Sec. III) the body moves to and how fast,
+and when the stage ends. Gestures are interpolated linearly from the pose at stage entry to the stage's key
+frame over ``blend`` (seconds, or a fraction of the path for path stages), then held.
+
+The library compiles all motions into arrays of shape (n_motions, max_stages, ...) so that the play stage of a
+step advances every fish's program with fancy indexing, never a loop over fish.
+
+Files: ``fishmotion/data/motions/NAME.toml``; a user's file replaces a motion's gestures (``--gestures``).
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from functools import cache
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from .errors import FishmotionError
+from .species import N_JOINTS
+
+# How a stage ends. Values are fractions of cruising speed, seconds, tail beats or path fractions.
+END_KINDS = ("never", "seconds", "beats", "speed_below", "glide_threshold", "at_rest", "path")
+END = {name: i for i, name in enumerate(END_KINDS)}
+DRAG_KINDS = ("glide", "brake")
+MOTION_NAMES = ("cruise", "burst", "glide", "brake", "c-turn", "l-turn", "s-turn", "ascend", "descend")
+STAGE_KEYS = {"name", "intensity", "drag", "fin_brake", "gesture", "blend", "end", "value", "next", "path"}
+MOTION_KEYS = {"name", "description", "reference_angle_deg", "sided", "path", "gestures", "stages"}
+
+
+@dataclass(frozen=True)
+class Stage:
+    name: str
+    intensity: float | str  # multiple of the normal wave, or "burst" for the species' burst intensity
+    drag: str
+    fin_brake: bool
+    gesture: str
+    blend: float
+    end: str
+    value: float
+    next: str | None  # None: the next stage in the list; "" after the last one: the motion ends
+    path: bool  # the head tip follows the motion's Bezier path during this stage
+
+
+@dataclass(frozen=True)
+class Motion:
+    name: str
+    description: str
+    gestures: dict[str, tuple[float, ...]]  # name -> (17,) degrees
+    stages: tuple[Stage, ...]
+    reference_angle_deg: float | None  # gestures scale with angle / reference (C-turns)
+    sided: bool  # gestures mirror for a right turn
+    path: str | None  # which path builder shapes this motion's trajectory
+
+
+def _motions_dir():
+    return resources.files("fishmotion") / "data" / "motions"
+
+
+def parse_motion(raw: dict, origin: str) -> Motion:
+    """Validate a motion read from TOML; FishmotionError with one line naming the problem."""
+    unknown = set(raw) - MOTION_KEYS
+    if unknown:
+        raise FishmotionError(f"{origin}: unknown key {sorted(unknown)[0]!r}")
+    gestures = {}
+    for gname, values in raw.get("gestures", {}).items():
+        if not (isinstance(values, list) and len(values) == N_JOINTS and all(_is_number(v) for v in values)):
+            raise FishmotionError(f"{origin}: gesture {gname!r} needs {N_JOINTS} numbers (degrees)")
+        gestures[gname] = tuple(float(v) for v in values)
+    stages = []
+    raw_stages = raw.get("stages")
+    if not isinstance(raw_stages, list) or not raw_stages:
+        raise FishmotionError(f"{origin}: needs at least one [[stages]] entry")
+    for i, st in enumerate(raw_stages):
+        where = f"{origin}: stage {i + 1}"
+        unknown = set(st) - STAGE_KEYS
+        if unknown:
+            raise FishmotionError(f"{where}: unknown key {sorted(unknown)[0]!r}")
+        intensity = st.get("intensity", 1.0)
+        if not (intensity == "burst" or (_is_number(intensity) and intensity >= 0)):
+            raise FishmotionError(f"{where}: intensity must be a number ≥ 0 or \"burst\"")
+        drag = st.get("drag", "glide")
+        if drag not in DRAG_KINDS:
+            raise FishmotionError(f"{where}: drag must be one of {', '.join(DRAG_KINDS)}")
+        end = st.get("end", "never")
+        if end not in END:
+            raise FishmotionError(f"{where}: end must be one of {', '.join(END_KINDS)}")
+        gesture = st.get("gesture", "straight")
+        if gesture != "straight" and gesture not in gestures:
+            raise FishmotionError(f"{where}: unknown gesture {gesture!r}")
+        blend = st.get("blend", 0.0)
+        value = st.get("value", 0.0)
+        if not (_is_number(blend) and blend >= 0 and _is_number(value) and value >= 0):
+            raise FishmotionError(f"{where}: blend and value must be numbers ≥ 0")
+        stages.append(
+            Stage(
+                name=str(st.get("name", f"stage{i + 1}")),
+                intensity=intensity if intensity == "burst" else float(intensity),
+                drag=drag,
+                fin_brake=bool(st.get("fin_brake", False)),
+                gesture=gesture,
+                blend=float(blend),
+                end=end,
+                value=float(value),
+                next=st.get("next"),
+                path=bool(st.get("path", False)),
+            )
+        )
+    names = [s.name for s in stages]
+    for s in stages:
+        if s.next not in (None, "") and s.next not in names:
+            raise FishmotionError(f"{origin}: stage {s.name!r} goes on to unknown stage {s.next!r}")
+    gestures.setdefault("straight", (0.0,) * N_JOINTS)
+    return Motion(
+        name=str(raw.get("name", origin)),
+        description=str(raw.get("description", "")),
+        gestures=gestures,
+        stages=tuple(stages),
+        reference_angle_deg=raw.get("reference_angle_deg"),
+        sided=bool(raw.get("sided", False)),
+        path=raw.get("path"),
+    )
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
+
+
+def _read_toml(text: str, origin: str) -> dict:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise FishmotionError(f"{origin}: not valid TOML ({exc})") from None
+
+
+@cache
+def shipped_motion(name: str) -> Motion:
+    """The motion ``name`` as shipped with the package."""
+    if name not in MOTION_NAMES:
+        raise FishmotionError(f"unknown motion {name!r}; choose one of: {', '.join(MOTION_NAMES)}")
+    path = _motions_dir() / f"{name}.toml"
+    return parse_motion(_read_toml(path.read_text(), f"{name}.toml"), f"{name}.toml")
+
+
+def with_gestures_file(motion: Motion, path: str | Path) -> Motion:
+    """``motion`` with its gestures (key frames) replaced by those in a user's TOML file.
+
+    The file holds a ``[gestures]`` table with the same gesture names the motion uses; each 17 angles in degrees.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise FishmotionError(f"gestures file {path}: cannot read ({exc.strerror})") from None
+    raw = _read_toml(text, f"gestures file {path}")
+    if set(raw) - {"gestures"} or not isinstance(raw.get("gestures"), dict):
+        raise FishmotionError(f"gestures file {path}: needs one [gestures] table and nothing else")
+    probe = parse_motion({"gestures": raw["gestures"], "stages": [{}]}, f"gestures file {path}")
+    needed = {s.gesture for s in motion.stages} - {"straight"}
+    missing = needed - set(probe.gestures)
+    if missing:
+        raise FishmotionError(f"gestures file {path}: lacks gesture {sorted(missing)[0]!r} used by {motion.name}")
+    merged = dict(motion.gestures)
+    merged.update(probe.gestures)
+    return Motion(**{**motion.__dict__, "gestures": merged})
+
+
+@dataclass(frozen=True)
+class MotionLibrary:
+    """All motions compiled to arrays. Motion ids index ``names``; stage ids index each motion's stages."""
+
+    motions: tuple[Motion, ...]
+    names: tuple[str, ...]
+    n_stages: np.ndarray  # (M,)
+    intensity: np.ndarray  # (M, S) target I; NaN means the species' burst intensity
+    brake: np.ndarray  # (M, S) bool: drag is the species' brake drag
+    fin_brake: np.ndarray  # (M, S) bool
+    gesture: np.ndarray  # (M, S, 17) radians
+    blend: np.ndarray  # (M, S)
+    end_kind: np.ndarray  # (M, S) int, index into END_KINDS
+    end_value: np.ndarray  # (M, S)
+    next_stage: np.ndarray  # (M, S) int; -1 ends the motion
+    on_path: np.ndarray  # (M, S) bool
+    reference_angle: np.ndarray  # (M,) radians; NaN: gestures do not scale with the angle
+    sided: np.ndarray  # (M,) bool
+
+    @classmethod
+    def of(cls, motions) -> MotionLibrary:
+        motions = tuple(motions)
+        m, s = len(motions), max(len(x.stages) for x in motions)
+        lib = dict(
+            intensity=np.zeros((m, s)),
+            brake=np.zeros((m, s), bool),
+            fin_brake=np.zeros((m, s), bool),
+            gesture=np.zeros((m, s, N_JOINTS)),
+            blend=np.zeros((m, s)),
+            end_kind=np.zeros((m, s), np.int64),
+            end_value=np.zeros((m, s)),
+            next_stage=np.full((m, s), -1, np.int64),
+            on_path=np.zeros((m, s), bool),
+        )
+        for i, motion in enumerate(motions):  # compile time, once per motion
+            names = [st.name for st in motion.stages]
+            for j, st in enumerate(motion.stages):
+                lib["intensity"][i, j] = np.nan if st.intensity == "burst" else st.intensity
+                lib["brake"][i, j] = st.drag == "brake"
+                lib["fin_brake"][i, j] = st.fin_brake
+                lib["gesture"][i, j] = np.radians(motion.gestures[st.gesture])
+                lib["blend"][i, j] = st.blend
+                lib["end_kind"][i, j] = END[st.end]
+                lib["end_value"][i, j] = st.value
+                if st.next is None:
+                    lib["next_stage"][i, j] = j + 1 if j + 1 < len(names) else -1
+                elif st.next:
+                    lib["next_stage"][i, j] = names.index(st.next)
+                lib["on_path"][i, j] = st.path
+        return cls(
+            motions=motions,
+            names=tuple(x.name for x in motions),
+            n_stages=np.array([len(x.stages) for x in motions]),
+            reference_angle=np.array(
+                [np.radians(x.reference_angle_deg) if x.reference_angle_deg else np.nan for x in motions]
+            ),
+            sided=np.array([x.sided for x in motions]),
+            **lib,
+        )
+
+    def id(self, name: str) -> int:
+        if name not in self.names:
+            raise FishmotionError(f"unknown motion {name!r}; choose one of: {', '.join(self.names)}")
+        return self.names.index(name)
+
+    def stage_names(self, motion_id: int) -> tuple[str, ...]:
+        return tuple(s.name for s in self.motions[motion_id].stages)
+
+
+def default_library(overrides: dict[str, Motion] | None = None) -> MotionLibrary:
+    """The shipped motions (those whose files exist), with ``overrides`` replacing some by name."""
+    overrides = overrides or {}
+    available = [n for n in MOTION_NAMES if (_motions_dir() / f"{n}.toml").is_file()]
+    return MotionLibrary.of(overrides.get(n) or shipped_motion(n) for n in available)

@@ -1,0 +1,132 @@
+"""Propel stage: the one integrator. Advances wave phase, the square wave I(t), speed and position of every fish.
+
+Speed (DESIGN.md; Eq. 3–4 with b per body length): with u in body lengths per second,
+
+    du/dt = b·((I·u_c)² − u·|u|) − a_fin,      u_c = (u/v)·v, the cruising speed,
+
+integrated by explicit Euler. With I = 0 and no fin braking this is exactly Eq. 4, u ← u − Δt·b·u²; with I = 1 the
+speed settles at u_c (Sec. IV.1); with I > 1 (a burst) it rises toward I·u_c. Fin braking (the last brake step)
+adds a constant deceleration and the fish stops at u = 0, never swimming backward.
+
+I(t) is a square wave (Eq. 2, Fig. 4): its level changes only when the body wave completes a cycle, to the level
+the motion asks for then; each edge ramps over a fifth of a tail beat so the body does not jump between poses.
+
+Position: on a path the head tip advances by arc length u·Δt along the cubic Bezier (Eq. 5–6) and X_b is laid
+along its tangent (Eq. 7); off a path the fish coasts along X_b. One numba kernel, parallel over fish.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from .play import Controls
+from .species import SpeciesTable
+from .state import ARC_SAMPLES, FishState
+
+EDGE_BEATS = 0.2  # rise time of a square-wave edge, in tail beats
+TWO_PI = 2.0 * np.pi
+
+
+@numba.njit(cache=True, inline="always")
+def bezier_point(p, t, out):
+    """Point of the cubic Bezier with control points p (4, 3) at t (Eq. 5-6)."""
+    u = 1.0 - t
+    b0, b1, b2, b3 = u * u * u, 3.0 * u * u * t, 3.0 * u * t * t, t * t * t
+    for a in range(3):
+        out[a] = b0 * p[0, a] + b1 * p[1, a] + b2 * p[2, a] + b3 * p[3, a]
+
+
+@numba.njit(cache=True, inline="always")
+def bezier_tangent(p, t, a):
+    """Component ``a`` of the tangent T(t) of the cubic Bezier (Eq. 7): Σ Q_i B_i,2(t), Q_i = 3 (P_{i+1} − P_i)."""
+    u = 1.0 - t
+    return 3.0 * (u * u * (p[1, a] - p[0, a]) + 2.0 * u * t * (p[2, a] - p[1, a]) + t * t * (p[3, a] - p[2, a]))
+
+
+@numba.njit(cache=True, inline="always")
+def arc_to_t(arc, s):
+    """Bezier parameter at arc length s, by bisection in the arc table and linear interpolation."""
+    n = arc.shape[0]
+    if s <= 0.0:
+        return 0.0
+    if s >= arc[n - 1]:
+        return 1.0
+    lo, hi = 0, n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if arc[mid] <= s:
+            lo = mid
+        else:
+            hi = mid
+    w = (s - arc[lo]) / (arc[hi] - arc[lo])
+    return (lo + w) / (n - 1)
+
+
+@numba.njit(cache=True, inline="always")
+def set_frame(rotation, f, fx, fy, fz):
+    """Body frame with X_b along (fx, fy, fz), no roll."""
+    inv = 1.0 / np.sqrt(fx * fx + fy * fy + fz * fz)
+    fx, fy, fz = fx * inv, fy * inv, fz * inv
+    rx, rz = -fz, fx  # right = forward × up_w
+    rinv = 1.0 / np.sqrt(rx * rx + rz * rz)
+    rx, rz = rx * rinv, rz * rinv
+    ux, uy, uz = -rz * fy, rz * fx - rx * fz, rx * fy  # up = right × forward
+    rotation[f, 0, 0], rotation[f, 1, 0], rotation[f, 2, 0] = fx, fy, fz
+    rotation[f, 0, 1], rotation[f, 1, 1], rotation[f, 2, 1] = ux, uy, uz
+    rotation[f, 0, 2], rotation[f, 1, 2], rotation[f, 2, 2] = rx, 0.0, rz
+
+
+@numba.njit(cache=True, parallel=True)
+def _propel_kernel(
+    dt, species, position, rotation, speed, phase, intensity, latched, path, path_arc, path_s, on_path,
+    target, drag, fin_brake, follow, length, omega, cruise,
+):
+    n = position.shape[0]
+    for f in numba.prange(n):
+        s = species[f]
+        # wave phase; the square wave takes its new level when a cycle completes
+        old = phase[f]
+        phase[f] = old + omega[s] * dt
+        if np.floor(phase[f] / TWO_PI) != np.floor(old / TWO_PI):
+            latched[f] = target[f]
+        step = dt * omega[s] / (TWO_PI * EDGE_BEATS)
+        gap = latched[f] - intensity[f]
+        intensity[f] += min(max(gap, -step), step)
+        # speed, in body lengths per second (b is per body length)
+        u = speed[f] / length[s]
+        uc = cruise[s] / length[s]
+        i = intensity[f]
+        accel = drag[f] * (i * i * uc * uc - u * abs(u)) - fin_brake[f]
+        u += dt * accel
+        if fin_brake[f] > 0.0 and u < 0.0:
+            u = 0.0
+        speed[f] = u * length[s]
+        ds = speed[f] * dt
+        if follow[f]:
+            path_s[f] += ds
+            total = path_arc[f, ARC_SAMPLES - 1]
+            t = arc_to_t(path_arc[f], path_s[f])
+            bezier_point(path[f], t, position[f])
+            p = path[f]
+            set_frame(rotation, f, bezier_tangent(p, t, 0), bezier_tangent(p, t, 1), bezier_tangent(p, t, 2))
+            if path_s[f] > total:  # past the end: go on straight along the end tangent
+                extra = path_s[f] - total
+                for a in range(3):
+                    position[f, a] += rotation[f, a, 0] * extra
+                on_path[f] = False
+        else:
+            for a in range(3):
+                position[f, a] += rotation[f, a, 0] * ds
+
+
+def propel(table: SpeciesTable, state: FishState, controls: Controls, dt: float) -> None:
+    """Integrate every fish by ``dt`` seconds in place."""
+    _propel_kernel(
+        dt, state.species, state.position, state.rotation, state.speed, state.phase, state.intensity,
+        state.latched, state.path, state.path_arc, state.path_s, state.on_path,
+        controls.intensity, controls.drag, controls.fin_brake, controls.on_path,
+        table.length_m, table.angular_frequency, table.cruise_speed_mps,
+    )
+    state.stage_time += dt
+    state.time += dt

@@ -1,0 +1,83 @@
+"""Recordings: what a run produced, frame by frame. Outputs read these, never the simulator's internals.
+
+A `Frame` holds every fish at one instant; `RecordingInfo` the fixed facts of the run. Frames stream to sinks as
+they are made (see `fishmotion.exporters`); `Recording` is the sink that keeps them in memory, for the Python API,
+tests and figures.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .motions import MotionLibrary
+from .species import SpeciesTable
+
+
+@dataclass(frozen=True)
+class RecordingInfo:
+    """Fixed facts of a run: who swims, in what, how often frames were taken."""
+
+    table: SpeciesTable
+    library: MotionLibrary
+    species: np.ndarray  # (N,) int index into table.species
+    fps: float
+    dt: float  # simulation step, s
+    n_frames: int  # frames the run will make
+    scene: object = None  # the tank, for runs in one (None for a single motion)
+    title: str = ""
+
+    @property
+    def n_fish(self) -> int:
+        return len(self.species)
+
+
+@dataclass(frozen=True)
+class Frame:
+    """All fish at one instant. Shapes per fish (N); SI units; world frame (Y up)."""
+
+    index: int
+    time: float  # s
+    position: np.ndarray  # (N, 3) head tip
+    rotation: np.ndarray  # (N, 3, 3) body frame: forward, up, right columns
+    points: np.ndarray  # (N, 17, 3) head tip, 15 centerline joints, tail tip
+    yaw: np.ndarray  # (N, 16) segment directions in the body frame, rad, left positive
+    gesture: np.ndarray  # (N, 17) gesture joint angles, rad (15 centerline, left and right fin spread)
+    speed: np.ndarray  # (N,) m/s
+    heading_deg: np.ndarray  # (N,) unwrapped, left turn positive
+    pitch_deg: np.ndarray  # (N,) nose up positive
+    motion: np.ndarray  # (N,) int motion id
+    stage: np.ndarray  # (N,) int stage id within the motion
+    intensity: np.ndarray  # (N,) I(t)
+
+
+@dataclass
+class Recording:
+    """A sink that keeps every frame; arrays over frames come from `stack`."""
+
+    info: RecordingInfo | None = None
+    frames: list[Frame] = field(default_factory=list)
+
+    def open(self, info: RecordingInfo) -> None:
+        self.info = info
+
+    def write(self, frame: Frame) -> None:
+        self.frames.append(frame)
+
+    def close(self) -> None:
+        pass
+
+    def abort(self) -> None:
+        pass
+
+    def stack(self, name: str) -> np.ndarray:
+        """One frame attribute over all frames: shape (n_frames, ...)."""
+        return np.stack([getattr(f, name) for f in self.frames])
+
+    @property
+    def times(self) -> np.ndarray:
+        return np.array([f.time for f in self.frames])
+
+    def stage_name(self, motion_id: int, stage_id: int) -> str:
+        return self.info.library.stage_names(motion_id)[stage_id]

@@ -1,0 +1,110 @@
+"""A step is a short recipe of stages: (sense → decide, for a tank) → play → propel; pose only for frames.
+
+`Simulation` owns the state and steps it with a dt that divides the frame interval, so frames fall on steps.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable
+
+import numpy as np
+
+from .motions import MotionLibrary
+from .play import current_gesture, play
+from .propel import propel
+from .recording import Frame, RecordingInfo
+from .skeleton import pose_points, segment_yaw
+from .species import SpeciesTable
+from .state import FishState, heading_pitch
+
+MAX_DT = 1.0 / 200.0  # s; the trout's tail beat (0.25 s) takes 50 steps, a C-turn's bend several
+
+
+def step_size(fps: float, max_dt: float = MAX_DT) -> tuple[float, int]:
+    """(dt, steps per frame): the largest dt ≤ max_dt that divides 1/fps."""
+    steps = max(1, math.ceil(1.0 / (fps * max_dt) - 1e-9))
+    return 1.0 / (fps * steps), steps
+
+
+class Simulation:
+    """Fish in motion. ``behaviour(sim)``, if given, is called before each step to sense and decide (tank)."""
+
+    def __init__(
+        self,
+        table: SpeciesTable,
+        library: MotionLibrary,
+        state: FishState,
+        behaviour: Callable[[Simulation, float], None] | None = None,
+        scene=None,
+    ):
+        self.table = table
+        self.library = library
+        self.state = state
+        self.behaviour = behaviour
+        self.scene = scene
+        self.cruise_id = library.id("cruise")
+        self._heading = None  # unwrapped heading of the last frame, rad
+
+    def step(self, dt: float) -> None:
+        if self.behaviour is not None:
+            self.behaviour(self, dt)
+        controls = play(self.library, self.table, self.state, self.cruise_id)
+        propel(self.table, self.state, controls, dt)
+
+    def frame(self, index: int = 0) -> Frame:
+        """Pose every fish now (the only place the pose is computed)."""
+        st = self.state
+        gesture = current_gesture(self.library, st)
+        points = pose_points(self.table, st.species, st.position, st.rotation, st.phase, st.intensity, gesture)
+        heading, pitch = heading_pitch(st.rotation)
+        if self._heading is not None:  # unwrap against the previous frame
+            heading = self._heading + (heading - self._heading + np.pi) % (2 * np.pi) - np.pi
+        self._heading = heading
+        return Frame(
+            index=index,
+            time=st.time,
+            position=st.position.copy(),
+            rotation=st.rotation.copy(),
+            points=points,
+            yaw=segment_yaw(self.table, st.species, st.phase, st.intensity, gesture),
+            gesture=gesture,
+            speed=st.speed.copy(),
+            heading_deg=np.degrees(heading),
+            pitch_deg=np.degrees(pitch),
+            motion=st.motion.copy(),
+            stage=st.stage.copy(),
+            intensity=st.intensity.copy(),
+        )
+
+    def run(self, seconds: float, fps: float, sinks: Iterable = (), progress=None, title: str = "") -> RecordingInfo:
+        """Simulate ``seconds`` and send round(seconds·fps) + 1 frames (t = 0 … seconds) to every sink.
+
+        Sinks have ``open(info)``, ``write(frame)``, ``close()`` and ``abort()``; on any error every sink is
+        aborted (no partial files). ``progress(done, total)`` is called after each frame.
+        """
+        dt, per_frame = step_size(fps)
+        n_frames = int(round(seconds * fps)) + 1
+        sinks = list(sinks)
+        info = RecordingInfo(self.table, self.library, self.state.species.copy(), fps, dt, n_frames, self.scene, title)
+        opened = []
+        try:
+            for sink in sinks:
+                sink.open(info)
+                opened.append(sink)
+            for k in range(n_frames):
+                if k:
+                    for _ in range(per_frame):
+                        self.step(dt)
+                frame = self.frame(k)
+                for sink in sinks:
+                    sink.write(frame)
+                if progress is not None:
+                    progress(k + 1, n_frames)
+            for sink in sinks:
+                sink.close()
+        except BaseException:
+            for sink in opened:
+                sink.abort()
+            raise
+        return info

@@ -1,0 +1,107 @@
+"""The changing state of all fish: one structure of arrays, one row per fish (N = 1 is just a small N)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from .species import N_JOINTS
+
+ARC_SAMPLES = 65  # samples of a path's arc length (s at uniform Bezier t), for advancing by arc length
+
+
+@dataclass
+class FishState:
+    """Shapes are per fish; units SI; frames as in `fishmotion.skeleton`.
+
+    position (N, 3) m, the head tip; rotation (N, 3, 3) body frame (forward, up, right columns);
+    speed (N,) m/s along X_b; phase (N,) rad, ω t of Eq. 1; intensity (N,) the square wave I(t) of Eq. 2 as
+    applied; latched (N,) the level I(t) holds for the current tail beat; motion, stage (N,) int ids into the
+    motion library; stage_time (N,) s since the stage began; stage_phase (N,) rad, phase at stage entry;
+    stage_path (N,) path fraction at stage entry; gesture_from (N, 17) rad, joint angles at stage entry;
+    gesture_gain (N,) signed scale of the motion's key frames (side and angle); path (N, 4, 3) m, Bezier control
+    points; path_arc (N, 65) m, arc length at uniform t; path_s (N,) m travelled along the path; on_path (N,)
+    bool; species (N,) int.
+    """
+
+    species: np.ndarray
+    position: np.ndarray
+    rotation: np.ndarray
+    speed: np.ndarray
+    phase: np.ndarray = None
+    intensity: np.ndarray = None
+    latched: np.ndarray = None
+    motion: np.ndarray = None
+    stage: np.ndarray = None
+    stage_time: np.ndarray = None
+    stage_phase: np.ndarray = None
+    stage_path: np.ndarray = None
+    gesture_from: np.ndarray = None
+    gesture_gain: np.ndarray = None
+    path: np.ndarray = None
+    path_arc: np.ndarray = None
+    path_s: np.ndarray = None
+    on_path: np.ndarray = None
+    time: float = field(default=0.0)
+
+    def __post_init__(self):
+        n = len(self.position)
+        defaults = dict(
+            phase=np.zeros(n),
+            intensity=np.ones(n),
+            latched=np.ones(n),
+            motion=np.zeros(n, np.int64),
+            stage=np.zeros(n, np.int64),
+            stage_time=np.zeros(n),
+            stage_phase=np.zeros(n),
+            stage_path=np.zeros(n),
+            gesture_from=np.zeros((n, N_JOINTS)),
+            gesture_gain=np.ones(n),
+            path=np.zeros((n, 4, 3)),
+            path_arc=np.zeros((n, ARC_SAMPLES)),
+            path_s=np.zeros(n),
+            on_path=np.zeros(n, bool),
+        )
+        for key, value in defaults.items():
+            if getattr(self, key) is None:
+                setattr(self, key, value)
+        self.species = np.asarray(self.species, np.int64)
+        self.position = np.asarray(self.position, float)
+        self.rotation = np.asarray(self.rotation, float)
+        self.speed = np.asarray(self.speed, float)
+
+    @property
+    def n(self) -> int:
+        return len(self.position)
+
+    @property
+    def forward(self) -> np.ndarray:
+        """(N, 3) coast direction X_b, world frame."""
+        return self.rotation[:, :, 0]
+
+    def copy(self) -> FishState:
+        return FishState(**{f.name: np.copy(getattr(self, f.name)) for f in fields(self)})
+
+
+def heading_rotation(heading, pitch=None):
+    """Body frames (N, 3, 3) for headings (N,) rad about +Y_w from +X_w (left positive) and pitch (nose up), no roll."""
+    heading = np.asarray(heading, float)
+    pitch = np.zeros_like(heading) if pitch is None else np.asarray(pitch, float)
+    forward = np.stack([np.cos(pitch) * np.cos(heading), np.sin(pitch), -np.cos(pitch) * np.sin(heading)], -1)
+    return frame_from_forward(forward)
+
+
+def frame_from_forward(forward):
+    """Body frames (N, 3, 3) with X_b along ``forward`` (N, 3), no roll (right stays horizontal)."""
+    f = forward / np.linalg.norm(forward, axis=-1, keepdims=True)
+    right = np.cross(f, [0.0, 1.0, 0.0])
+    right /= np.linalg.norm(right, axis=-1, keepdims=True)
+    up = np.cross(right, f)
+    return np.stack([f, up, right], axis=-1)
+
+
+def heading_pitch(rotation):
+    """Heading (left turn positive, wrapped to ±π) and pitch (nose up) in radians of body frames (N, 3, 3)."""
+    f = rotation[:, :, 0]
+    return np.arctan2(-f[:, 2], f[:, 0]), np.arcsin(np.clip(f[:, 1], -1.0, 1.0))
