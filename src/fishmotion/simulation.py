@@ -6,6 +6,8 @@
 from __future__ import annotations
 
 import math
+import time
+from collections import defaultdict
 from collections.abc import Callable, Iterable
 
 import numpy as np
@@ -37,23 +39,40 @@ class Simulation:
         state: FishState,
         behaviour: Callable[[Simulation, float], None] | None = None,
         scene=None,
+        after_step: Callable[[Simulation, float], None] | None = None,
     ):
         self.table = table
         self.library = library
         self.state = state
         self.behaviour = behaviour
         self.scene = scene
+        self.after_step = after_step
         self.cruise_id = library.id("cruise")
+        self.timings = defaultdict(float)  # seconds spent per stage of the recipe, for cost profiles
+        self.steps = 0
         self._heading = None  # unwrapped heading of the last frame, rad
 
     def step(self, dt: float) -> None:
+        """One step of the recipe: behaviour (sense, decide) → play → propel → after_step (checks)."""
+        clock = time.perf_counter
+        t0 = clock()
         if self.behaviour is not None:
             self.behaviour(self, dt)
+        t1 = clock()
         controls = play(self.library, self.table, self.state, self.cruise_id)
+        t2 = clock()
         propel(self.table, self.state, controls, dt)
+        t3 = clock()
+        if self.after_step is not None:
+            self.after_step(self, dt)
+        t4 = clock()
+        for key, spent in (("behaviour", t1 - t0), ("play", t2 - t1), ("propel", t3 - t2), ("checks", t4 - t3)):
+            self.timings[key] += spent
+        self.steps += 1
 
     def frame(self, index: int = 0) -> Frame:
         """Pose every fish now (the only place the pose is computed)."""
+        t0 = time.perf_counter()
         st = self.state
         gesture = current_gesture(self.library, st)
         points = pose_points(self.table, st.species, st.position, st.rotation, st.phase, st.intensity, gesture)
@@ -61,7 +80,7 @@ class Simulation:
         if self._heading is not None:  # unwrap against the previous frame
             heading = self._heading + (heading - self._heading + np.pi) % (2 * np.pi) - np.pi
         self._heading = heading
-        return Frame(
+        frame = Frame(
             index=index,
             time=st.time,
             position=st.position.copy(),
@@ -76,6 +95,8 @@ class Simulation:
             stage=st.stage.copy(),
             intensity=st.intensity.copy(),
         )
+        self.timings["pose"] += time.perf_counter() - t0
+        return frame
 
     def run(self, seconds: float, fps: float, sinks: Iterable = (), progress=None, title: str = "") -> RecordingInfo:
         """Simulate ``seconds`` and send round(seconds·fps) + 1 frames (t = 0 … seconds) to every sink.
@@ -98,7 +119,9 @@ class Simulation:
                         self.step(dt)
                 frame = self.frame(k)
                 for sink in sinks:
+                    t0 = time.perf_counter()
                     sink.write(frame)
+                    self.timings[f"output:{type(sink).__name__}"] += time.perf_counter() - t0
                 if progress is not None:
                     progress(k + 1, n_frames)
             for sink in sinks:
