@@ -22,6 +22,7 @@ from .recording import Recording
 from .simulation import Simulation
 from .species import SpeciesTable, get_species
 from .state import FishState, heading_rotation
+from .turns import DEFAULT_ANGLE_DEG, arc_table, check_params, plan_paths
 
 
 def check_run(seconds: float, fps: float) -> None:
@@ -34,16 +35,33 @@ def check_run(seconds: float, fps: float) -> None:
 
 
 def start_motion(lib: MotionLibrary, table: SpeciesTable, state: FishState, which, motion_id: int,
-                 side=1.0, angle=None, **path_options) -> None:
-    """Begin motion ``motion_id`` for the fish selected by ``which`` (bool (N,)): stage 0, key frames scaled by
-    the side (+1 left, −1 right) and, for motions with a reference angle, by angle / reference angle."""
+                 side=1.0, angle=None, offset=None, height=None, sharp=False) -> None:
+    """Begin motion ``motion_id`` for the fish selected by ``which`` (bool (N,)).
+
+    Key frames are mirrored by ``side`` (+1 left, −1 right) and, for motions with a reference angle, scaled by
+    angle / reference angle. Path motions get their Bezier path planned from each fish's pose now (see
+    `fishmotion.turns.plan_paths`). side, angle (degrees), offset and height (metres) are scalars or (N,) arrays.
+    """
     which = np.asarray(which, bool)
-    gain = np.ones(state.n) * np.where(lib.sided[motion_id], side, 1.0)
+    n = state.n
+    name = lib.names[motion_id]
+    side = np.broadcast_to(np.asarray(side, float), (n,))
+    gain = np.where(lib.sided[motion_id], side, 1.0)
     ref = lib.reference_angle[motion_id]
-    if angle is not None and np.isfinite(ref):
-        gain = gain * np.asarray(angle) / ref
-    state.gesture_gain[which] = np.broadcast_to(gain, (state.n,))[which]
+    if np.isfinite(ref):
+        turn = np.radians(np.broadcast_to(DEFAULT_ANGLE_DEG.get(name, 90.0) if angle is None else angle, (n,)))
+        gain = gain * turn / ref
+    state.gesture_gain[which] = gain[which]
     enter(lib, state, which, motion_id, 0)
+    if lib.motions[motion_id].path:
+        pick = (lambda v: None if v is None else np.broadcast_to(np.asarray(v, float), (n,))[which])
+        paths = plan_paths(table, state.species[which], state.position[which], state.rotation[which], name,
+                           side[which], pick(angle), pick(offset), pick(height), sharp)
+        state.path[which] = paths
+        state.path_arc[which] = arc_table(paths)
+        state.path_s[which] = 0.0
+        state.on_path[which] = True
+        state.stage_path[which] = 0.0
 
 
 def motion_setup(name: str, species: str = "rainbow-trout", seed: int = 0, gestures: str | Path | None = None,
@@ -51,6 +69,7 @@ def motion_setup(name: str, species: str = "rainbow-trout", seed: int = 0, gestu
     """A Simulation of one fish at the origin, heading +X_w, upright, cruising, about to perform ``name``."""
     sp = get_species(species)
     motion = shipped_motion(name)
+    check_params(name, sp.max_turn_deg, params.get("angle"), params.get("offset"), params.get("height"))
     overrides = {name: with_gestures_file(motion, gestures)} if gestures else None
     lib = default_library(overrides)
     table = SpeciesTable.of((sp,))

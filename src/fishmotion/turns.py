@@ -1,0 +1,137 @@
+"""Trajectories of turns, climbs and dives: cubic Bezier paths (Eq. 5–7) shaped as in Fig. 7, for many fish.
+
+Control points are built in each fish's body frame at the start of the motion (P0 at the head tip, X_b forward)
+from the motion's parameters and the species' flexibility, then mapped to the world:
+
+- C-turn (Fig. 7a): short first edge, long third edge; the heading changes by the angle between the first and the
+  third edge; the middle edge, laid at half the turning angle, sets the curvature (a chord 2R·sin(θ/2) of the
+  species' smallest turn radius R, so a flexible eel turns tighter than a trout).
+- L-turn (Fig. 7b): P1, P2, P3 collinear along the new heading; sharp when P1 = P2, smooth when |P1P2| ≈ |P0P1|.
+- S-turn (Fig. 7c): an N-shaped polygon whose first and last edges point the old way: the fish ends offset
+  sideways with its heading unchanged. Ascend and descend (Fig. 9) are the same shape in the vertical plane.
+
+The head tip follows the curve by arc length (see `fishmotion.propel`); `arc_table` gives the arc length at
+uniform Bezier parameter for that inversion.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import FishmotionError
+from .species import SpeciesTable
+from .state import ARC_SAMPLES
+
+PATH_MOTIONS = ("c-turn", "l-turn", "s-turn", "ascend", "descend")
+DEFAULT_ANGLE_DEG = {"c-turn": 120.0, "l-turn": 90.0}
+
+
+def _rotate_about_up(v, angle):
+    """Rotate body-frame vectors (K, 3) (forward, up, right) about up by ``angle`` (K,) rad, left positive."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.stack([c * v[:, 0] + s * v[:, 2], v[:, 1], -s * v[:, 0] + c * v[:, 2]], axis=-1)
+
+
+def body_polygon(motion: str, length, turn_radius, side, angle_deg=None, offset_m=None, height_m=None, sharp=False):
+    """Control points (K, 4, 3) in the body frame (forward, up, right), metres, P0 at the origin.
+
+    length, turn_radius (K,) m; side (K,) +1 left / −1 right; angle_deg (K,) for c- and l-turns; offset_m (K,)
+    sideways offset of an s-turn (default one body length); height_m (K,) climb (+) or dive (−).
+    """
+    k = len(length)
+    fwd = np.tile([1.0, 0.0, 0.0], (k, 1))
+    left = np.tile([0.0, 0.0, -1.0], (k, 1))
+    up = np.tile([0.0, 1.0, 0.0], (k, 1))
+    L = length[:, None]
+    p = np.zeros((k, 4, 3))
+    if motion in ("c-turn", "l-turn"):
+        theta = np.radians(np.broadcast_to(DEFAULT_ANGLE_DEG[motion] if angle_deg is None else angle_deg, (k,)))
+        theta = theta * side
+        new = _rotate_about_up(fwd, theta)
+        if motion == "c-turn":
+            mid = _rotate_about_up(fwd, theta / 2)
+            chord = 2.0 * turn_radius * np.abs(np.sin(theta / 2)) + 0.1 * length
+            p[:, 1] = 0.3 * L * fwd
+            p[:, 2] = p[:, 1] + chord[:, None] * mid
+            p[:, 3] = p[:, 2] + 1.5 * L * new
+        else:
+            p[:, 1] = 1.0 * L * fwd
+            p[:, 2] = p[:, 1] + (0.0 if sharp else 1.0) * L * new
+            p[:, 3] = p[:, 2] + 1.0 * L * new
+    elif motion in ("s-turn", "ascend", "descend"):
+        if motion == "s-turn":
+            h = np.broadcast_to(length if offset_m is None else offset_m, (k,))
+            across = left * side[:, None]
+        else:
+            h = np.broadcast_to(length if height_m is None else height_m, (k,))
+            across = up * (1.0 if motion == "ascend" else -1.0)
+        h = np.abs(h)[:, None]
+        reach = 3.0 * L + 2.0 * h  # forward extent: gentler for larger offsets
+        p[:, 1] = reach / 3 * fwd
+        p[:, 2] = 2 * reach / 3 * fwd + h * across
+        p[:, 3] = reach * fwd + h * across
+    else:
+        raise FishmotionError(f"motion {motion!r} has no path; path motions: {', '.join(PATH_MOTIONS)}")
+    return p
+
+
+def plan_paths(table: SpeciesTable, species, position, rotation, motion: str, side, angle_deg=None, offset_m=None,
+               height_m=None, sharp=False):
+    """World control points (K, 4, 3) of ``motion`` for fish at ``position`` (K, 3) with body frames ``rotation``
+    (K, 3, 3). Parameters as in `body_polygon`; None takes the default."""
+    species = np.asarray(species)
+    k = len(species)
+    side = np.broadcast_to(np.asarray(side, float), (k,))
+    length = table.length_m[species]
+    radius = np.array([s.turn_radius for s in table.species])[species] * length
+    local = body_polygon(motion, length, radius, side, angle_deg, offset_m, height_m, sharp)
+    return position[:, None, :] + np.einsum("kij,kpj->kpi", rotation, local)
+
+
+def bezier(paths, t):
+    """Points (K, T, 3) of cubic Beziers ``paths`` (K, 4, 3) at parameters ``t`` (T,) (Eq. 5–6)."""
+    t = np.asarray(t)[None, :, None]
+    u = 1.0 - t
+    p = paths[:, None]
+    return u**3 * p[..., 0, :] + 3 * u**2 * t * p[..., 1, :] + 3 * u * t**2 * p[..., 2, :] + t**3 * p[..., 3, :]
+
+
+def bezier_tangent(paths, t):
+    """Tangents T(t) (K, T, 3) of Eq. 7: Σ Q_i B_i,2(t) with Q_i = 3 (P_{i+1} − P_i)."""
+    t = np.asarray(t)[None, :, None]
+    u = 1.0 - t
+    q = 3.0 * np.diff(paths, axis=1)[:, None]
+    return u**2 * q[..., 0, :] + 2 * u * t * q[..., 1, :] + t**2 * q[..., 2, :]
+
+
+def arc_table(paths, samples: int = ARC_SAMPLES, refine: int = 16):
+    """(K, samples) arc length at uniform Bezier parameter, metres (first 0, last the path length)."""
+    fine = np.linspace(0.0, 1.0, (samples - 1) * refine + 1)
+    pts = bezier(paths, fine)
+    seg = np.linalg.norm(np.diff(pts, axis=1), axis=-1)
+    cum = np.concatenate([np.zeros((len(paths), 1)), np.cumsum(seg, axis=1)], axis=1)
+    return cum[:, ::refine]
+
+
+def check_params(motion: str, max_turn_deg: float, angle_deg=None, offset_m=None, height_m=None) -> None:
+    """FishmotionError (one line) for parameters a motion cannot take."""
+    if angle_deg is not None:
+        if motion not in ("c-turn", "l-turn"):
+            raise FishmotionError(f"--angle applies to c-turn and l-turn, not {motion}")
+        a = np.asarray(angle_deg, float)
+        limit = max_turn_deg if motion == "c-turn" else 120.0
+        low = 1.0 if motion == "c-turn" else 45.0
+        if not np.all(np.isfinite(a)) or np.any(a < low) or np.any(a > limit):
+            raise FishmotionError(f"--angle for {motion} must be between {low:g} and {limit:g} degrees, got {angle_deg}")
+    if offset_m is not None:
+        if motion != "s-turn":
+            raise FishmotionError(f"--offset applies to s-turn, not {motion}")
+        o = np.asarray(offset_m, float)
+        if not np.all(np.isfinite(o)) or np.any(o <= 0):
+            raise FishmotionError(f"--offset must be a positive distance in metres, got {offset_m}")
+    if height_m is not None:
+        if motion not in ("ascend", "descend"):
+            raise FishmotionError(f"--height applies to ascend and descend, not {motion}")
+        h = np.asarray(height_m, float)
+        if not np.all(np.isfinite(h)) or np.any(h <= 0):
+            raise FishmotionError(f"--height must be a positive distance in metres, got {height_m}")
