@@ -1,0 +1,24 @@
+import numpy as np
+import pytest
+
+from fishmotion import SpeciesTable, get_species, species_names
+
+
+@pytest.fixture(params=species_names())
+def species_name(request):
+    return request.param
+
+
+@pytest.fixture
+def trout():
+    return get_species("rainbow-trout")
+
+
+@pytest.fixture
+def trout_table(trout):
+    return SpeciesTable.of((trout,))
+
+
+def segment_lengths(points):
+    """(..., 16) distances between consecutive midline points."""
+    return np.linalg.norm(np.diff(points, axis=-2), axis=-1)

@@ -1,0 +1,114 @@
+"""The one integrator against Eq. 3–4 of Ueng & Chen 2014 and the cruise speed of Sec. IV.1."""
+
+import numpy as np
+import pytest
+
+from fishmotion import FishState, get_species, heading_rotation, simulate_motion
+from fishmotion.play import Controls
+from fishmotion.propel import propel
+from fishmotion.species import SpeciesTable
+
+
+def gliding(species, u0, n):
+    table = SpeciesTable.of((species,))
+    state = FishState(species=np.zeros(n, int), position=np.zeros((n, 3)), rotation=heading_rotation(np.zeros(n)),
+                      speed=np.full(n, u0), intensity=np.zeros(n), latched=np.zeros(n))
+    controls = Controls(intensity=np.zeros(n), drag=np.full(n, species.glide_drag), fin_brake=np.zeros(n),
+                        on_path=np.zeros(n, bool))
+    return table, state, controls
+
+
+def test_glide_is_exactly_eq4(species_name):
+    """With I = 0 each step is u ← u − Δt·b·u² (Eq. 3–4), b per body length: equal to round-off."""
+    sp = get_species(species_name)
+    u0 = sp.cruise_speed_mps
+    table, state, controls = gliding(sp, u0, 3)
+    dt = 1 / 200
+    expected = u0
+    for _ in range(400):
+        propel(table, state, controls, dt)
+        u_bl = expected / sp.length_m
+        expected = (u_bl - dt * sp.glide_drag * u_bl**2) * sp.length_m
+        np.testing.assert_allclose(state.speed, expected, rtol=1e-12)
+
+
+def test_glide_follows_the_analytic_decay(trout):
+    """Eq. 3 integrates to u(t) = u0 / (1 + b u0 t) (u in L/s); Euler with dt = 5 ms is within 0.5 %."""
+    u0 = trout.cruise_speed_mps
+    table, state, controls = gliding(trout, u0, 1)
+    for _ in range(600):
+        propel(table, state, controls, 1 / 200)
+    u0_bl = u0 / trout.length_m
+    analytic = u0_bl / (1 + trout.glide_drag * u0_bl * 3.0) * trout.length_m
+    assert state.speed[0] == pytest.approx(analytic, rel=5e-3)
+    # per body length: a trout halves its speed in 1/(b u0) ≈ 1.6 s (DESIGN.md)
+    assert 1 / (trout.glide_drag * u0_bl) == pytest.approx(1.59, abs=0.02)
+
+
+@pytest.mark.parametrize("start", [0.0, 2.0])
+def test_cruise_settles_at_speed_ratio_times_wave_speed(species_name, start):
+    """At full intensity the speed settles at u = (u/v)·v within 1 %, from rest or from twice that speed."""
+    sp = get_species(species_name)
+    table = SpeciesTable.of((sp,))
+    state = FishState(species=np.zeros(1, int), position=np.zeros((1, 3)), rotation=heading_rotation(np.zeros(1)),
+                      speed=np.array([start * sp.cruise_speed_mps + 1e-9]))
+    controls = Controls(intensity=np.ones(1), drag=np.full(1, sp.glide_drag), fin_brake=np.zeros(1),
+                        on_path=np.zeros(1, bool))
+    for _ in range(200 * 30):
+        propel(table, state, controls, 1 / 200)
+    assert state.speed[0] == pytest.approx(sp.speed_ratio * sp.wave_speed_mps, rel=0.01)
+
+
+def test_glide_motion_phases_obey_eq4():
+    """Inside the glide motion, wherever I stayed 0 between two frames, the speed fell exactly as Eq. 4 says."""
+    sp = get_species("rainbow-trout")
+    fps = 50.0
+    rec = simulate_motion("glide", seconds=6, fps=fps)
+    dt, per_frame = rec.info.dt, round(1 / (fps * rec.info.dt))
+    u = rec.stack("speed")[:, 0]
+    intensity = rec.stack("intensity")[:, 0]
+    checked = 0
+    for k in range(len(u) - 1):
+        if intensity[k] == 0 and intensity[k + 1] == 0:
+            expected = u[k] / sp.length_m
+            for _ in range(per_frame):
+                expected -= dt * sp.glide_drag * expected**2
+            assert u[k + 1] == pytest.approx(expected * sp.length_m, rel=1e-9)
+            checked += 1
+    assert checked > 50  # the fish really glided for a good part of the run
+
+
+def test_glide_repeats_burst_and_glide_cycles(trout):
+    rec = simulate_motion("glide", seconds=10, fps=60)
+    names = [rec.stage_name(m, s) for m, s in zip(rec.stack("motion")[:, 0], rec.stack("stage")[:, 0])]
+    glides = sum(1 for a, b in zip(names, names[1:]) if a != "glide" and b == "glide")
+    assert glides >= 5
+    u = rec.stack("speed")[rec.times > 2, 0]
+    uc = trout.cruise_speed_mps
+    # a glide ends below the threshold and one beat lifts the fish again: speed stays in a band under cruise
+    assert u.max() < uc
+    assert u.min() > 0.9 * trout.glide_threshold * uc
+
+
+def test_burst_speeds_up_then_settles(trout):
+    rec = simulate_motion("burst", seconds=12, fps=30)
+    u = rec.stack("speed")[:, 0]
+    uc = trout.cruise_speed_mps
+    assert u.max() > 1.3 * uc
+    assert u[-1] == pytest.approx(uc, rel=0.01)
+    assert rec.stack("intensity")[:, 0].max() == pytest.approx(trout.burst_intensity)
+
+
+def test_brake_ends_at_rest(species_name):
+    rec = simulate_motion("brake", seconds=5, fps=30, species=species_name)
+    u = rec.stack("speed")[:, 0]
+    pos = rec.stack("position")[:, 0]
+    assert u[-1] == 0.0
+    assert np.all(u >= 0)
+    np.testing.assert_allclose(pos[-1], pos[-10], atol=1e-12)  # standing still
+    stage = rec.stage_name(rec.stack("motion")[-1, 0], rec.stack("stage")[-1, 0])
+    assert stage == "rest"
+    # b was raised to the brake drag: the speed fell faster than a glide would have
+    gl = simulate_motion("glide", seconds=5, fps=30, species=species_name).stack("speed")[:, 0]
+    t = rec.times
+    assert u[np.searchsorted(t, 1.0)] < gl[np.searchsorted(t, 1.0)]

@@ -1,0 +1,91 @@
+"""Skeleton and body wave: an inextensible spine driven by Eq. 1 (tail beat v/λ, wave head → tail)."""
+
+import numpy as np
+import pytest
+from conftest import segment_lengths
+
+from fishmotion import get_species, simulate_motion
+from fishmotion.skeleton import joint_frames, segment_yaw
+from fishmotion.species import N_POINTS, SpeciesTable
+
+
+def lateral(rec):
+    """(frames, 17) sideways displacement toward the fish's left of each point; the fish cruises along +X."""
+    return -rec.stack("points")[:, 0, :, 2]
+
+
+@pytest.mark.parametrize("motion", ["cruise", "burst", "glide", "brake", "c-turn", "s-turn", "ascend"])
+def test_segment_lengths_never_change(species_name, motion):
+    sp = get_species(species_name)
+    rec = simulate_motion(motion, seconds=3, fps=60, species=species_name)
+    lengths = segment_lengths(rec.stack("points")[:, 0])
+    np.testing.assert_allclose(lengths, np.broadcast_to(np.diff(sp.points_m), lengths.shape), rtol=1e-9, atol=1e-12)
+
+
+def test_tail_beats_at_v_over_lambda(species_name):
+    sp = get_species(species_name)
+    rec = simulate_motion("cruise", seconds=8, fps=200, species=species_name)
+    tail = lateral(rec)[:, -1]
+    t = rec.times
+    up = np.flatnonzero((tail[:-1] < 0) & (tail[1:] >= 0))  # upward zero crossings
+    period = (t[up[-1]] - t[up[0]]) / (len(up) - 1)
+    assert 1 / period == pytest.approx(sp.wave_speed_mps / sp.wavelength_m, rel=0.01)
+
+
+def test_tail_sweeps_a_fifth_of_body_length(trout):
+    """Trout tail-tip amplitude ≈ 0.2 L peak to peak (Bainbridge 1958); within 25 %."""
+    rec = simulate_motion("cruise", seconds=4, fps=200)
+    tail = lateral(rec)[:, -1]
+    assert np.ptp(tail) / trout.length_m == pytest.approx(0.2, rel=0.25)
+
+
+def test_neck_swings_least_and_tail_most(trout):
+    rec = simulate_motion("cruise", seconds=4, fps=200)
+    # relative to the body's mean line: the head tip rides the path, the body swings about it
+    sway = np.ptp(rec.stack("yaw")[:, 0], axis=0)  # swing of each segment's direction
+    assert np.argmax(sway) == len(sway) - 1  # the caudal fin swings most
+    assert np.argmin(sway[:6]) in (1, 2)  # the segments at the neck least (Fig. 3)
+
+
+def test_wave_travels_from_head_to_tail(species_name):
+    """The phase of each joint's lateral oscillation lags more toward the tail, at about the wave speed v."""
+    sp = get_species(species_name)
+    rec = simulate_motion("cruise", seconds=4, fps=400, species=species_name)
+    t = rec.times
+    w = 2 * np.pi * sp.tail_beat_hz
+    yaw = rec.stack("yaw")[:, 0]  # segment directions: the body wave's slope, free of the head's sway
+    phase = np.unwrap(np.angle((yaw * np.exp(-1j * w * t)[:, None]).sum(axis=0)))
+    back = slice(3, N_POINTS - 1)  # from behind the neck to the tail
+    lag = -np.diff(phase[back])
+    assert np.all(lag > 0)
+    mid = (sp.points_m[1:] + sp.points_m[:-1]) / 2
+    speed = np.polyfit(-phase[back] / w, mid[back], 1)[0]
+    assert speed == pytest.approx(sp.wave_speed_mps, rel=0.1)
+
+
+def test_joint_frames_match_points(trout_table):
+    rec = simulate_motion("c-turn", seconds=2, fps=30)
+    f = rec.frames[20]
+    trans, rots = joint_frames(trout_table, rec.info.species, f.position, f.rotation, f.yaw, f.gesture)
+    np.testing.assert_allclose(trans[:, :16], f.points[:, :16], atol=1e-9)
+    np.testing.assert_allclose(rots @ np.swapaxes(rots, -1, -2), np.broadcast_to(np.eye(3), rots.shape), atol=1e-9)
+    np.testing.assert_allclose(np.linalg.det(rots), 1.0, atol=1e-9)
+
+
+def test_numba_pose_matches_numpy_reference(trout_table):
+    """The hot kernel equals a plain composition of the segment directions from `segment_yaw`."""
+    rec = simulate_motion("c-turn", seconds=2, fps=30)
+    for f in rec.frames[::7]:
+        yaw = segment_yaw(trout_table, rec.info.species, np.zeros(1), np.zeros(1), f.gesture)
+        assert yaw.shape == (1, 16)
+        seg = trout_table.segment_m[0]
+        body = np.stack([-np.cumsum(seg * np.cos(f.yaw[0])), np.zeros(16), np.cumsum(seg * np.sin(f.yaw[0]))], -1)
+        ref = f.position[0] + np.vstack([np.zeros(3), body]) @ f.rotation[0].T
+        np.testing.assert_allclose(f.points[0], ref, atol=1e-9)
+
+
+def test_species_table(species_name):
+    sp = get_species(species_name)
+    table = SpeciesTable.of((sp,))
+    assert table.cruise_speed_mps[0] == pytest.approx(sp.speed_ratio * sp.wave_speed_mps)
+    assert table.segment_m.sum() == pytest.approx(sp.length_m)
