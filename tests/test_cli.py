@@ -1,0 +1,123 @@
+"""The command line: outputs that read back with the documented columns, and bad input → one line, exit 2."""
+
+import csv
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+from PIL import Image
+
+from fishmotion import get_species
+from fishmotion.cli import main
+from fishmotion.exporters.table import COLUMNS
+
+MOTIONS = ["cruise", "burst", "glide", "brake"]
+
+
+@pytest.mark.parametrize("motion", MOTIONS)
+def test_csv_reads_back(tmp_path, motion):
+    out = tmp_path / f"{motion}.csv"
+    assert main(["motion", motion, "--out", str(out), "--seconds", "2", "--fps", "10"]) == 0
+    with open(out, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert tuple(rows[0]) == COLUMNS
+    assert len(rows) == 21 * 17  # frames t = 0 … 2 s, 17 points each
+    trout = get_species("rainbow-trout")
+    first = [r for r in rows if r["time_s"] == "0"]
+    assert [int(r["point"]) for r in first] == list(range(17))
+    # SI units: the tail tip lies one body length (less the wave's sway) behind the head tip, in metres
+    tail = np.array([float(first[-1][k]) for k in ("x_m", "y_m", "z_m")])
+    assert np.linalg.norm(tail) == pytest.approx(trout.length_m, rel=0.05)
+    assert float(first[0]["speed_mps"]) == pytest.approx(trout.cruise_speed_mps)
+    assert {r["motion"] for r in rows} == {motion}
+    assert set(tmp_path.iterdir()) == {out}  # no temporary file left behind
+
+
+def test_parquet_reads_back(tmp_path):
+    out = tmp_path / "turn.parquet"
+    assert main(["motion", "c-turn", "--angle", "150", "--side", "right", "--out", str(out),
+                 "--seconds", "3", "--fps", "20"]) == 0
+    table = pq.read_table(out)
+    assert tuple(table.column_names) == COLUMNS
+    assert table.num_rows == 61 * 17
+    heading = table.column("heading_deg").to_numpy()
+    assert heading[-1] == pytest.approx(-150, abs=0.5)
+    assert set(table.column("stage").to_pylist()) >= {"prepare", "bend", "tail", "recover", "cruise"}
+    assert pq.ParquetFile(out).num_row_groups == 61  # streamed frame by frame
+
+
+def test_heading_is_unwrapped(tmp_path):
+    out = tmp_path / "u.parquet"
+    # a 180° left turn ends at +180 exactly where a folded angle would flip to −180
+    assert main(["motion", "c-turn", "--angle", "180", "--out", str(out), "--seconds", "3"]) == 0
+    heading = pq.read_table(out).column("heading_deg").to_numpy()
+    assert np.abs(np.diff(heading)).max() < 90 and heading.min() > -1.0
+    assert heading[-1] == pytest.approx(180, abs=0.5)
+
+
+def test_species_option_and_listing(tmp_path, capsys):
+    assert main(["species"]) == 0
+    listing = capsys.readouterr().out
+    assert "rainbow-trout" in listing and "goldfish" in listing and "european-eel" in listing
+    out = tmp_path / "eel.csv"
+    assert main(["motion", "cruise", "--species", "european-eel", "--out", str(out), "--seconds", "1"]) == 0
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["motion", "swim", "--out", "{dir}/x.csv"],
+        ["motion", "glide", "--species", "shark", "--out", "{dir}/x.csv"],
+        ["motion", "glide", "--seconds", "0", "--out", "{dir}/x.csv"],
+        ["motion", "glide", "--seconds", "-2", "--out", "{dir}/x.csv"],
+        ["motion", "glide", "--seconds", "nan", "--out", "{dir}/x.csv"],
+        ["motion", "glide", "--fps", "0", "--out", "{dir}/x.csv"],
+        ["motion", "glide", "--fps", "abc", "--out", "{dir}/x.csv"],
+        ["motion", "glide", "--out", "{dir}/x.txt"],
+        ["motion", "glide", "--out", "{dir}/missing/x.csv"],
+        ["motion", "glide"],
+        ["figure", "fig99", "--out", "{dir}/x.png"],
+        ["figure", "speed", "--out", "{dir}/x.jpg"],
+    ],
+)
+def test_bad_input_one_line_exit_2_nothing_written(tmp_path, capsys, args):
+    argv = [a.format(dir=tmp_path) for a in args]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("fishmotion: error: ")
+    assert "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_gestures_file_replaces_key_frames(tmp_path):
+    import pyarrow.csv as pacsv
+
+    bent = ", ".join(["-10"] * 15 + ["0", "0"])
+    (tmp_path / "brake.toml").write_text(f"[gestures]\nbend = [{bent}]\nstopped = [{bent}]\n")
+    mine, shipped = tmp_path / "mine.csv", tmp_path / "shipped.csv"
+    assert main(["motion", "brake", "--gestures", str(tmp_path / "brake.toml"), "--out", str(mine)]) == 0
+    assert main(["motion", "brake", "--out", str(shipped)]) == 0
+    a = pacsv.read_csv(mine).column("z_m").to_numpy()
+    b = pacsv.read_csv(shipped).column("z_m").to_numpy()
+    # the shipped brake bends the tail toward the fish's left (−Z_w); these key frames bend it right
+    assert a[-1] > 0 > b[-1]
+
+
+@pytest.mark.parametrize("text", ["[gestures]\nbend = [1, 2]\n", "not toml [", "[other]\nx = 1\n",
+                                  "[gestures]\nunrelated = [" + ", ".join(["0"] * 17) + "]\n"])
+def test_bad_gestures_file_exit_2(tmp_path, capsys, text):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text)
+    out = tmp_path / "x.csv"
+    assert main(["motion", "brake", "--gestures", str(bad), "--out", str(out)]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("name", ["envelope", "controllable-wave", "speed", "trajectories"])
+def test_figures(tmp_path, name):
+    out = tmp_path / f"{name}.png"
+    assert main(["figure", name, "--out", str(out)]) == 0
+    with Image.open(out) as im:
+        assert im.width > 500 and im.height > 400
+        assert len(np.unique(np.asarray(im.convert("L")))) > 20  # something was drawn
