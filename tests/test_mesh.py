@@ -104,6 +104,7 @@ def test_trout_look():
     belly = body & (mesh.positions[:, 1] < -0.005)
     assert lum[back].mean() < 0.5 * lum[belly].mean()
     assert (lum[back] < 0.4 * np.median(lum[back])).sum() > 30  # spots
-    # the pink band: somewhere on the flank red clearly exceeds green
-    flank = body & (np.abs(mesh.positions[:, 1]) < 0.002) & (mesh.positions[:, 0] < -0.04)
+    # the pink band: along the lateral line red clearly exceeds green
+    x, y, z = mesh.positions.T
+    flank = body & (np.abs(y) < 0.002) & (np.abs(z) > 0.003) & (x < -0.03) & (x > -0.08)
     assert np.median(c[flank, 0] / c[flank, 1]) > 1.5

@@ -18,6 +18,7 @@ from ..errors import FishmotionError
 EXPORTERS = {
     ".csv": ("table", "CsvWriter", "kinematics table, CSV"),
     ".parquet": ("table", "ParquetWriter", "kinematics table, Parquet"),
+    ".glb": ("gltf", "GlbWriter", "glTF 2.0 binary: skinned fish mesh, skeleton animation, tank"),
 }
 
 

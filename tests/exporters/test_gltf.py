@@ -1,0 +1,161 @@
+"""glTF export: the Khronos validator passes every kind of export, and the file read back (pygltflib, an independent
+reader) holds the recording: its duration, frame times, and joint transforms that reproduce the simulated midline."""
+
+import numpy as np
+import pytest
+from gltf_helpers import fake_tank, many_fish, validate
+
+pygltflib = pytest.importorskip("pygltflib", reason="pygltflib not installed: pip install -e '.[gltf]'")
+
+from fishmotion import simulate_motion  # noqa: E402
+from fishmotion.exporters import exporter_for  # noqa: E402
+from fishmotion.exporters.gltf import GlbWriter, matrix_to_quaternion  # noqa: E402
+from fishmotion.skeleton import yaw_matrix  # noqa: E402
+
+_COUNT = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
+_DTYPE = {5126: np.float32, 5121: np.uint8, 5123: np.uint16, 5125: np.uint32}
+
+
+def read(path):
+    g = pygltflib.GLTF2().load(str(path))
+    blob = g.binary_blob()
+
+    def accessor(i):
+        a = g.accessors[i]
+        v = g.bufferViews[a.bufferView]
+        n = _COUNT[a.type]
+        start = (v.byteOffset or 0) + (a.byteOffset or 0)
+        return np.frombuffer(blob, _DTYPE[a.componentType], a.count * n, start).reshape(a.count, n)
+
+    return g, accessor
+
+
+def channels(g):
+    """{(node name, path): sampler} of the file's one animation."""
+    anim = g.animations[0]
+    return {(g.nodes[c.target.node].name, c.target.path): anim.samplers[c.sampler] for c in anim.channels}
+
+
+def quat_matrix(q):
+    x, y, z, w = np.moveaxis(np.asarray(q, float), -1, 0)
+    return np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+                     np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+                     np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1)], -2)
+
+
+@pytest.fixture(scope="module")
+def glide(tmp_path_factory):
+    path = tmp_path_factory.mktemp("glb") / "glide.glb"
+    rec = simulate_motion("glide", seconds=10.0, fps=30.0)
+    writer = exporter_for(path)
+    writer.open(rec.info)
+    for frame in rec.frames:
+        writer.write(frame)
+    writer.close()
+    return path, rec
+
+
+def test_single_motion_passes_the_validator(glide):
+    path, _ = glide
+    (issues,) = validate(path)
+    assert (issues["numErrors"], issues["numWarnings"]) == (0, 0), issues["messages"]
+
+
+def test_single_fish_ten_seconds_is_compact(glide):
+    path, _ = glide
+    assert path.stat().st_size < 200_000  # the issue's budget for 10 s at 30 fps of one fish
+
+
+def test_animation_spans_the_recording(glide):
+    path, rec = glide
+    g, acc = read(path)
+    assert len(g.animations) == 1
+    times = acc(g.animations[0].samplers[0].input)[:, 0]
+    assert len(times) == len(rec.frames) == 301
+    np.testing.assert_allclose(times[-1], 10.0, atol=1e-5)
+    np.testing.assert_allclose(np.diff(times), 1 / 30, atol=1e-5)
+    assert g.skins[0].joints == list(range(18))
+    assert len(g.meshes) == 1
+
+
+def test_tail_swings_and_fins_are_not_animated(glide):
+    """Glide: the tail beats when the glide ends (a normal wave); the fins never spread, so they get no channel."""
+    path, _ = glide
+    g, acc = read(path)
+    ch = channels(g)
+    q = acc(ch[("fish000_spine15", "rotation")].output)
+    angle = 2 * np.arctan2(q[:, 1], q[:, 3])
+    assert np.ptp(angle) > np.radians(5)
+    np.testing.assert_allclose(q[:, [0, 2]], 0.0, atol=1e-7)  # a rotation about the joint's up axis only
+    assert ("fish000_fin_l", "rotation") not in ch and ("fish000_fin_r", "rotation") not in ch
+    assert ("fish000_root", "translation") in ch
+
+
+def test_joint_transforms_reproduce_the_simulated_midline(glide):
+    """Forward kinematics over the file's node hierarchy puts every joint on the recorded centerline points."""
+    path, rec = glide
+    g, acc = read(path)
+    ch = channels(g)
+    nodes = {n.name: n for n in g.nodes}
+    k = np.array([0, 150, 300])
+    pos = acc(ch[("fish000_root", "translation")].output)[k].astype(float)
+    rot = quat_matrix(acc(ch[("fish000_root", "rotation")].output)[k])
+    points = rec.stack("points")[k, 0]  # (3, 17, 3)
+    for j in range(1, 16):
+        name = f"fish000_spine{j:02d}"
+        np.testing.assert_allclose(pos, points[:, j - 1], atol=2e-6)
+        local = acc(ch[(name, "rotation")].output)[k]
+        pos = pos + np.einsum("kij,j->ki", rot, nodes[name].translation)
+        rot = rot @ quat_matrix(local)
+    np.testing.assert_allclose(pos, points[:, 15], atol=2e-6)
+
+
+def test_quaternions_match_matrices():
+    rng = np.random.default_rng(0)
+    a = rng.normal(size=(200, 3, 3))
+    q_ref, _ = np.linalg.qr(a)
+    q_ref *= np.sign(np.linalg.det(q_ref))[:, None, None]  # proper rotations
+    m = np.concatenate([q_ref, yaw_matrix(np.array([0.0, np.pi, -np.pi / 2]))])
+    np.testing.assert_allclose(quat_matrix(matrix_to_quaternion(m)), m, atol=1e-12)
+
+
+def test_many_fish_of_two_species_share_meshes(tmp_path):
+    sim, rec, seconds, fps = many_fish(4)
+    path = tmp_path / "school.glb"
+    sim.run(seconds, fps, [rec, GlbWriter(path)])
+    (issues,) = validate(path)
+    assert (issues["numErrors"], issues["numWarnings"]) == (0, 0), issues["messages"]
+    g, acc = read(path)
+    assert len(g.meshes) == 2 and len(g.skins) == 4
+    skinned = [n for n in g.nodes if n.skin is not None]
+    assert [n.mesh for n in skinned] == [0, 1, 0, 1]
+    # each fish's root follows its own head tip
+    ch = channels(g)
+    for f in range(4):
+        np.testing.assert_allclose(acc(ch[(f"fish{f:03d}_root", "translation")].output),
+                                   rec.stack("position")[:, f], atol=1e-6)
+
+
+def test_tank_and_obstacles_pass_the_validator(tmp_path):
+    sim, rec, seconds, fps = many_fish(2, scene=fake_tank(), seconds=0.5)
+    path = tmp_path / "tank.glb"
+    sim.run(seconds, fps, [rec, GlbWriter(path)])
+    (issues,) = validate(path)
+    assert (issues["numErrors"], issues["numWarnings"]) == (0, 0), issues["messages"]
+    g, acc = read(path)
+    names = {n.name for n in g.nodes}
+    assert {"tank", "seabed", "obstacle00", "obstacle01", "obstacle02"} <= names
+    tank = next(n for n in g.nodes if n.name == "tank")
+    p = acc(g.meshes[tank.mesh].primitives[0].attributes.POSITION)
+    np.testing.assert_allclose(p.min(axis=0), 0.0, atol=1e-7)
+    np.testing.assert_allclose(p.max(axis=0), [2.0, 1.0, 1.5], rtol=1e-6)
+
+
+def test_abort_leaves_no_file(tmp_path):
+    rec = simulate_motion("cruise", seconds=0.2, fps=10)
+    path = tmp_path / "x.glb"
+    writer = GlbWriter(path)
+    writer.open(rec.info)
+    writer.write(rec.frames[0])
+    writer.abort()
+    assert list(tmp_path.iterdir()) == []
