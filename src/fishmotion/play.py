@@ -9,9 +9,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
-from .motions import END, MotionLibrary
+from .motions import END, MotionLibrary  # noqa: F401  (END documents the kernel's kind codes)
 from .species import N_CENTERLINE_JOINTS, SpeciesTable
 from .state import FishState
 
@@ -32,31 +33,72 @@ def path_fraction(state: FishState) -> np.ndarray:
     return np.where(total > 0, state.path_s / np.where(total > 0, total, 1.0), 0.0)
 
 
+@numba.njit(cache=True)
+def _gesture_kernel(motion, stage, key, blend, on_path, gain, start, stage_time, fraction, stage_path, out):
+    n, j = out.shape
+    for f in range(n):
+        m, s = motion[f], stage[f]
+        elapsed = fraction[f] - stage_path[f] if on_path[m, s] else stage_time[f]
+        w = 1.0 if blend[m, s] <= 0.0 else min(max(elapsed / blend[m, s], 0.0), 1.0)
+        for i in range(j):
+            target = key[m, s, i] * (gain[f] if i < N_CENTERLINE_JOINTS else 1.0)
+            out[f, i] = start[f, i] + (target - start[f, i]) * w
+
+
 def current_gesture(lib: MotionLibrary, state: FishState) -> np.ndarray:
     """(N, 17) joint angles of the motions' gestures now, radians: linear from the pose at stage entry to the
-    stage's key frame over the stage's blend, then held (Sec. III)."""
-    m, s = state.motion, state.stage
-    target = lib.gesture[m, s].copy()
-    target[:, :N_CENTERLINE_JOINTS] *= state.gesture_gain[:, None]
-    blend = lib.blend[m, s]
-    elapsed = np.where(lib.on_path[m, s], path_fraction(state) - state.stage_path, state.stage_time)
-    w = np.clip(np.divide(elapsed, blend, out=np.ones_like(blend), where=blend > 0), 0.0, 1.0)
-    return state.gesture_from + (target - state.gesture_from) * w[:, None]
+    stage's key frame over the stage's blend (seconds, or path fraction on path stages), then held (Sec. III)."""
+    out = np.empty_like(state.gesture_from)
+    _gesture_kernel(state.motion, state.stage, lib.gesture, lib.blend, lib.on_path, state.gesture_gain,
+                    state.gesture_from, state.stage_time, path_fraction(state), state.stage_path, out)
+    return out
+
+
+@numba.njit(cache=True)
+def _stage_kernel(motion, stage, species, speed, phase, stage_time, stage_phase, fraction, on_path_now,
+                  end_kind, end_value, intensity, brake, fin_brake, on_path, cruise, threshold, burst, glide_drag,
+                  brake_drag, fin, done, target, drag, fin_out, follow):
+    for f in range(motion.shape[0]):
+        m, s, sp = motion[f], stage[f], species[f]
+        kind, value = end_kind[m, s], end_value[m, s]
+        if kind == 1:  # seconds
+            d = stage_time[f] >= value
+        elif kind == 2:  # beats
+            d = phase[f] - stage_phase[f] >= 2.0 * np.pi * value
+        elif kind == 3:  # speed_below, fraction of cruising speed
+            d = speed[f] < value * cruise[sp]
+        elif kind == 4:  # glide_threshold
+            d = speed[f] < threshold[sp] * cruise[sp]
+        elif kind == 5:  # at_rest
+            d = speed[f] <= 0.0
+        elif kind == 6:  # path fraction
+            d = fraction[f] >= value
+        else:  # never
+            d = False
+        done[f] = d
+        level = intensity[m, s]
+        target[f] = burst[sp] if np.isnan(level) else level
+        drag[f] = brake_drag[sp] if brake[m, s] else glide_drag[sp]
+        fin_out[f] = fin[sp] if fin_brake[m, s] else 0.0
+        follow[f] = on_path[m, s] and on_path_now[f]
+
+
+def _stage_controls(lib: MotionLibrary, table: SpeciesTable, state: FishState):
+    """(done (N,) bool, Controls) for the fish's current stages."""
+    n = state.n
+    done, follow = np.empty(n, bool), np.empty(n, bool)
+    target, drag, fin = np.empty(n), np.empty(n), np.empty(n)
+    _stage_kernel(state.motion, state.stage, state.species, state.speed, state.phase, state.stage_time,
+                  state.stage_phase, path_fraction(state), state.on_path, lib.end_kind, lib.end_value,
+                  lib.intensity, lib.brake, lib.fin_brake, lib.on_path, table.cruise_speed_mps,
+                  table.glide_threshold, table.burst_intensity, table.glide_drag, table.brake_drag,
+                  table.fin_brake, done, target, drag, fin, follow)
+    return done, Controls(intensity=target, drag=drag, fin_brake=fin, on_path=follow)
 
 
 def stage_done(lib: MotionLibrary, table: SpeciesTable, state: FishState) -> np.ndarray:
     """(N,) bool: each fish's current stage has met its end condition."""
-    kind = lib.end_kind[state.motion, state.stage]
-    value = lib.end_value[state.motion, state.stage]
-    cruise = table.cruise_speed_mps[state.species]
-    done = np.zeros(state.n, bool)
-    done |= (kind == END["seconds"]) & (state.stage_time >= value)
-    done |= (kind == END["beats"]) & (state.phase - state.stage_phase >= 2 * np.pi * value)
-    done |= (kind == END["speed_below"]) & (state.speed < value * cruise)
-    done |= (kind == END["glide_threshold"]) & (state.speed < table.glide_threshold[state.species] * cruise)
-    done |= (kind == END["at_rest"]) & (state.speed <= 0.0)
-    done |= (kind == END["path"]) & (path_fraction(state) >= value)
-    return done
+    return _stage_controls(lib, table, state)[0]
 
 
 def enter(lib: MotionLibrary, state: FishState, which: np.ndarray, motion, stage) -> None:
@@ -71,16 +113,11 @@ def enter(lib: MotionLibrary, state: FishState, which: np.ndarray, motion, stage
 
 def play(lib: MotionLibrary, table: SpeciesTable, state: FishState, cruise_id: int = 0) -> Controls:
     """Advance stage programs by one stage change where due; return the controls for this step."""
-    done = stage_done(lib, table, state)
+    done, controls = _stage_controls(lib, table, state)
     if done.any():
         nxt = lib.next_stage[state.motion, state.stage]
         finished = done & (nxt < 0)
         state.on_path[finished] = False  # a finished motion cruises on in its new direction
         enter(lib, state, done, np.where(finished, cruise_id, state.motion)[done], np.where(finished, 0, nxt)[done])
-    m, s = state.motion, state.stage
-    target = lib.intensity[m, s]
-    target = np.where(np.isnan(target), table.burst_intensity[state.species], target)
-    brake = lib.brake[m, s]
-    drag = np.where(brake, table.brake_drag[state.species], table.glide_drag[state.species])
-    fin = np.where(lib.fin_brake[m, s], table.fin_brake[state.species], 0.0)
-    return Controls(intensity=target, drag=drag, fin_brake=fin, on_path=lib.on_path[m, s] & state.on_path)
+        controls = _stage_controls(lib, table, state)[1]
+    return controls

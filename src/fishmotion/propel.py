@@ -21,6 +21,7 @@ import numba
 import numpy as np
 
 from .play import Controls
+from .skeleton import PARALLEL_MIN_FISH
 from .species import SpeciesTable
 from .state import ARC_SAMPLES, FishState
 
@@ -77,7 +78,6 @@ def set_frame(rotation, f, fx, fy, fz):
     rotation[f, 0, 2], rotation[f, 1, 2], rotation[f, 2, 2] = rx, 0.0, rz
 
 
-@numba.njit(cache=True, parallel=True)
 def _propel_kernel(
     dt, species, position, rotation, speed, phase, intensity, latched, path, path_arc, path_s, on_path,
     target, drag, fin_brake, follow, length, omega, cruise,
@@ -120,9 +120,14 @@ def _propel_kernel(
                 position[f, a] += rotation[f, a, 0] * ds
 
 
+_propel_serial = numba.njit(cache=True)(_propel_kernel)
+_propel_parallel = numba.njit(cache=True, parallel=True)(_propel_kernel)
+
+
 def propel(table: SpeciesTable, state: FishState, controls: Controls, dt: float) -> None:
     """Integrate every fish by ``dt`` seconds in place."""
-    _propel_kernel(
+    kernel = _propel_parallel if state.n >= PARALLEL_MIN_FISH else _propel_serial
+    kernel(
         dt, state.species, state.position, state.rotation, state.speed, state.phase, state.intensity,
         state.latched, state.path, state.path_arc, state.path_s, state.on_path,
         controls.intensity, controls.drag, controls.fin_brake, controls.on_path,

@@ -26,7 +26,6 @@ from .species import N_CENTERLINE_JOINTS, N_POINTS, SpeciesTable
 N_SEGMENTS = N_POINTS - 1
 
 
-@numba.njit(cache=True, parallel=True, fastmath=True)
 def _pose_kernel(position, rotation, phase, intensity, gesture, species, sin_ks, cos_ks, amp, seg, points):
     n = position.shape[0]
     for f in numba.prange(n):
@@ -68,6 +67,11 @@ def _pose_kernel(position, rotation, phase, intensity, gesture, species, sin_ks,
                 points[f, p, a] = position[f, a] + rotation[f, a, 0] * b_fwd + rotation[f, a, 2] * b_right
 
 
+_pose_serial = numba.njit(cache=True, fastmath=True)(_pose_kernel)
+_pose_parallel = numba.njit(cache=True, parallel=True, fastmath=True)(_pose_kernel)
+PARALLEL_MIN_FISH = 20_000  # below this, thread start-up costs more than it saves (2 cores, shared machine)
+
+
 def pose_points(table: SpeciesTable, species, position, rotation, phase, intensity, gesture, out=None):
     """World positions of the 17 centerline points of every fish.
 
@@ -78,7 +82,8 @@ def pose_points(table: SpeciesTable, species, position, rotation, phase, intensi
     n = len(position)
     if out is None:
         out = np.empty((n, N_POINTS, 3))
-    _pose_kernel(position, rotation, phase, intensity, gesture, species, *_wave_tables(table), out)
+    kernel = _pose_parallel if n >= PARALLEL_MIN_FISH else _pose_serial
+    kernel(position, rotation, phase, intensity, gesture, species, *_wave_tables(table), out)
     return out
 
 
