@@ -1,0 +1,56 @@
+"""Blender reads the .glb: PyPI's bpy (its own virtual environment, .venv-blender, since it pins its own numpy)
+imports it with Blender's glTF importer; the armature has the skeleton's bones, the action spans the recording and
+the tail bone swings from side to side."""
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from clients_helpers import ROOT, missing_tool
+
+from fishmotion import get_species, write_motion
+
+BLENDER_PYTHON = Path(os.environ.get("FISHMOTION_BPY_PYTHON", ROOT / ".venv-blender" / "bin" / "python"))
+
+
+@pytest.fixture(scope="module")
+def blender(tmp_path_factory):
+    if not BLENDER_PYTHON.exists():
+        missing_tool(f"no bpy at {BLENDER_PYTHON}: python -m venv .venv-blender && .venv-blender/bin/pip install "
+                     "bpy==5.0.1")
+    folder = tmp_path_factory.mktemp("blender")
+    glb, report = folder / "burst.glb", folder / "report.json"
+    write_motion("burst", glb, seconds=4.0, fps=30.0)
+    run = subprocess.run([str(BLENDER_PYTHON), str(Path(__file__).with_name("blender_import.py")), str(glb), "30",
+                          str(report)], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-3000:]
+    return json.loads(report.read_text())
+
+
+def test_armature_has_the_skeleton(blender):
+    (arm,) = blender["armatures"]
+    names = [f"fish000_{n}" for n in ("root", *[f"spine{j:02d}" for j in range(1, 16)], "fin_l", "fin_r")]
+    assert sorted(arm["bones"]) == sorted(names)
+
+
+def test_action_spans_the_recording(blender):
+    (arm,) = blender["armatures"]
+    start, end = arm["frame_range"]
+    assert blender["fps"] == 30
+    assert (start, end) == (0.0, 120.0)  # 4 s at 30 fps, Blender's importer keys time 0 at frame 0
+
+
+def test_tail_bone_swings(blender):
+    """Blender is Z up: glTF's (x, y, z) is Blender's (x, −z, y); the burst heads along +X, so the tail's side
+    swing is Blender's Y, and it must reach a good part of the tail-beat amplitude (~0.1 L) to both sides."""
+    (arm,) = blender["armatures"]
+    tail = np.array(arm["tail"])[:, 1]  # bone positions, (frames, 3)
+    root = np.array(arm["root"])
+    side = tail[:, 1] - root[:, 1]
+    length = get_species("rainbow-trout").length_m
+    assert side.max() > 0.03 * length and side.min() < -0.03 * length
+    # and the fish swims: the root moves forward along +X by roughly cruise speed × time
+    assert root[-1, 0] - root[0, 0] > 0.5 * 4.0 * get_species("rainbow-trout").cruise_speed_mps
