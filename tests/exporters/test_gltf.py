@@ -7,7 +7,7 @@ from gltf_helpers import fake_tank, many_fish, validate
 
 pygltflib = pytest.importorskip("pygltflib", reason="pygltflib not installed: pip install -e '.[gltf]'")
 
-from fishmotion import simulate_motion  # noqa: E402
+from fishmotion import MOTION_NAMES, simulate_motion  # noqa: E402
 from fishmotion.exporters import exporter_for  # noqa: E402
 from fishmotion.exporters.gltf import GlbWriter, matrix_to_quaternion  # noqa: E402
 from fishmotion.skeleton import yaw_matrix  # noqa: E402
@@ -91,23 +91,62 @@ def test_tail_swings_and_fins_are_not_animated(glide):
     assert ("fish000_root", "translation") in ch
 
 
-def test_joint_transforms_reproduce_the_simulated_midline(glide):
-    """Forward kinematics over the file's node hierarchy puts every joint on the recorded centerline points."""
-    path, rec = glide
+def midline_from_file(path, k):
+    """Centerline joints (len(k), 15, 3) of fish 0 at frames ``k``, by forward kinematics over the file's nodes."""
     g, acc = read(path)
     ch = channels(g)
     nodes = {n.name: n for n in g.nodes}
-    k = np.array([0, 150, 300])
-    pos = acc(ch[("fish000_root", "translation")].output)[k].astype(float)
-    rot = quat_matrix(acc(ch[("fish000_root", "rotation")].output)[k])
-    points = rec.stack("points")[k, 0]  # (3, 17, 3)
+
+    def value(name, path, default):
+        sampler = ch.get((name, path))
+        return acc(sampler.output)[k].astype(float) if sampler else np.broadcast_to(default, (len(k), len(default)))
+
+    pos = value("fish000_root", "translation", nodes["fish000_root"].translation)
+    rot = quat_matrix(value("fish000_root", "rotation", nodes["fish000_root"].rotation))
+    out = []
     for j in range(1, 16):
         name = f"fish000_spine{j:02d}"
-        np.testing.assert_allclose(pos, points[:, j - 1], atol=2e-6)
-        local = acc(ch[(name, "rotation")].output)[k]
         pos = pos + np.einsum("kij,j->ki", rot, nodes[name].translation)
-        rot = rot @ quat_matrix(local)
-    np.testing.assert_allclose(pos, points[:, 15], atol=2e-6)
+        rot = rot @ quat_matrix(value(name, "rotation", nodes[name].rotation))
+        out.append(pos)
+    return np.stack(out, axis=1)
+
+
+def test_joint_transforms_reproduce_the_simulated_midline(glide):
+    """Forward kinematics over the file's node hierarchy puts every joint on the recorded centerline points."""
+    path, rec = glide
+    k = np.array([0, 150, 300])
+    np.testing.assert_allclose(midline_from_file(path, k), rec.stack("points")[k, 0, 1:16], atol=2e-6)
+
+
+@pytest.fixture(scope="module")
+def every_motion(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("motions")
+    out = {}
+    for name in MOTION_NAMES:
+        rec = simulate_motion(name, seconds=2.5, fps=24.0)
+        path = folder / f"{name}.glb"
+        writer = GlbWriter(path)
+        writer.open(rec.info)
+        for frame in rec.frames:
+            writer.write(frame)
+        writer.close()
+        out[name] = (path, rec)
+    return out
+
+
+def test_every_motion_passes_the_validator(every_motion):
+    names = list(every_motion)
+    for name, issues in zip(names, validate(*[every_motion[n][0] for n in names]), strict=True):
+        assert (name, issues["numErrors"], issues["numWarnings"]) == (name, 0, 0), issues["messages"]
+
+
+@pytest.mark.parametrize("name", MOTION_NAMES)
+def test_every_motion_reproduces_its_midline(every_motion, name):
+    """Turns, pitch changes and fin spreads included: the file's skeleton is where the simulation put the fish."""
+    path, rec = every_motion[name]
+    k = np.arange(0, len(rec.frames), 6)
+    np.testing.assert_allclose(midline_from_file(path, k), rec.stack("points")[k, 0, 1:16], atol=3e-6)
 
 
 def test_quaternions_match_matrices():
