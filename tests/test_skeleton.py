@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-from conftest import segment_lengths
 
+from conftest import segment_lengths
 from fishmotion import get_species, simulate_motion
 from fishmotion.skeleton import joint_frames, segment_yaw
 from fishmotion.species import N_POINTS, SpeciesTable

@@ -54,7 +54,9 @@ def start_motion(lib: MotionLibrary, table: SpeciesTable, state: FishState, whic
     state.gesture_gain[which] = gain[which]
     enter(lib, state, which, motion_id, 0)
     if lib.motions[motion_id].path:
-        pick = (lambda v: None if v is None else np.broadcast_to(np.asarray(v, float), (n,))[which])
+        def pick(v):
+            return None if v is None else np.broadcast_to(np.asarray(v, float), (n,))[which]
+
         paths = plan_paths(table, state.species[which], state.position[which], state.rotation[which], name,
                            side[which], pick(angle), pick(offset), pick(height), sharp)
         state.path[which] = paths

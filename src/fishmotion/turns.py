@@ -122,7 +122,8 @@ def check_params(motion: str, max_turn_deg: float, angle_deg=None, offset_m=None
         limit = max_turn_deg if motion == "c-turn" else 120.0
         low = 1.0 if motion == "c-turn" else 45.0
         if not np.all(np.isfinite(a)) or np.any(a < low) or np.any(a > limit):
-            raise FishmotionError(f"--angle for {motion} must be between {low:g} and {limit:g} degrees, got {angle_deg}")
+            raise FishmotionError(
+                f"--angle for {motion} must be between {low:g} and {limit:g} degrees, got {angle_deg}")
     if offset_m is not None:
         if motion != "s-turn":
             raise FishmotionError(f"--offset applies to s-turn, not {motion}")
