@@ -1,0 +1,74 @@
+"""The tank: many autonomous fish that sense, choose a feasible motion and steer (Sec. VI.2, Fig. 13).
+
+    >>> from fishmotion.tank import load_scenario, tank_simulation
+    >>> sim = tank_simulation(load_scenario("paper-fig13", seconds=2))   # doctest: +SKIP
+    >>> sim.run(2, 30, [])                                              # doctest: +SKIP
+    >>> print(summary(sim))                                             # doctest: +SKIP
+
+A step is sense → decide (`decide.Brain`, the Simulation's behaviour) → play → propel → check
+(`guarantees.Guard`, its after_step). ``sim.scene`` is the `world.World` (size, obstacles, seabed) for renderers.
+"""
+
+from __future__ import annotations
+
+import os
+
+# OpenMP threads that spin between kernel launches cost milliseconds per launch on a small, shared machine;
+# the tank launches many small kernels per step. Set before the first parallel kernel runs (user's value wins).
+os.environ.setdefault("OMP_WAIT_POLICY", "passive")
+
+import numpy as np  # noqa: E402
+
+from ..motions import default_library  # noqa: E402
+from ..simulation import Simulation  # noqa: E402
+from ..species import SpeciesTable, get_species  # noqa: E402
+from ..state import FishState, heading_rotation  # noqa: E402
+from .decide import Brain  # noqa: E402
+from .guarantees import Guard  # noqa: E402
+from .scenario import Scenario, load_scenario, scenario_names  # noqa: E402
+from .world import Obstacle, Seabed, World  # noqa: E402
+
+__all__ = ["Obstacle", "Scenario", "Seabed", "World", "load_scenario", "scenario_names", "summary",
+           "tank_simulation"]
+
+
+def tank_simulation(scenario: Scenario) -> Simulation:
+    """A Simulation of the scenario's fish, cruising from their placed poses; checks every step.
+
+    ``sim.brain`` (decisions, motions chosen) and ``sim.guard`` (violations, smallest clearance) hold the counts.
+    """
+    table = SpeciesTable.of(tuple(get_species(n) for n in scenario.species_names))
+    lib = default_library()
+    rng = np.random.default_rng(scenario.seed)
+    state = FishState(
+        species=scenario.species,
+        position=scenario.position.copy(),
+        rotation=heading_rotation(scenario.heading),
+        speed=table.cruise_speed_mps[scenario.species].copy(),
+        phase=rng.uniform(0.0, 2 * np.pi, scenario.n_fish),
+    )
+    brain = Brain(scenario.world, scenario.model.behaviour, scenario.seed)
+    guard = Guard.of(scenario.world, table, lib, scenario.model.guarantees.overlap_tolerance_m)
+    sim = Simulation(table, lib, state, behaviour=brain, scene=scenario.world, after_step=guard)
+    sim.brain, sim.guard = brain, guard
+    return sim
+
+
+def summary(sim: Simulation, wall_s: float | None = None) -> str:
+    """The end-of-run report: fish, steps, steps/s, violations by kind, motions chosen, smallest clearances."""
+    g, b = sim.guard, sim.brain
+    spent = sum(v for k, v in sim.timings.items() if not k.startswith("output"))
+    wall = spent if wall_s is None else wall_s
+    rate = sim.steps / wall if wall > 0 else float("nan")
+    lines = [
+        f"fish {sim.state.n}, steps {sim.steps}, simulated {sim.state.time:.2f} s, {rate:.0f} steps/s",
+        f"violations {g.total}: " + ", ".join(f"{k} {v}" for k, v in g.violations.items()),
+        "motions chosen: " + (", ".join(f"{k} {v}" for k, v in sorted(b.chosen.items())) or "none")
+        + f"; no free candidate {b.stuck} times",
+        f"smallest clearance to the world {g.smallest_clearance * 1000:.1f} mm, "
+        f"between bodies {g.smallest_gap * 1000:.1f} mm",
+        "time per stage: " + ", ".join(f"{k} {v:.2f} s" for k, v in sim.timings.items()),
+    ]
+    if g.first:
+        lines.append("first violations (time s, fish, kind): " + ", ".join(map(str, g.first)))
+    return "\n".join(lines)

@@ -1,0 +1,291 @@
+"""Decision: each fish, a few times a second, looks ahead and chooses what to do next (Sec. VI.2: fish "detect
+collision, select feasible motions and steer motions automatically").
+
+A fish off a path (cruising, bursting, gliding, or at rest after a brake) senses the straight run ahead, whose
+length grows with its speed. When that run is free it goes on with natural variety: now and then a burst-and-glide
+bout or an unprompted turn, and it climbs or dives to keep its preferred height over the sea bed. When something
+lies on the run — an obstacle, a wall, the surface, the sea bed, another fish's predicted body — it plans every
+candidate motion's Bezier path (`fishmotion.turns.plan_paths`) and sweeps it, with the body laid behind the head and
+the straight run after the path's end (room to brake), against the world and the neighbours (`sense.sweep`), and
+takes the feasible candidate of least cost: S-turn left or right to bypass, ascend or descend over or under,
+L-turn at a wall or a big rock, C-turn when cornered, brake when nothing is free. A braked fish at rest keeps
+looking for a turn that is free.
+
+Every choice is a vectorised pass over the deciding fish per candidate kind (a loop over ~14 candidates, never
+over fish); random draws come from one generator seeded by the scenario, so runs repeat exactly.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..api import start_motion
+from ..turns import plan_paths
+from .sense import Neighbours, build_grid, grid_cell_size, straight_paths, sweep
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One motion a blocked fish may take: name, side (+1 left), parameter builder, base cost."""
+
+    motion: str
+    side: float
+    cost: float
+    angle_deg: float | None = None
+    offset_lengths: float | None = None  # s-turn sideways offset, body lengths
+    height_lengths: float | None = None  # climb or dive, body lengths
+
+
+CANDIDATES = (
+    Candidate("s-turn", +1, 1.0, offset_lengths=1.5),
+    Candidate("s-turn", -1, 1.0, offset_lengths=1.5),
+    Candidate("s-turn", +1, 1.5, offset_lengths=3.0),
+    Candidate("s-turn", -1, 1.5, offset_lengths=3.0),
+    Candidate("ascend", +1, 1.3, height_lengths=2.0),
+    Candidate("descend", +1, 1.3, height_lengths=2.0),
+    Candidate("l-turn", +1, 2.0, angle_deg=90.0),
+    Candidate("l-turn", -1, 2.0, angle_deg=90.0),
+    Candidate("c-turn", +1, 3.0, angle_deg=135.0),
+    Candidate("c-turn", -1, 3.0, angle_deg=135.0),
+    Candidate("c-turn", +1, 3.5, angle_deg=180.0),
+    Candidate("c-turn", -1, 3.5, angle_deg=180.0),
+)
+STOP_LENGTHS, STOP_S = 1.0, 0.8  # a braking fish needs this·L + this·speed of free water ahead
+JITTER = 0.4  # random spread added to costs: fish of one kind in one place do not all choose alike
+BED_BONUS = 1.0  # climbing is cheaper when it is the sea bed that blocks (and diving when it is the surface)
+WALL_BONUS = 0.8  # L-turns are cheaper at a wall
+
+
+@dataclass
+class Brain:
+    """The behaviour callable of a tank `Simulation`: sense → decide for the fish whose turn it is this step."""
+
+    world: object
+    params: object  # BehaviourModel
+    seed: int
+    fish_clearance: float = 0.0
+    rng: np.random.Generator = None
+    chosen: Counter = field(default_factory=Counter)  # motions started, by kind
+    stuck: int = 0  # decisions where no candidate was free (the fish braked or stayed)
+    slot: np.ndarray = None
+    every: int = 0
+    altitude: np.ndarray = None
+    dt: float = 0.0
+    width: np.ndarray = None  # (S,) m, widest half axis of each species' body
+
+    def setup(self, sim, dt):
+        n = sim.state.n
+        self.rng = np.random.default_rng(self.seed + 7919)
+        self.dt = dt
+        self.every = max(1, int(round(self.params.decision_interval_s / dt)))
+        self.slot = self.rng.integers(0, self.every, n)
+        lo, hi = self.params.altitude_m
+        self.altitude = self.rng.uniform(lo, max(lo, hi), n)
+        self.width = np.array([max(max(s.half_width), max(s.half_height)) for s in sim.table.species]) * \
+            sim.table.length_m
+        lib = sim.library
+        self.ids = {name: lib.id(name) for name in lib.names}
+        self.candidates = tuple(c for c in CANDIDATES if c.motion in self.ids)
+
+    def __call__(self, sim, dt) -> None:
+        if self.rng is None:
+            self.setup(sim, dt)
+        st = sim.state
+        due = self.slot == sim.steps % self.every
+        idx = np.flatnonzero(due)
+        if len(idx) == 0:
+            return
+        table, p = sim.table, self.params
+        length = table.length_m[st.species]
+        width = self.width[st.species]
+        cell = grid_cell_size(self.world.size, 2 * length.max() + 2 * st.speed.max() * p.neighbour_horizon_s)
+        nb = Neighbours(build_grid(st.position, self.world.size, cell), st.position,
+                        np.ascontiguousarray(st.forward), st.speed, length, width, p.neighbour_horizon_s,
+                        st.path, st.path_arc, st.path_s, st.on_path)
+        L = length[idx]
+        speed = st.speed[idx]
+        need_w = p.clearance_lengths * L + p.clearance_m
+        need_f = p.fish_clearance_lengths * L
+        look = p.look_ahead_lengths * L + p.look_ahead_s * speed
+        on = st.on_path[idx]
+        # off a path: the straight run ahead; on a path: the rest of the path (neighbours may have moved in)
+        paths = np.where(on[:, None, None], st.path[idx], straight_paths(st.position[idx], st.forward[idx], look))
+        t0 = np.where(on, _path_t(st.path_arc[idx], st.path_s[idx]), 0.0)
+        ahead_w, ahead_f = sweep(self.world, paths, np.where(on, 0.6 * look, 0.0), L, speed, idx, nb, t0)
+        resting = (st.motion[idx] == self.ids.get("brake", -1)) & (st.speed[idx] <= 0.05 * table.cruise_speed_mps[
+            st.species[idx]])
+        blocked = (ahead_w < need_w) | (ahead_f < need_f) | resting
+        u = self.rng.random((len(idx), 4))  # drawn for every due fish, so the stream does not depend on outcomes
+        jitter = self.rng.random((len(idx), len(self.candidates))) * JITTER
+        free = ~blocked & ~on
+        if blocked.any():
+            self._avoid(sim, nb, idx[blocked], look[blocked], need_w[blocked], need_f[blocked], jitter[blocked],
+                        resting[blocked])
+        if free.any():
+            self._cruise(sim, nb, idx[free], look[free], need_w[free], need_f[free], u[free])
+
+    def _plan(self, sim, ids, cand, L, extra=None):
+        st = sim.state
+        kw = {}
+        if cand.angle_deg is not None:
+            kw["angle_deg"] = np.full(len(ids), cand.angle_deg)
+        if cand.offset_lengths is not None:
+            kw["offset_m"] = cand.offset_lengths * L
+        if cand.height_lengths is not None:
+            kw["height_m"] = cand.height_lengths * L if extra is None else extra
+        paths = plan_paths(sim.table, st.species[ids], st.position[ids], st.rotation[ids], cand.motion,
+                           np.full(len(ids), cand.side), **kw)
+        return paths, kw
+
+    def _free(self, sim, nb, ids, paths, extension, need_w, need_f):
+        L = sim.table.length_m[sim.state.species[ids]]
+        speed = np.maximum(sim.state.speed[ids], 0.5 * sim.table.cruise_speed_mps[sim.state.species[ids]])
+        w, f = sweep(self.world, paths, extension, L, speed, ids, nb)
+        return (w >= need_w) & (f >= need_f), w, f
+
+    def _start(self, sim, ids, cand, kw):
+        st = sim.state
+        which = np.zeros(st.n, bool)
+        which[ids] = True
+        params = {}
+        for key, name in (("angle_deg", "angle"), ("offset_m", "offset"), ("height_m", "height")):
+            if key in kw:
+                full = np.zeros(st.n)
+                full[ids] = kw[key]
+                params[name] = full
+        start_motion(sim.library, sim.table, st, which, self.ids[cand.motion], side=cand.side, **params)
+        self.chosen[cand.motion] += len(ids)
+
+    def _avoid(self, sim, nb, ids, look, need_w, need_f, jitter, resting):
+        """Blocked fish: the feasible candidate of least cost, else brake (or stay at rest)."""
+        st, table = sim.state, sim.table
+        L = table.length_m[st.species[ids]]
+        extension = 0.6 * look
+        # what blocks: the sea bed (climb), the surface (dive), a wall (turn away)
+        probe = st.position[ids] + st.forward[ids] * look[:, None]
+        bed = probe[:, 1] - self.world.seabed.height_at(probe[:, 0], probe[:, 2]) < need_w + L
+        top = self.world.size[1] - probe[:, 1] < need_w + L
+        wall = np.minimum(probe[:, [0, 2]], self.world.size[[0, 2]] - probe[:, [0, 2]]).min(axis=1) < need_w + L
+        cost = np.full((len(ids), len(self.candidates)), np.inf)
+        rooms = np.empty_like(cost)  # min of world and fish clearance per candidate, for a last resort
+        plans = []
+        for c, cand in enumerate(self.candidates):  # once per candidate kind
+            paths, kw = self._plan(sim, ids, cand, L)
+            ok, room, room_f = self._free(sim, nb, ids, paths, extension, need_w, need_f)
+            rooms[:, c] = np.minimum(room - need_w, room_f - need_f)
+            base = cand.cost - BED_BONUS * ((cand.motion == "ascend") & bed) - \
+                BED_BONUS * ((cand.motion == "descend") & top) - WALL_BONUS * ((cand.motion == "l-turn") & wall)
+            cost[:, c] = np.where(ok, base + jitter[:, c] - 0.5 * np.minimum(room, L), np.inf)
+            plans.append(kw)
+        best = cost.argmin(axis=1)
+        found = np.isfinite(cost[np.arange(len(ids)), best])
+        for c, cand in enumerate(self.candidates):
+            pick = found & (best == c)
+            if pick.any():
+                kw = {k: v[pick] for k, v in plans[c].items()}
+                self._start(sim, ids[pick], cand, kw)
+        stuck = ~found
+        self.stuck += int(stuck.sum())
+        # brake only where the straight run to a stop is free; elsewhere take the roomiest candidate
+        stop = STOP_LENGTHS * L + STOP_S * st.speed[ids]
+        stop_w, stop_f = sweep(self.world, straight_paths(st.position[ids], st.forward[ids], stop),
+                               np.zeros(len(ids)), L, st.speed[ids], ids, nb)
+        can_stop = (stop_w >= need_w) & (stop_f >= need_f)
+        brake = stuck & ~resting & can_stop
+        rescue = stuck & ~can_stop
+        if rescue.any():
+            best = np.where(np.isfinite(rooms), rooms, -np.inf).argmax(axis=1)
+            for c, cand in enumerate(self.candidates):
+                pick = rescue & (best == c)
+                if pick.any():
+                    self._start(sim, ids[pick], cand, {k: v[pick] for k, v in plans[c].items()})
+        if brake.any() and "brake" in self.ids:
+            which = np.zeros(st.n, bool)
+            which[ids[brake]] = True
+            start_motion(sim.library, table, st, which, self.ids["brake"])
+            _skip_lead_in(sim.library, st, which, self.ids["brake"])
+            self.chosen["brake"] += int(brake.sum())
+
+    def _cruise(self, sim, nb, ids, look, need_w, need_f, u):
+        """Free fish: follow the sea bed, and now and then burst, glide or turn unprompted."""
+        st, p, lib = sim.state, self.params, sim.library
+        L = sim.table.length_m[st.species[ids]]
+        interval = self.every * self.dt  # s between decisions
+        pos = st.position[ids]
+        probe = pos + st.forward[ids] * look[:, None]
+        bed = np.maximum(self.world.seabed.height_at(probe[:, 0], probe[:, 2]),
+                         self.world.seabed.height_at(pos[:, 0], pos[:, 2]))
+        target = np.minimum(bed + self.altitude[ids], self.world.size[1] - 2 * L)
+        error = target - pos[:, 1]
+        climb = error > p.follow_bed_lengths * L
+        dive = error < -2 * p.follow_bed_lengths * L
+        level = np.abs(st.forward[ids][:, 1]) < 0.2
+        acted = np.zeros(len(ids), bool)
+        for name, sel in (("ascend", climb & level), ("descend", dive & level)):
+            if sel.any() and name in self.ids:
+                sub = ids[sel]
+                height = np.minimum(np.abs(error[sel]), 4 * L[sel])
+                cand = Candidate(name, 1.0, 0.0, height_lengths=1.0)
+                paths, kw = self._plan(sim, sub, cand, L[sel], extra=height)
+                ok, _, _ = self._free(sim, nb, sub, paths, 0.6 * look[sel], need_w[sel], need_f[sel])
+                if ok.any():
+                    self._start(sim, sub[ok], cand, {k: v[ok] for k, v in kw.items()})
+                    acted[np.flatnonzero(sel)[ok]] = True
+        # unprompted turns: a gentle C-turn to either side, only where its path is free
+        turn = ~acted & (u[:, 0] < p.spontaneous_turn_per_s * interval)
+        if turn.any() and "c-turn" in self.ids:
+            sub = ids[turn]
+            angle = 30.0 + 60.0 * u[turn, 1]
+            side = np.where(u[turn, 2] < 0.5, 1.0, -1.0)
+            for s in (1.0, -1.0):  # once per side
+                sel = side == s
+                if not sel.any():
+                    continue
+                cand = Candidate("c-turn", s, 0.0, angle_deg=0.0)
+                paths = plan_paths(sim.table, st.species[sub[sel]], st.position[sub[sel]], st.rotation[sub[sel]],
+                                   "c-turn", np.full(sel.sum(), s), angle_deg=angle[sel])
+                ok, _, _ = self._free(sim, nb, sub[sel], paths, 0.6 * look[turn][sel], need_w[turn][sel],
+                                   need_f[turn][sel])
+                if ok.any():
+                    self._start(sim, sub[sel][ok], cand, {"angle_deg": angle[sel][ok]})
+                    acted[np.flatnonzero(turn)[np.flatnonzero(sel)[ok]]] = True
+        # burst-and-glide: a burst of tail beats, then gliding with a beat now and then, back to cruising later
+        cruising = st.motion[ids] == self.ids["cruise"]
+        burst_done = (st.motion[ids] == self.ids.get("burst", -1)) & (st.stage[ids] == lib.n_stages[
+            self.ids.get("burst", 0)] - 1)
+        gliding = st.motion[ids] == self.ids.get("glide", -1)
+        start_burst = ~acted & cruising & (u[:, 3] < p.burst_per_s * interval)
+        start_glide = ~acted & burst_done
+        end_glide = ~acted & gliding & (u[:, 3] < p.glide_end_per_s * interval)
+        for name, sel in (("burst", start_burst), ("glide", start_glide), ("cruise", end_glide)):
+            if sel.any() and name in self.ids:
+                which = np.zeros(st.n, bool)
+                which[ids[sel]] = True
+                start_motion(lib, sim.table, st, which, self.ids[name])
+                _skip_lead_in(lib, st, which, self.ids[name])
+                self.chosen[name] += int(sel.sum())
+
+
+def _path_t(arc, s):
+    """(K,) Bezier parameter at arc length s (K,) along paths with arc tables (K, 65), linear between samples."""
+    n = arc.shape[1]
+    i = np.clip((arc <= s[:, None]).sum(axis=1) - 1, 0, n - 2)
+    rows = np.arange(len(s))
+    lo, hi = arc[rows, i], arc[rows, i + 1]
+    w = np.clip(np.divide(s - lo, hi - lo, out=np.zeros_like(s), where=hi > lo), 0.0, 1.0)
+    return (i + w) / (n - 1)
+
+
+def _skip_lead_in(lib, state, which, motion_id) -> None:
+    """Motions made for single clips open with half a second of cruising (so a clip shows the change); a fish in
+    the tank that has decided acts at once."""
+    from ..motions import END
+    from ..play import enter
+
+    first = lib.motions[motion_id].stages[0]
+    if lib.n_stages[motion_id] > 1 and first.name == "cruise" and not first.path and first.end == "seconds" \
+            and END["seconds"] == lib.end_kind[motion_id, 0]:
+        enter(lib, state, which, motion_id, 1)

@@ -1,0 +1,160 @@
+"""Guarantees, checked after every step and counted: no fish point inside an obstacle, under the sea bed or out of
+the water; no two bodies overlapping deeper than a small tolerance.
+
+The fish points are the 17 midline points of the pose (`fishmotion.skeleton.pose_points`: head tip, 15 joints,
+tail tip). A body is the midline with its cross-section's larger half axis (half width or half height) around
+each point; two bodies overlap where the midlines come closer than the sum of those radii.
+
+Cost: the pose is computed only for fish that could be touching something — every midline point lies within
+one body length of the head tip (the spine is inextensible) and clearance is 1-Lipschitz, so a fish whose head
+has more than a body length of water around it, and no other head within the two body lengths, cannot
+violate anything. The pair test visits 27 cells of a uniform grid: O(N).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from types import SimpleNamespace
+
+import numba
+import numpy as np
+
+from ..play import current_gesture
+from ..skeleton import pose_points
+from .sense import build_grid, grid_cell_size
+from .world import CONSTRAINT_NAMES, _clearance_many
+
+
+@numba.njit(cache=True, parallel=True)
+def _has_neighbour(heads, length, g_start, g_order, g_cell, g_dims, out):
+    for f in numba.prange(heads.shape[0]):
+        out[f] = False
+        ci = min(max(int(heads[f, 0] / g_cell), 0), g_dims[0] - 1)
+        cj = min(max(int(heads[f, 1] / g_cell), 0), g_dims[1] - 1)
+        ck = min(max(int(heads[f, 2] / g_cell), 0), g_dims[2] - 1)
+        for i in range(max(ci - 1, 0), min(ci + 2, g_dims[0])):
+            for j in range(max(cj - 1, 0), min(cj + 2, g_dims[1])):
+                for k in range(max(ck - 1, 0), min(ck + 2, g_dims[2])):
+                    c = (i * g_dims[1] + j) * g_dims[2] + k
+                    for q in range(g_start[c], g_start[c + 1]):
+                        o = g_order[q]
+                        if o == f:
+                            continue
+                        d2 = (heads[f, 0] - heads[o, 0]) ** 2 + (heads[f, 1] - heads[o, 1]) ** 2 + \
+                            (heads[f, 2] - heads[o, 2]) ** 2
+                        reach = length[f] + length[o]
+                        if d2 < reach * reach:
+                            out[f] = True
+
+
+@numba.njit(cache=True, parallel=True)
+def _body_gaps(ids, points, radius, length, heads, row, g_start, g_order, g_cell, g_dims, out):
+    """out[a] = smallest surface gap between fish ids[a] (points[a], radius[a]) and any other posed fish."""
+    for a in numba.prange(ids.shape[0]):
+        f = ids[a]
+        best = 1e9
+        ci = min(max(int(heads[f, 0] / g_cell), 0), g_dims[0] - 1)
+        cj = min(max(int(heads[f, 1] / g_cell), 0), g_dims[1] - 1)
+        ck = min(max(int(heads[f, 2] / g_cell), 0), g_dims[2] - 1)
+        for i in range(max(ci - 1, 0), min(ci + 2, g_dims[0])):
+            for j in range(max(cj - 1, 0), min(cj + 2, g_dims[1])):
+                for k in range(max(ck - 1, 0), min(ck + 2, g_dims[2])):
+                    c = (i * g_dims[1] + j) * g_dims[2] + k
+                    for q in range(g_start[c], g_start[c + 1]):
+                        o = g_order[q]
+                        b = row[o]
+                        if o == f or b < 0:
+                            continue
+                        d2 = (heads[f, 0] - heads[o, 0]) ** 2 + (heads[f, 1] - heads[o, 1]) ** 2 + \
+                            (heads[f, 2] - heads[o, 2]) ** 2
+                        reach = length[f] + length[o]
+                        if d2 >= reach * reach:
+                            continue
+                        for p in range(points.shape[1]):
+                            for r in range(points.shape[1]):
+                                dx = points[a, p, 0] - points[b, r, 0]
+                                dy = points[a, p, 1] - points[b, r, 1]
+                                dz = points[a, p, 2] - points[b, r, 2]
+                                gap = np.sqrt(dx * dx + dy * dy + dz * dz) - radius[a, p] - radius[b, r]
+                                if gap < best:
+                                    best = gap
+        out[a] = best
+
+
+@dataclass
+class Guard:
+    """The after-step check. Counts (fish, step) violations by kind; keeps the smallest clearances seen."""
+
+    world: object
+    table: object
+    library: object
+    radius: np.ndarray  # (S, 17) m, body radius at each midline point per species
+    tolerance: float
+    violations: dict = field(default_factory=lambda: {k: 0 for k in (*CONSTRAINT_NAMES, "overlap")})
+    smallest_clearance: float = np.inf  # m, midline point to the world
+    smallest_gap: float = np.inf  # m, body surface to body surface
+    first: list = field(default_factory=list)  # (time, fish, kind) of the first few violations, for reports
+    checked_steps: int = 0
+
+    @classmethod
+    def of(cls, world, table, library, tolerance):
+        radius = np.array([np.maximum(s.half_width, s.half_height) for s in table.species]) * \
+            table.length_m[:, None]
+        return cls(world, table, library, radius, tolerance)
+
+    @property
+    def total(self) -> int:
+        return sum(self.violations.values())
+
+    def __call__(self, sim, dt) -> None:
+        st = sim.state
+        world = self.world
+        length = self.table.length_m[st.species]
+        head_clear = np.empty(st.n)
+        what = np.empty(st.n, np.int64)
+        _clearance_many(st.position, *world.arrays, head_clear, what)
+        grid = build_grid(st.position, world.size, grid_cell_size(world.size, 2.0 * self.table.length_m.max()))
+        near = np.empty(st.n, bool)
+        _has_neighbour(st.position, length, grid.start, grid.order, grid.cell, grid.dims, near)
+        close = head_clear < length * 1.001
+        ids = np.flatnonzero(close | near)
+        self.checked_steps += 1
+        if len(ids) == 0:
+            self.smallest_clearance = min(self.smallest_clearance, float((head_clear - length).min()))
+            return
+        sub = SimpleNamespace(**{k: getattr(st, k)[ids] for k in (
+            "motion", "stage", "gesture_gain", "path_arc", "path_s", "stage_path", "stage_time", "gesture_from")})
+        gesture = current_gesture(self.library, sub)
+        points = pose_points(self.table, st.species[ids], st.position[ids], st.rotation[ids], st.phase[ids],
+                             st.intensity[ids], gesture)
+        flat = points.reshape(-1, 3)
+        c = np.empty(len(flat))
+        w = np.empty(len(flat), np.int64)
+        _clearance_many(flat, *world.arrays, c, w)
+        c, w = c.reshape(len(ids), -1), w.reshape(len(ids), -1)
+        worst = c.argmin(axis=1)
+        worst_c = c[np.arange(len(ids)), worst]
+        self.smallest_clearance = min(self.smallest_clearance, float(worst_c.min()))
+        bad = worst_c < 0
+        if bad.any():
+            kinds = w[np.arange(len(ids)), worst][bad]
+            for k, name in enumerate(CONSTRAINT_NAMES):
+                self.violations[name] += int((kinds == k).sum())
+            self._note(st.time, ids[bad], [CONSTRAINT_NAMES[k] for k in kinds])
+        pair = near[ids]
+        if pair.any():
+            row = np.full(st.n, -1, np.int64)
+            row[ids] = np.arange(len(ids))
+            gaps = np.empty(len(ids))
+            _body_gaps(ids, points, self.radius[st.species[ids]], length, st.position, row,
+                       grid.start, grid.order, grid.cell, grid.dims, gaps)
+            self.smallest_gap = min(self.smallest_gap, float(gaps.min()))
+            overlap = gaps < -self.tolerance
+            if overlap.any():  # each overlapping pair is seen from both fish: count pairs
+                self.violations["overlap"] += int(overlap.sum()) // 2 or 1
+                self._note(st.time, ids[overlap], ["overlap"] * int(overlap.sum()))
+
+    def _note(self, time, fish, kinds):
+        for f, k in zip(fish[:5], kinds[:5], strict=False):
+            if len(self.first) < 10:
+                self.first.append((round(float(time), 4), int(f), k))

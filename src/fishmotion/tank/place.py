@@ -1,0 +1,150 @@
+"""Placing fish in the tank: at given positions (checked), or at random clear of the world and of each other.
+
+Random placement draws all fish of a group at once, keeps those whose straight body has room in the water and
+keeps clear of the bodies already kept (neighbours from the uniform grid), and redraws the rest — a few rounds
+of vectorised rejection, never a loop over fish.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from ..errors import FishmotionError
+from ..species import get_species
+from .sense import build_grid, grid_cell_size, point_segment
+
+BODY_POINTS = 5  # head tip to tail tip, for placement checks
+AHEAD_LENGTHS = 5.0  # and the straight run ahead of a randomly placed fish is free this far (room to turn)
+ROOM_LENGTHS = 0.5  # a placed body keeps this many body lengths from the world...
+GAP_LENGTHS = 0.3  # ...and from other bodies
+
+
+def _body(position, heading, length):
+    f = np.stack([np.cos(heading), np.zeros_like(heading), -np.sin(heading)], -1)
+    back = np.linspace(0.0, 1.0, BODY_POINTS)[None, :, None] * length[:, None, None]
+    return position[:, None, :] - f[:, None, :] * back, f
+
+
+@numba.njit(cache=True, parallel=True)
+def _crowded(heads, tails, length, earlier, g_start, g_order, g_cell, g_dims, gap, out):
+    """out[f] = True when fish f's segment comes within gap[f] of another fish's segment that is kept before it
+    (earlier[other] < earlier[f])."""
+    n = heads.shape[0]
+    for f in numba.prange(n):
+        out[f] = False
+        ci = min(max(int(heads[f, 0] / g_cell), 0), g_dims[0] - 1)
+        cj = min(max(int(heads[f, 1] / g_cell), 0), g_dims[1] - 1)
+        ck = min(max(int(heads[f, 2] / g_cell), 0), g_dims[2] - 1)
+        for i in range(max(ci - 1, 0), min(ci + 2, g_dims[0])):
+            for j in range(max(cj - 1, 0), min(cj + 2, g_dims[1])):
+                for k in range(max(ck - 1, 0), min(ck + 2, g_dims[2])):
+                    c = (i * g_dims[1] + j) * g_dims[2] + k
+                    for q in range(g_start[c], g_start[c + 1]):
+                        o = g_order[q]
+                        if o == f or earlier[o] >= earlier[f]:
+                            continue
+                        d = 1e9
+                        for s in range(5):
+                            w = s / 4.0
+                            px = heads[f, 0] + (tails[f, 0] - heads[f, 0]) * w
+                            py = heads[f, 1] + (tails[f, 1] - heads[f, 1]) * w
+                            pz = heads[f, 2] + (tails[f, 2] - heads[f, 2]) * w
+                            d = min(d, point_segment(px, py, pz, heads[o, 0], heads[o, 1], heads[o, 2],
+                                                     tails[o, 0], tails[o, 1], tails[o, 2]))
+                        if d < gap[f]:
+                            out[f] = True
+
+
+def place_fish(world, groups, names, seed, origin):
+    """(species (N,) int into ``names``, position (N, 3) m, heading (N,) rad) for the scenario's fish groups."""
+    rng = np.random.default_rng(seed)
+    species, position, heading, fixed = [], [], [], []
+    for g_index, g in enumerate(groups):  # once per group
+        sp = names.index(g.species)
+        length = get_species(g.species).length_m
+        if g.positions is not None:
+            p = np.array(g.positions, float)
+            h = np.radians(np.array(g.headings_deg, float)) if g.headings_deg is not None else \
+                rng.uniform(-np.pi, np.pi, len(p))
+            _check_given(world, p, h, length, f"scenario {origin}: fish[{g_index}].positions")
+            fixed.append(np.ones(len(p), bool))
+        else:
+            p, h = _draw(world, rng, g.count, length, f"scenario {origin}: fish[{g_index}]")
+            fixed.append(np.zeros(len(p), bool))
+        species.append(np.full(len(p), sp, np.int64))
+        position.append(p)
+        heading.append(h)
+    species = np.concatenate(species) if species else np.zeros(0, np.int64)
+    position = np.concatenate(position).reshape(-1, 3)
+    heading = np.concatenate(heading)
+    lengths = np.array([get_species(n).length_m for n in names])[species]
+    return (*_separate(world, rng, species, position, heading, lengths, np.concatenate(fixed), origin),)
+
+
+def _check_given(world, p, h, length, where):
+    outside = (p[:, 0] < 0) | (p[:, 0] > world.size[0]) | (p[:, 2] < 0) | (p[:, 2] > world.size[2]) | \
+        (p[:, 1] > world.size[1]) | (p[:, 1] < world.seabed.height_at(p[:, 0], p[:, 2]))
+    inside = world.inside_obstacle(p)
+    for i in range(len(p)):  # fish given one by one in the file: report the first bad one
+        if outside[i]:
+            raise FishmotionError(f"{where}[{i}]: outside the water")
+        if inside[i] >= 0:
+            raise FishmotionError(f"{where}[{i}]: inside obstacles[{inside[i]}]")
+    body, _ = _body(p, h, np.full(len(p), length))
+    clear = world.clearance(body).min(axis=1)
+    bad = np.flatnonzero(clear < 0)
+    if len(bad):
+        raise FishmotionError(f"{where}[{bad[0]}]: the body reaches out of the water or into an obstacle")
+
+
+def _draw(world, rng, count, length, where, rounds=60):
+    """``count`` random poses whose straight bodies have ROOM_LENGTHS·L of water around them."""
+    got_p, got_h = np.zeros((0, 3)), np.zeros(0)
+    top = world.size[1]
+    for _ in range(rounds):
+        need = count - len(got_p)
+        if need <= 0:
+            break
+        m = max(2 * need, 64)
+        p = rng.uniform([0, 0, 0], world.size, (m, 3))
+        p[:, 1] = rng.uniform(world.seabed.height_at(p[:, 0], p[:, 2]), top)
+        h = rng.uniform(-np.pi, np.pi, m)
+        body, f = _body(p, h, np.full(m, length))
+        ahead = p[:, None, :] + f[:, None, :] * np.linspace(0.0, AHEAD_LENGTHS * length, 6)[None, :, None]
+        ok = (world.clearance(body).min(axis=1) >= ROOM_LENGTHS * length + 0.01) & \
+            (world.clearance(ahead).min(axis=1) >= ROOM_LENGTHS * length + 0.01)
+        got_p = np.concatenate([got_p, p[ok]])[:count]
+        got_h = np.concatenate([got_h, h[ok]])[:count]
+    if len(got_p) < count:
+        raise FishmotionError(f"{where}: no room for {count} fish clear of the obstacles")
+    return got_p, got_h
+
+
+def _separate(world, rng, species, position, heading, lengths, fixed, origin, rounds=80):
+    """Redraw randomly placed fish whose bodies come within GAP_LENGTHS·L of another's."""
+    n = len(position)
+    if n == 0:
+        return species, position, heading
+    cell = grid_cell_size(world.size, 2.2 * lengths.max())
+    earlier = np.where(fixed, -1, np.arange(n))  # given fish always win
+    for _ in range(rounds):
+        _, f = _body(position, heading, lengths)
+        tails = position - f * lengths[:, None]
+        grid = build_grid(position, world.size, cell)
+        crowded = np.empty(n, bool)
+        _crowded(position, tails, lengths, earlier, grid.start, grid.order, grid.cell, grid.dims,
+                 GAP_LENGTHS * lengths, crowded)
+        if not crowded.any():
+            return species, position, heading
+        if np.any(crowded & fixed):
+            i = np.flatnonzero(crowded & fixed)[0]
+            raise FishmotionError(f"scenario {origin}: fish: the fish given at {position[i].round(3).tolist()} "
+                                  "overlaps another")
+        redo = np.flatnonzero(crowded)
+        for sp in np.unique(species[redo]):  # once per species
+            idx = redo[species[redo] == sp]
+            p, h = _draw(world, rng, len(idx), lengths[idx[0]], f"scenario {origin}: fish")
+            position[idx], heading[idx] = p, h
+        earlier[redo] = n + np.arange(len(redo))  # redrawn fish yield to those kept
+    raise FishmotionError(f"scenario {origin}: fish: too many fish for the tank; no room to keep them apart")

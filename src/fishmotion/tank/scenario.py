@@ -1,0 +1,290 @@
+"""Tank scenarios: TOML files validated by pydantic, every error one line naming the offending entry.
+
+A scenario gives the tank's size, an optional sea bed (flat, Gaussian mounds or a grid of heights), obstacles
+(boxes, spheres, upright cylinders), groups of fish (placed at random clear of everything, or at given positions),
+behaviour parameters and the run's defaults. Unknown keys, wrong types and impossible values are rejected;
+a fish placed inside an obstacle, under the sea bed or outside the water is rejected too.
+
+Shipped scenarios live in ``fishmotion/data/scenarios`` and are found by name (``paper-fig13``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from ..errors import FishmotionError
+from ..species import species_names
+from .world import Obstacle, Seabed, World, grid_seabed, mound_seabed
+
+Pos = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+NonNeg = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+Num = Annotated[float, Field(allow_inf_nan=False)]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True)
+
+
+class TankModel(_Model):
+    size: tuple[Pos, Pos, Pos]
+
+
+class MoundModel(_Model):
+    center: tuple[Num, Num]  # x, z metres
+    radius: Pos
+    height: Pos
+
+
+class SeabedModel(_Model):
+    kind: Literal["flat", "mounds", "grid"] = "mounds"
+    base: NonNeg = 0.0  # m above the tank floor
+    mounds: list[MoundModel] = []
+    heights: list[list[NonNeg]] | None = None  # grid (nx, nz) over the whole floor, for kind = "grid"
+    resolution: Pos = 0.05  # m, grid spacing mounds are rasterised at
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.kind == "grid":
+            if not self.heights or len(self.heights) < 2 or len({len(r) for r in self.heights}) != 1 \
+                    or len(self.heights[0]) < 2:
+                raise ValueError("heights: a grid of at least 2 × 2 heights, rows of equal length, is needed")
+        elif self.heights is not None:
+            raise ValueError("heights: only for kind = \"grid\"")
+        return self
+
+
+class ObstacleModel(_Model):
+    shape: Literal["box", "sphere", "cylinder"]
+    center: tuple[Num, Num, Num]
+    size: tuple[Pos, Pos, Pos] | None = None  # box edge lengths
+    radius: Pos | None = None  # sphere, cylinder
+    height: Pos | None = None  # cylinder
+
+    @model_validator(mode="after")
+    def _check(self):
+        need = {"box": ("size",), "sphere": ("radius",), "cylinder": ("radius", "height")}[self.shape]
+        for key in ("size", "radius", "height"):
+            given = getattr(self, key) is not None
+            if key in need and not given:
+                raise ValueError(f"{key}: required for a {self.shape}")
+            if key not in need and given:
+                raise ValueError(f"{key}: not used by a {self.shape}")
+        return self
+
+
+class FishModel(_Model):
+    species: str = "rainbow-trout"
+    count: Annotated[int, Field(ge=0)] = 0
+    positions: list[tuple[Num, Num, Num]] | None = None  # head tips, metres; count is then their number
+    headings_deg: list[Num] | None = None  # with positions; left turn positive from +X_w
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.species not in species_names():
+            raise ValueError(f"species: unknown species {self.species!r}; choose one of: {', '.join(species_names())}")
+        if self.positions is not None:
+            if self.count not in (0, len(self.positions)):
+                raise ValueError("count: must match the number of positions (or be left out)")
+            self.count = len(self.positions)
+            if self.headings_deg is not None and len(self.headings_deg) != len(self.positions):
+                raise ValueError("headings_deg: one per position")
+        elif self.headings_deg is not None:
+            raise ValueError("headings_deg: only with positions")
+        return self
+
+
+class BehaviourModel(_Model):
+    """How fish sense and decide. Lengths in body lengths (L) where the name ends in ``_lengths``."""
+
+    decision_interval_s: Pos = 0.05  # each fish senses and decides this often (staggered)
+    look_ahead_lengths: Pos = 2.5  # look-ahead = this·L + look_ahead_s·speed: it grows with speed
+    look_ahead_s: Pos = 1.0
+    clearance_lengths: Pos = 0.15  # body points must keep this·L + clearance_m from the world
+    clearance_m: NonNeg = 0.01
+    fish_clearance_lengths: NonNeg = 0.1  # and this·L from the predicted bodies of other fish
+    neighbour_horizon_s: Pos = 0.6  # how far ahead neighbours' positions are predicted
+    spontaneous_turn_per_s: NonNeg = 0.06  # chance per second of an unprompted turn
+    burst_per_s: NonNeg = 0.04  # chance per second of a burst-and-glide bout
+    glide_end_per_s: NonNeg = 0.3  # chance per second a gliding fish goes back to cruising
+    altitude_m: tuple[NonNeg, NonNeg] = (0.1, 0.5)  # preferred height above the sea bed, drawn per fish
+    follow_bed_lengths: Pos = 1.5  # climb or dive when the preferred height is this many L away
+
+
+class GuaranteesModel(_Model):
+    overlap_tolerance_m: NonNeg = 0.002  # two bodies may touch this deep before it counts as an overlap
+
+
+class RunModel(_Model):
+    seconds: Pos = 20.0
+    fps: Pos = 30.0
+
+
+class ScenarioModel(_Model):
+    seed: Annotated[int, Field(ge=0)] = 0
+    description: str = ""
+    tank: TankModel
+    seabed: SeabedModel | None = None
+    obstacles: list[ObstacleModel] = []
+    fish: list[FishModel] = Field(min_length=1)
+    behaviour: BehaviourModel = BehaviourModel()
+    guarantees: GuaranteesModel = GuaranteesModel()
+    run: RunModel = RunModel()
+
+
+class Scenario:
+    """A validated scenario with its world built and its fish placed.
+
+    ``world`` the `World`; ``species`` (N,) int indexes ``species_names``; ``position`` (N, 3) m head tips;
+    ``heading`` (N,) rad; ``model`` the validated `ScenarioModel`; ``seconds``, ``fps``, ``seed`` the run's.
+    """
+
+    def __init__(self, name, model, world, species_names_, species, position, heading, seconds, fps, seed):
+        self.name = name
+        self.model = model
+        self.world = world
+        self.species_names = species_names_
+        self.species = species
+        self.position = position
+        self.heading = heading
+        self.seconds = seconds
+        self.fps = fps
+        self.seed = seed
+
+    @property
+    def n_fish(self) -> int:
+        return len(self.species)
+
+
+def _scenarios_dir():
+    return resources.files("fishmotion") / "data" / "scenarios"
+
+
+def scenario_names() -> tuple[str, ...]:
+    return tuple(sorted(p.name[:-5] for p in _scenarios_dir().iterdir() if p.name.endswith(".toml")))
+
+
+def _where(loc) -> str:
+    """'obstacles[3].size' from pydantic's ('obstacles', 3, 'size', 0): a vector's element index is dropped."""
+    loc = list(loc)
+    if len(loc) >= 2 and isinstance(loc[-1], int) and loc[-2] in VECTOR_FIELDS:
+        loc.pop()
+    out = ""
+    for part in loc:
+        out += f"[{part}]" if isinstance(part, int) else ("." if out else "") + str(part)
+    return out
+
+
+VECTOR_FIELDS = {"size", "center", "altitude_m"}
+
+
+def _message(err) -> str:
+    kind, ctx = err["type"], err.get("ctx", {})
+    if kind == "extra_forbidden":
+        return "unknown key"
+    if kind == "missing":
+        return "required"
+    if kind == "greater_than" and ctx.get("gt") == 0:
+        return "must be positive"
+    if kind == "greater_than_equal" and ctx.get("ge") == 0:
+        return "must not be negative"
+    if kind == "value_error":
+        return str(ctx.get("error", err["msg"]))
+    return err["msg"][0].lower() + err["msg"][1:]
+
+
+def _validate(raw: dict, origin: str) -> ScenarioModel:
+    try:
+        return ScenarioModel.model_validate_json(json.dumps(raw, default=str), strict=True)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        msg = _message(err)
+        loc = list(err["loc"])
+        if err["type"] == "value_error" and ": " in msg:  # our validators name the field
+            key, msg = msg.split(": ", 1)
+            loc.append(key)
+        # union/literal branches add their tag to loc (e.g. 'tuple[...]'); keep the field names only
+        loc = [p for p in loc if isinstance(p, int) or ("[" not in str(p) and "(" not in str(p))]
+        raise FishmotionError(f"scenario {origin}: {_where(loc) or 'file'}: {msg}") from None
+
+
+def _resolve(name_or_path) -> tuple[str, str]:
+    p = Path(str(name_or_path))
+    if p.suffix == ".toml" or p.exists():
+        try:
+            return p.name, p.read_text()
+        except OSError as exc:
+            raise FishmotionError(f"scenario {p}: cannot read ({exc.strerror})") from None
+    if str(name_or_path) in scenario_names():
+        f = _scenarios_dir() / f"{name_or_path}.toml"
+        return f"{name_or_path}.toml", f.read_text()
+    raise FishmotionError(f"unknown scenario {str(name_or_path)!r}; give a .toml file or one of: "
+                          f"{', '.join(scenario_names())}")
+
+
+def build_world(model: ScenarioModel) -> World:
+    size = np.array(model.tank.size)
+    bed = model.seabed
+    if bed is None or bed.kind == "flat":
+        seabed = Seabed(np.full((2, 2), bed.base if bed else 0.0), size[0], size[2])
+    elif bed.kind == "mounds":
+        seabed = mound_seabed(size, bed.base, [(*m.center, m.radius, m.height) for m in bed.mounds], bed.resolution)
+    else:
+        seabed = grid_seabed(size, bed.heights)
+    obstacles = []
+    for o in model.obstacles:
+        if o.shape == "box":
+            dims = o.size
+        elif o.shape == "sphere":
+            dims = (o.radius, o.radius, o.radius)
+        else:
+            dims = (o.radius, o.height, o.radius)
+        obstacles.append(Obstacle(o.shape, np.array(o.center, float), np.array(dims, float)))
+    return World.build(size, obstacles, seabed)
+
+
+def load_scenario(name_or_path="paper-fig13", fish: int | None = None, seconds: float | None = None,
+                  seed: int | None = None, fps: float | None = None) -> Scenario:
+    """Read, validate and place a scenario. ``fish`` scales the groups to that many fish in all (random
+    placement); ``seconds``, ``seed``, ``fps`` override the file's. FishmotionError (one line) on any problem."""
+    origin, text = _resolve(name_or_path)
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise FishmotionError(f"scenario {origin}: not valid TOML ({exc})") from None
+    model = _validate(raw, origin)
+    for key, value in (("--fish", fish), ("--seed", seed)):
+        if value is not None and (not isinstance(value, int) or value < (1 if key == "--fish" else 0)):
+            raise FishmotionError(f"{key} must be {'a positive' if key == '--fish' else 'a non-negative'} "
+                                  f"whole number, got {value!r}")
+    for key, value in (("--seconds", seconds), ("--fps", fps)):
+        if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise FishmotionError(f"{key} must be a positive number, got {value!r}")
+    seed = model.seed if seed is None else seed
+    world = build_world(model)
+    for i, o in enumerate(world.obstacles):
+        if np.any(o.center < 0) or np.any(o.center > world.size):
+            raise FishmotionError(f"scenario {origin}: obstacles[{i}].center: outside the tank")
+    from .place import place_fish
+
+    groups = model.fish
+    if fish is not None:
+        total = sum(g.count for g in groups) or 1
+        counts = [round(fish * g.count / total) for g in groups]
+        counts[0] += fish - sum(counts)
+        groups = [g.model_copy(update={"count": c, "positions": None, "headings_deg": None})
+                  for g, c in zip(groups, counts, strict=True)]
+    names = tuple(dict.fromkeys(g.species for g in groups))
+    species, position, heading = place_fish(world, groups, names, seed, origin)
+    if len(species) == 0:
+        raise FishmotionError(f"scenario {origin}: fish: no fish to simulate")
+    return Scenario(origin.removesuffix(".toml"), model, world, names, species, position, heading,
+                    model.run.seconds if seconds is None else float(seconds),
+                    model.run.fps if fps is None else float(fps), seed)

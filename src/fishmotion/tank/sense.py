@@ -1,0 +1,247 @@
+"""Sensing: what lies ahead of each fish, and whether a candidate path is free — vectorised, no O(N²).
+
+Neighbours are found through a uniform grid over the tank (a counting sort of fish by cell, rebuilt every
+step in O(N)); a query visits the 27 cells around a point, so the cell must be at least as large as the
+distance at which fish can meet within the prediction horizon.
+
+`sweep` is the one collision test: it samples a cubic Bezier path (Eq. 5–6) and the straight run past its end,
+lays the body along the tangent (Eq. 7) behind each sample — the head tip follows the path and X_b stays along
+T — and returns, per path, the smallest clearance of those body points to the world and to the neighbours'
+predicted bodies (each neighbour coasting along its heading at its speed, as a segment head→tail). The look-ahead
+of a cruising fish is the same sweep along a straight path whose length grows with speed.
+
+Cost: O(K paths × samples × (obstacles + neighbours in 27 cells)), parallel over paths.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from ..propel import arc_to_t, bezier_point, bezier_tangent
+from .world import clearance_at
+
+PATH_SAMPLES = 14  # along the Bezier, uniform in t
+EXTENSION_SAMPLES = 4  # along the straight run after the path
+BODY_SAMPLES = 4  # head tip, then L/3, 2L/3, L back along the tangent
+MAX_CELLS = 4_000_000
+PARALLEL_FROM = 256  # paths; below this one thread is faster than starting the pool
+
+
+@dataclass
+class Grid:
+    """Fish sorted by cell: ``order`` (N,) fish ids, ``start`` (cells + 1,) offsets; cells of ``cell`` m."""
+
+    origin: np.ndarray
+    cell: float
+    dims: np.ndarray  # (3,) int
+    start: np.ndarray
+    order: np.ndarray
+
+
+def grid_cell_size(size, wanted: float) -> float:
+    """The cell edge: ``wanted`` m, or larger so that the grid has at most MAX_CELLS cells."""
+    volume = float(np.prod(size))
+    return max(wanted, (volume / MAX_CELLS) ** (1 / 3))
+
+
+def build_grid(points, size, cell: float) -> Grid:
+    """A uniform grid over the tank ``size`` (3,) holding ``points`` (N, 3) (fish heads)."""
+    dims = np.maximum(1, np.ceil(np.asarray(size) / cell).astype(np.int64))
+    start = np.zeros(int(np.prod(dims)) + 1, np.int64)
+    order = np.empty(len(points), np.int64)
+    _fill_grid(np.ascontiguousarray(points), cell, dims, start, order)
+    return Grid(np.zeros(3), cell, dims, start, order)
+
+
+@numba.njit(cache=True, inline="always")
+def cell_of(x, y, z, cell, dims):
+    i = min(max(int(x / cell), 0), dims[0] - 1)
+    j = min(max(int(y / cell), 0), dims[1] - 1)
+    k = min(max(int(z / cell), 0), dims[2] - 1)
+    return i, j, k
+
+
+@numba.njit(cache=True)
+def _fill_grid(points, cell, dims, start, order):
+    n = points.shape[0]
+    ids = np.empty(n, np.int64)
+    for f in range(n):
+        i, j, k = cell_of(points[f, 0], points[f, 1], points[f, 2], cell, dims)
+        ids[f] = (i * dims[1] + j) * dims[2] + k
+        start[ids[f] + 1] += 1
+    for c in range(1, start.shape[0]):
+        start[c] += start[c - 1]
+    fill = start[:-1].copy()
+    for f in range(n):
+        order[fill[ids[f]]] = f
+        fill[ids[f]] += 1
+
+
+@numba.njit(cache=True, inline="always")
+def point_segment(px, py, pz, ax, ay, az, bx, by, bz):
+    """Distance from point p to segment a-b."""
+    ux, uy, uz = bx - ax, by - ay, bz - az
+    wx, wy, wz = px - ax, py - ay, pz - az
+    uu = ux * ux + uy * uy + uz * uz
+    t = 0.0 if uu <= 0.0 else min(max((wx * ux + wy * uy + wz * uz) / uu, 0.0), 1.0)
+    dx, dy, dz = wx - t * ux, wy - t * uy, wz - t * uz
+    return np.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@numba.njit(cache=True, inline="always")
+def _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, out):
+    """Head (out[0:3]) and forward (out[3:6]) of fish f in tau seconds: along its path if it is on one, else
+    coasting along its heading."""
+    go = nb_speed[f] * tau
+    if nb_on[f]:
+        s = nb_s[f] + go
+        total = nb_arc[f, nb_arc.shape[1] - 1]
+        t = arc_to_t(nb_arc[f], s)
+        p = nb_path[f]
+        head = out[0:3]
+        bezier_point(p, t, head)
+        tx, ty, tz = bezier_tangent(p, t, 0), bezier_tangent(p, t, 1), bezier_tangent(p, t, 2)
+        tn = np.sqrt(tx * tx + ty * ty + tz * tz)
+        if tn > 0.0:
+            out[3], out[4], out[5] = tx / tn, ty / tn, tz / tn
+        else:
+            out[3], out[4], out[5] = nb_fwd[f, 0], nb_fwd[f, 1], nb_fwd[f, 2]
+        if s > total:
+            for a in range(3):
+                out[a] += out[3 + a] * (s - total)
+    else:
+        for a in range(3):
+            out[a] = nb_pos[f, a] + nb_fwd[f, a] * go
+            out[3 + a] = nb_fwd[f, a]
+
+
+@numba.njit(cache=True, inline="always")
+def _sweep_one(k, paths, t_start, extension, body, speed, self_id, size, heights, dx, dz, kind, center, half,
+               g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width,
+               nb_path, nb_arc, nb_s, nb_on, horizon, out_world, out_fish):
+    n_samples = PATH_SAMPLES + EXTENSION_SAMPLES
+    p = paths[k]
+    r = np.empty(3)
+    end = np.empty(3)
+    pred = np.empty(6)
+    bezier_point(p, 1.0, end)
+    prev = np.empty(3)
+    t0 = t_start[k]
+    bezier_point(p, t0, prev)
+    s = 0.0
+    best_w = 1e9
+    best_f = 1e9
+    v = max(speed[k], 0.05)
+    for m in range(n_samples):
+        if m < PATH_SAMPLES:
+            t = t0 + (1.0 - t0) * (m + 1.0) / PATH_SAMPLES
+            bezier_point(p, t, r)
+            tx, ty, tz = bezier_tangent(p, t, 0), bezier_tangent(p, t, 1), bezier_tangent(p, t, 2)
+        else:
+            tx, ty, tz = bezier_tangent(p, 1.0, 0), bezier_tangent(p, 1.0, 1), bezier_tangent(p, 1.0, 2)
+        tn = np.sqrt(tx * tx + ty * ty + tz * tz)
+        if tn <= 0.0:
+            continue
+        tx, ty, tz = tx / tn, ty / tn, tz / tn
+        if m >= PATH_SAMPLES:
+            e = extension[k] * (m - PATH_SAMPLES + 1.0) / EXTENSION_SAMPLES
+            r[0], r[1], r[2] = end[0] + tx * e, end[1] + ty * e, end[2] + tz * e
+        s += np.sqrt((r[0] - prev[0]) ** 2 + (r[1] - prev[1]) ** 2 + (r[2] - prev[2]) ** 2)
+        prev[0], prev[1], prev[2] = r[0], r[1], r[2]
+        for b in range(BODY_SAMPLES):
+            back = body[k] * b / (BODY_SAMPLES - 1)
+            c, _ = clearance_at(r[0] - tx * back, r[1] - ty * back, r[2] - tz * back,
+                                size, heights, dx, dz, kind, center, half)
+            if c < best_w:
+                best_w = c
+        tau = s / v
+        if tau > horizon or nb_pos.shape[0] == 0:
+            continue
+        ci, cj, ck = cell_of(r[0], r[1], r[2], g_cell, g_dims)
+        for i in range(max(ci - 1, 0), min(ci + 2, g_dims[0])):
+            for j in range(max(cj - 1, 0), min(cj + 2, g_dims[1])):
+                for kk in range(max(ck - 1, 0), min(ck + 2, g_dims[2])):
+                    c_id = (i * g_dims[1] + j) * g_dims[2] + kk
+                    for q in range(g_start[c_id], g_start[c_id + 1]):
+                        f = g_order[q]
+                        if f == self_id[k]:
+                            continue
+                        _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, pred)
+                        ln = nb_len[f]
+                        hx, hy, hz = pred[0], pred[1], pred[2]
+                        ex, ey, ez = hx - pred[3] * ln, hy - pred[4] * ln, hz - pred[5] * ln
+                        for b in range(BODY_SAMPLES):
+                            back = body[k] * b / (BODY_SAMPLES - 1)
+                            d = point_segment(r[0] - tx * back, r[1] - ty * back, r[2] - tz * back,
+                                              hx, hy, hz, ex, ey, ez) - nb_width[f]
+                            if d < best_f:
+                                best_f = d
+    out_world[k] = best_w
+    out_fish[k] = best_f
+
+
+@numba.njit(cache=True, parallel=True)
+def _sweep_parallel(paths, t_start, extension, body, speed, self_id, size, heights, dx, dz, kind, center, half,
+        g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path, nb_arc, nb_s, nb_on,
+        horizon, out_world, out_fish):
+    for k in numba.prange(paths.shape[0]):
+        _sweep_one(k, paths, t_start, extension, body, speed, self_id, size, heights, dx, dz, kind, center, half,
+                g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path, nb_arc, nb_s,
+                nb_on, horizon, out_world, out_fish)
+
+
+@numba.njit(cache=True)
+def _sweep_serial(paths, t_start, extension, body, speed, self_id, size, heights, dx, dz, kind, center, half, g_start,
+        g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path, nb_arc, nb_s, nb_on, horizon,
+        out_world, out_fish):
+    for k in range(paths.shape[0]):
+        _sweep_one(k, paths, t_start, extension, body, speed, self_id, size, heights, dx, dz, kind, center, half,
+                g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path, nb_arc, nb_s,
+                nb_on, horizon, out_world, out_fish)
+
+
+@dataclass
+class Neighbours:
+    """What a sweep needs to know of all fish: a grid of their heads and their predicted motion."""
+
+    grid: Grid
+    position: np.ndarray  # (N, 3) heads
+    forward: np.ndarray  # (N, 3)
+    speed: np.ndarray  # (N,)
+    length: np.ndarray  # (N,) m
+    width: np.ndarray  # (N,) m, widest half width
+    horizon: float  # s, how far ahead neighbours are predicted
+    path: np.ndarray  # (N, 4, 3) their Bezier paths, followed where on_path
+    arc: np.ndarray  # (N, 65)
+    path_s: np.ndarray  # (N,)
+    on_path: np.ndarray  # (N,) bool
+
+
+def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start=None) -> tuple[np.ndarray, np.ndarray]:
+    """Smallest clearance of each path's swept body: (to the world (K,), to other fish (K,)), metres.
+
+    paths (K, 4, 3) m, swept from Bezier parameter t_start (K,) (default 0) to the end; extension (K,) m of
+    straight run after the end; body (K,) m body length laid behind the head; speed (K,) m/s (when neighbours
+    are where); self_id (K,) the sweeping fish (skipped among the neighbours).
+    """
+    k = len(paths)
+    out_w = np.empty(k)
+    out_f = np.empty(k)
+    g = nb.grid
+    t_start = np.zeros(k) if t_start is None else np.ascontiguousarray(t_start, dtype=float)
+    kernel = _sweep_parallel if k >= PARALLEL_FROM else _sweep_serial
+    kernel(np.ascontiguousarray(paths), t_start, np.ascontiguousarray(extension, dtype=float),
+           np.ascontiguousarray(body, dtype=float), np.ascontiguousarray(speed, dtype=float),
+           np.ascontiguousarray(self_id, dtype=np.int64), *world.arrays, g.start, g.order, g.cell, g.dims,
+           nb.position, nb.forward, nb.speed, nb.length, nb.width, nb.path, nb.arc, nb.path_s, nb.on_path,
+           nb.horizon, out_w, out_f)
+    return out_w, out_f
+
+
+def straight_paths(position, forward, distance) -> np.ndarray:
+    """(K, 4, 3) Bezier control points of straight runs of ``distance`` (K,) m along ``forward`` (K, 3)."""
+    step = forward * (np.asarray(distance)[:, None] / 3.0)
+    return np.stack([position, position + step, position + 2 * step, position + 3 * step], axis=1)

@@ -1,0 +1,208 @@
+"""The tank's fixed geometry: walls, surface, sea bed and obstacles, with a signed clearance for many points at once.
+
+Clearance of a point is its distance to the nearest thing that is not water (positive in the water, negative
+inside an obstacle, the sea bed or beyond a wall or the surface). Walls, surface and obstacles give exact
+Euclidean distances (box, sphere, upright cylinder); the sea bed gives its height above the bed scaled by the
+local slope, (y − h) / √(1 + |∇h|²), which is exact on a plane and close on the gentle mounds of a tank.
+
+Cost: one numba kernel, parallel over points, O(points × obstacles); the sea bed is a regular grid of heights,
+interpolated bilinearly (mounds are rasterised into it once when the world is built).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+BOX, SPHERE, CYLINDER = 0, 1, 2
+SHAPES = {"box": BOX, "sphere": SPHERE, "cylinder": CYLINDER}
+# what a clearance is measured to, for counting violations by kind
+WALL, SURFACE, SEABED, OBSTACLE = 0, 1, 2, 3
+CONSTRAINT_NAMES = ("wall", "surface", "seabed", "obstacle")
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """One obstacle. ``shape`` "box", "sphere" or "cylinder" (upright, axis along Y_w); ``center`` (3,) m.
+
+    ``size`` (3,) m: box edge lengths along x, y, z; a sphere's (radius, radius, radius); a cylinder's
+    (radius, height, radius). ``half`` (3,) m is the half extent used by the clearance kernel.
+    """
+
+    shape: str
+    center: np.ndarray
+    size: np.ndarray
+
+    @property
+    def half(self) -> np.ndarray:
+        if self.shape == "box":
+            return self.size / 2
+        if self.shape == "sphere":
+            return self.size.copy()
+        return np.array([self.size[0], self.size[1] / 2, self.size[0]])
+
+
+@dataclass(frozen=True)
+class Seabed:
+    """Sea bed height y = h(x, z) on a regular grid: ``heights`` (nx, nz) metres at x = i·dx, z = j·dz."""
+
+    heights: np.ndarray
+    dx: float
+    dz: float
+
+    def height_at(self, x, z):
+        """Height of the bed (same shape as x and z), metres; bilinear between grid nodes, clamped at the walls."""
+        x, z = np.broadcast_arrays(np.asarray(x, float), np.asarray(z, float))
+        out = np.empty(x.shape)
+        _bed_heights(self.heights, self.dx, self.dz, x.ravel(), z.ravel(), out.reshape(-1))
+        return out
+
+    @property
+    def top(self) -> float:
+        return float(self.heights.max())
+
+
+def mound_seabed(size, base: float, mounds, resolution: float) -> Seabed:
+    """A bed ``base`` m high with Gaussian mounds, each (x, z, radius, height) in metres, on a grid of spacing
+    ``resolution`` m. ``radius`` is where the mound has fallen to e^-2 (about 14 %) of its height."""
+    nx = max(2, int(np.ceil(size[0] / resolution)) + 1)
+    nz = max(2, int(np.ceil(size[2] / resolution)) + 1)
+    x = np.linspace(0.0, size[0], nx)[:, None]
+    z = np.linspace(0.0, size[2], nz)[None, :]
+    h = np.full((nx, nz), float(base))
+    for cx, cz, radius, height in mounds:  # once per mound when the world is built
+        h += height * np.exp(-2.0 * ((x - cx) ** 2 + (z - cz) ** 2) / radius**2)
+    return Seabed(h, size[0] / (nx - 1), size[2] / (nz - 1))
+
+
+def grid_seabed(size, heights) -> Seabed:
+    """A bed from a grid of heights (nx, nz) spanning the whole floor, metres."""
+    h = np.asarray(heights, float)
+    return Seabed(h, size[0] / (h.shape[0] - 1), size[2] / (h.shape[1] - 1))
+
+
+@dataclass(frozen=True)
+class World:
+    """The tank: water fills [0, size] on each axis (Y up) above the sea bed and outside the obstacles."""
+
+    size: np.ndarray  # (3,) m
+    obstacles: tuple[Obstacle, ...]
+    seabed: Seabed
+    kind: np.ndarray  # (K,) int shape codes, for the kernels
+    center: np.ndarray  # (K, 3)
+    half: np.ndarray  # (K, 3)
+
+    @classmethod
+    def build(cls, size, obstacles, seabed: Seabed) -> World:
+        obstacles = tuple(obstacles)
+        return cls(
+            size=np.asarray(size, float),
+            obstacles=obstacles,
+            seabed=seabed,
+            kind=np.array([SHAPES[o.shape] for o in obstacles], np.int64),
+            center=np.array([o.center for o in obstacles], float).reshape(-1, 3),
+            half=np.array([o.half for o in obstacles], float).reshape(-1, 3),
+        )
+
+    @property
+    def arrays(self) -> tuple:
+        """The world as the numba kernels take it."""
+        return self.size, self.seabed.heights, self.seabed.dx, self.seabed.dz, self.kind, self.center, self.half
+
+    def clearance(self, points) -> np.ndarray:
+        """Signed clearance (...,) metres of points (..., 3), world frame: > 0 in the water."""
+        p = np.ascontiguousarray(np.asarray(points, float).reshape(-1, 3))
+        out = np.empty(len(p))
+        what = np.empty(len(p), np.int64)
+        _clearance_many(p, *self.arrays, out, what)
+        return out.reshape(np.shape(points)[:-1])
+
+    def nearest(self, points) -> tuple[np.ndarray, np.ndarray]:
+        """(clearance, kind) of points (M, 3): kind indexes CONSTRAINT_NAMES, what the clearance is measured to."""
+        p = np.ascontiguousarray(np.asarray(points, float).reshape(-1, 3))
+        out = np.empty(len(p))
+        what = np.empty(len(p), np.int64)
+        _clearance_many(p, *self.arrays, out, what)
+        return out, what
+
+    def inside_obstacle(self, points) -> np.ndarray:
+        """(M,) index of the obstacle each point (M, 3) lies inside, −1 for none."""
+        p = np.asarray(points, float).reshape(-1, 3)
+        hit = np.full(len(p), -1)
+        for k in range(len(self.obstacles)):  # once per obstacle
+            d = _obstacle_distance_np(p, self.kind[k], self.center[k], self.half[k])
+            hit = np.where((hit < 0) & (d < 0), k, hit)
+        return hit
+
+
+def _obstacle_distance_np(p, kind, center, half):
+    q = p - center
+    if kind == BOX:
+        d = np.abs(q) - half
+        return np.linalg.norm(np.maximum(d, 0), axis=1) + np.minimum(d.max(axis=1), 0)
+    if kind == SPHERE:
+        return np.linalg.norm(q, axis=1) - half[0]
+    radial = np.hypot(q[:, 0], q[:, 2]) - half[0]
+    vertical = np.abs(q[:, 1]) - half[1]
+    return np.hypot(np.maximum(radial, 0), np.maximum(vertical, 0)) + np.minimum(np.maximum(radial, vertical), 0)
+
+
+@numba.njit(cache=True, inline="always")
+def bed_height(heights, dx, dz, x, z):
+    """(height, dh/dx, dh/dz) of the bed at (x, z), bilinear, clamped to the grid."""
+    nx, nz = heights.shape
+    fx = min(max(x / dx, 0.0), nx - 1.000001)
+    fz = min(max(z / dz, 0.0), nz - 1.000001)
+    i, j = int(fx), int(fz)
+    u, v = fx - i, fz - j
+    h00, h10, h01, h11 = heights[i, j], heights[i + 1, j], heights[i, j + 1], heights[i + 1, j + 1]
+    h = (1 - u) * (1 - v) * h00 + u * (1 - v) * h10 + (1 - u) * v * h01 + u * v * h11
+    gx = ((1 - v) * (h10 - h00) + v * (h11 - h01)) / dx
+    gz = ((1 - u) * (h01 - h00) + u * (h11 - h10)) / dz
+    return h, gx, gz
+
+
+@numba.njit(cache=True, inline="always")
+def clearance_at(x, y, z, size, heights, dx, dz, kind, center, half):
+    """(clearance, what) of one point: signed distance to the nearest non-water, and its CONSTRAINT kind."""
+    best, what = x, WALL
+    for d in (size[0] - x, z, size[2] - z):
+        if d < best:
+            best = d
+    surface = size[1] - y
+    if surface < best:
+        best, what = surface, SURFACE
+    h, gx, gz = bed_height(heights, dx, dz, x, z)
+    bed = (y - h) / np.sqrt(1.0 + gx * gx + gz * gz)
+    if bed < best:
+        best, what = bed, SEABED
+    for k in range(kind.shape[0]):
+        qx, qy, qz = x - center[k, 0], y - center[k, 1], z - center[k, 2]
+        if kind[k] == BOX:
+            ax, ay, az = abs(qx) - half[k, 0], abs(qy) - half[k, 1], abs(qz) - half[k, 2]
+            out = np.sqrt(max(ax, 0.0) ** 2 + max(ay, 0.0) ** 2 + max(az, 0.0) ** 2)
+            d = out + min(max(ax, max(ay, az)), 0.0)
+        elif kind[k] == SPHERE:
+            d = np.sqrt(qx * qx + qy * qy + qz * qz) - half[k, 0]
+        else:
+            radial = np.sqrt(qx * qx + qz * qz) - half[k, 0]
+            vertical = abs(qy) - half[k, 1]
+            d = np.sqrt(max(radial, 0.0) ** 2 + max(vertical, 0.0) ** 2) + min(max(radial, vertical), 0.0)
+        if d < best:
+            best, what = d, OBSTACLE
+    return best, what
+
+
+@numba.njit(cache=True, parallel=True)
+def _clearance_many(points, size, heights, dx, dz, kind, center, half, out, what):
+    for m in numba.prange(points.shape[0]):
+        out[m], what[m] = clearance_at(points[m, 0], points[m, 1], points[m, 2], size, heights, dx, dz,
+                                       kind, center, half)
+
+
+@numba.njit(cache=True, parallel=True)
+def _bed_heights(heights, dx, dz, x, z, out):
+    for m in numba.prange(x.shape[0]):
+        out[m] = bed_height(heights, dx, dz, x[m], z[m])[0]
