@@ -66,7 +66,7 @@ class _Look:
 # caudal and anal fins form one low continuous fringe over the rear body (Tesch 2003, "The Eel"), dark back, yellow
 # belly.
 _LOOKS = {
-    "trout": _Look(back=(84, 94, 48), belly=(214, 216, 220), fin=(150, 140, 100), band=(214, 118, 128), spots=110,
+    "trout": _Look(back=(84, 94, 48), belly=(214, 216, 220), fin=(150, 140, 100), band=(214, 118, 128), spots=70,
                    dorsal=(0.40, 0.54, 0.12), adipose=(0.75, 0.80, 0.035), anal=(0.65, 0.75, 0.085),
                    pelvic=(0.51, 0.57, 0.07), caudal_height=0.115, caudal_fork=0.35, eye=(0.05, 0.021)),
     "goldfish": _Look(back=(226, 96, 16), belly=(246, 186, 96), fin=(240, 140, 50),
@@ -194,8 +194,18 @@ def _smoothstep(e0, e1, x):
     return t * t * (3 - 2 * t)
 
 
-def _paint(sp: Species, look: _Look, s, elev, spotted):
-    """Linear RGBA at distance ``s`` (m) behind the head and elevation ``elev`` (−1 belly … +1 back)."""
+def _spots(sp: Species, look: _Look, s, across, span, seed):
+    """Darkness 0..1 of round spots on a surface with coordinates ``s`` (m behind the head) and ``across`` (m,
+    measured on the surface at right angles to s); spot centres fill s in [0.12 L, L], across in ``span`` (m)."""
+    rng = np.random.default_rng(seed)  # a fixed pattern, the same every build
+    cs = rng.uniform(0.12, 1.0, look.spots) * sp.length_m
+    ca = rng.uniform(*span, look.spots)
+    d2 = ((s[:, None] - cs) ** 2 + (across[:, None] - ca) ** 2) / (0.014 * sp.length_m) ** 2
+    return np.clip(1.5 - d2, 0.0, 1.0).max(axis=1)
+
+
+def _paint(sp: Species, look: _Look, s, elev):
+    """Linear RGBA of the body at distance ``s`` (m) behind the head and elevation ``elev`` (−1 belly … +1 back)."""
     back, belly = _linear(look.back), _linear(look.belly)
     up = _smoothstep(-0.45, 0.25, elev)[:, None]
     rgb = belly * (1 - up) + back * up
@@ -204,13 +214,11 @@ def _paint(sp: Species, look: _Look, s, elev, spotted):
         band = (np.exp(-((elev + 0.02) / 0.16) ** 2) * _smoothstep(0.12, 0.22, u) * (1 - _smoothstep(0.82, 0.9, u)))
         rgb = rgb * (1 - 0.8 * band[:, None]) + _linear(look.band) * 0.8 * band[:, None]
     if look.spots:
-        rng = np.random.default_rng(7)  # a fixed pattern, the same every build
-        cs = rng.uniform(0.12, 1.0, look.spots) * sp.length_m
-        ce = rng.uniform(-0.05, 1.0, look.spots)
-        _, hh = _profile(sp, s / sp.length_m)
-        d2 = ((s[:, None] - cs) ** 2 + ((elev[:, None] - ce) * hh[:, None]) ** 2) / (0.012 * sp.length_m) ** 2
-        dark = np.clip(1.4 - d2, 0.0, 1.0).max(axis=1) * spotted
-        rgb = rgb * (1 - 0.85 * dark[:, None])
+        # around the body: arc length from the lateral line, ~ angle × mean radius of the ellipse
+        hw, hh = _profile(sp, s / sp.length_m)
+        across = np.arcsin(np.clip(elev, -1, 1)) * 0.5 * (hw + hh)
+        top = 0.5 * np.pi * 0.5 * (max(sp.half_width) + max(sp.half_height)) * sp.length_m
+        rgb = rgb * (1 - 0.85 * _spots(sp, look, s, across, (-0.05 * top, top), seed=7)[:, None])
     return np.concatenate([rgb, np.ones((len(s), 1))], axis=1)
 
 
@@ -239,7 +247,7 @@ def _body(sp: Species, look: _Look, out: _Builder):
     elev = np.concatenate([[0.0], np.tile(np.sin(phi), len(u)), [0.0]])
     v = np.concatenate([[0.5], np.tile(phi / (2 * np.pi), len(u)), [0.5]])
     uv = np.stack([s / sp.length_m, v], 1)
-    out.add(pos, tris, _spine_weights(sp, s), _paint(sp, look, s, elev, 1.0), uv)
+    out.add(pos, tris, _spine_weights(sp, s), _paint(sp, look, s, elev), uv)
 
 
 def _median_fin(sp, look, out, start, stop, height, below, nu=8, nv=3, spotted=0.0):
@@ -283,9 +291,9 @@ def _add_fin(sp, look, out, pos, tris, spotted, node=None):
         weights[:, node] = 1.0
     rgb = np.broadcast_to(_linear(look.fin), (len(pos), 3))
     col = np.concatenate([rgb, np.ones((len(pos), 1))], 1)
-    if spotted and look.spots:
-        col = col * _paint(sp, look, s, np.full(len(pos), 0.9), spotted) / _paint(sp, look, s, np.full(len(pos), 0.9),
-                                                                                   0.0)
+    if spotted and look.spots:  # spots on the fin's own plane: s and height
+        h = sp.length_m * max(sp.half_height)
+        col[:, :3] *= 1 - 0.85 * _spots(sp, look, s, pos[:, 1], (-2 * h, 2 * h), seed=11)[:, None]
     uv = np.stack([s / sp.length_m, 0.5 + pos[:, 1] / (0.5 * sp.length_m)], 1)
     out.add(pos, tris, weights, col, uv)
 
