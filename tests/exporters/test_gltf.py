@@ -198,3 +198,18 @@ def test_abort_leaves_no_file(tmp_path):
     writer.write(rec.frames[0])
     writer.abort()
     assert list(tmp_path.iterdir()) == []
+
+
+def test_shipped_tank_passes_the_validator(tmp_path):
+    """The paper's tank (Fig. 13: walls, mounded sea bed, 11 obstacles) with a few of its fish."""
+    from fishmotion.tank import load_scenario, tank_simulation
+
+    scenario = load_scenario("paper-fig13", fish=6, seconds=0.5)
+    path = tmp_path / "tank.glb"
+    tank_simulation(scenario).run(0.5, 30.0, [GlbWriter(path)])
+    (issues,) = validate(path)
+    assert (issues["numErrors"], issues["numWarnings"]) == (0, 0), issues["messages"]
+    g, _ = read(path)
+    world = scenario.world
+    assert sum(n.name.startswith("obstacle") for n in g.nodes) == len(world.obstacles) == 11
+    assert len(g.skins) == 6
