@@ -19,7 +19,10 @@ bpy.ops.import_scene.gltf(filepath=path)
 scene = bpy.context.scene
 armatures = [o for o in scene.objects if o.type == "ARMATURE"]
 meshes = [o for o in scene.objects if o.type == "MESH"]
+skinned = [o for o in meshes if any(m.type == "ARMATURE" for m in o.modifiers)]
 out = {"fps": scene.render.fps / scene.render.fps_base, "armatures": [], "meshes": len(meshes),
+       "skinned": [{"vertex_groups": len(o.vertex_groups), "colors": len(o.data.color_attributes),
+                    "vertices": len(o.data.vertices)} for o in skinned],
        "frame_start": scene.frame_start, "frame_end": scene.frame_end}
 for arm in armatures:
     action = arm.animation_data.action if arm.animation_data else None

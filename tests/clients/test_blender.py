@@ -36,6 +36,13 @@ def test_armature_has_the_skeleton(blender):
     assert sorted(arm["bones"]) == sorted(names)
 
 
+def test_mesh_is_skinned_to_every_joint_and_coloured(blender):
+    (mesh,) = blender["skinned"]
+    assert mesh["vertex_groups"] == 18  # one per joint: every node of the skeleton moves some vertices
+    assert mesh["colors"] >= 1
+    assert mesh["vertices"] > 1000
+
+
 def test_action_spans_the_recording(blender):
     (arm,) = blender["armatures"]
     start, end = arm["frame_range"]
