@@ -18,6 +18,9 @@ from ..errors import FishmotionError
 EXPORTERS = {
     ".csv": ("table", "CsvWriter", "kinematics table, CSV"),
     ".parquet": ("table", "ParquetWriter", "kinematics table, Parquet"),
+    ".mp4": ("video", "Mp4Writer", "video, H.264 in MP4"),
+    ".gif": ("video", "GifWriter", "animated GIF"),
+    ".png": ("sheet", "SheetWriter", "sheet of five snapshots, PNG"),
     ".glb": ("gltf", "GlbWriter", "glTF 2.0 binary: skinned fish mesh, skeleton animation, tank"),
 }
 
@@ -31,7 +34,8 @@ def exporter_for(path: str | Path, **options):
     suffix = Path(path).suffix.lower()
     if suffix not in EXPORTERS:
         choices = ", ".join(sorted(EXPORTERS))
-        raise FishmotionError(f"cannot write {str(path)!r}: unknown output suffix {suffix or '(none)'!r}; use {choices}")
+        given = suffix or "(none)"
+        raise FishmotionError(f"cannot write {str(path)!r}: unknown output suffix {given!r}; use {choices}")
     module, cls, _ = EXPORTERS[suffix]
     return getattr(importlib.import_module(f".{module}", __name__), cls)(Path(path), **options)
 
@@ -49,6 +53,9 @@ class AtomicFile:
         self.tmp = Path(tmp)
 
     def commit(self) -> None:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(self.tmp, 0o666 & ~umask)  # mkstemp makes files private; outputs get the usual permissions
         os.replace(self.tmp, self.path)
 
     def discard(self) -> None:
