@@ -96,6 +96,35 @@ def figure(name, out, species):
     click.echo(f"wrote {out}", err=True)
 
 
+@cli.command()
+@click.argument("scenario", default="paper-fig13")
+@click.option("--out", "out", required=True, help=OUTPUT_HELP)
+@click.option("--fish", default=None, type=int, help="Number of fish (default: the scenario's).")
+@click.option("--seconds", default=None, type=float, help="Simulated seconds (default: the scenario's).")
+@click.option("--fps", default=None, type=float, help="Frames recorded per second (default: the scenario's).")
+@click.option("--seed", default=None, type=int, help="Random seed (default: the scenario's).")
+def tank(scenario, out, fish, seconds, fps, seed):
+    """Simulate a tank of autonomous fish (SCENARIO: a shipped name or a TOML file) and write it to --out.
+
+    Prints a summary to stderr: violations of the guarantees, motions chosen, smallest clearances, steps/s.
+    """
+    import time
+
+    from .api import check_run
+    from .exporters import exporter_for
+    from .tank import load_scenario, summary, tank_simulation
+
+    sc = load_scenario(scenario, fish=fish, seconds=seconds, seed=seed, fps=fps)
+    check_run(sc.seconds, sc.fps)
+    sink = exporter_for(out)
+    sim = tank_simulation(sc)
+    t0 = time.perf_counter()
+    with progress_bar(f"tank {sc.name}") as progress:
+        info = sim.run(sc.seconds, sc.fps, [sink], progress=progress, title=f"tank {sc.name}")
+    click.echo(f"wrote {out}: {info.n_frames} frames of {sc.n_fish} fish ({sc.name})", err=True)
+    click.echo(summary(sim, time.perf_counter() - t0), err=True)
+
+
 def main(argv=None) -> int:
     """Entry point: runs the CLI and turns every bad input into one line and exit status 2."""
     try:

@@ -46,6 +46,8 @@ CANDIDATES = (
     Candidate("s-turn", -1, 1.5, offset_lengths=3.0),
     Candidate("ascend", +1, 1.3, height_lengths=2.0),
     Candidate("descend", +1, 1.3, height_lengths=2.0),
+    Candidate("ascend", +1, 1.6, height_lengths=4.0),
+    Candidate("descend", +1, 1.6, height_lengths=4.0),
     Candidate("l-turn", +1, 2.0, angle_deg=90.0),
     Candidate("l-turn", -1, 2.0, angle_deg=90.0),
     Candidate("c-turn", +1, 3.0, angle_deg=135.0),
@@ -122,10 +124,23 @@ class Brain:
         jitter = self.rng.random((len(idx), len(self.candidates))) * JITTER
         free = ~blocked & ~on
         if blocked.any():
+            keep = on & (ahead_w >= need_w)  # on a path that is still clear of the world
             self._avoid(sim, nb, idx[blocked], look[blocked], need_w[blocked], need_f[blocked], jitter[blocked],
-                        resting[blocked])
+                        resting[blocked], keep[blocked])
         if free.any():
             self._cruise(sim, nb, idx[free], look[free], need_w[free], need_f[free], u[free])
+
+    @staticmethod
+    def _params(cand, L):
+        """plan_paths keyword arrays (K,) of a candidate for fish of lengths L (K,)."""
+        kw = {}
+        if cand.angle_deg is not None:
+            kw["angle_deg"] = np.full(len(L), cand.angle_deg)
+        if cand.offset_lengths is not None:
+            kw["offset_m"] = cand.offset_lengths * L
+        if cand.height_lengths is not None:
+            kw["height_m"] = cand.height_lengths * L
+        return kw
 
     def _plan(self, sim, ids, cand, L, extra=None):
         st = sim.state
@@ -159,7 +174,7 @@ class Brain:
         start_motion(sim.library, sim.table, st, which, self.ids[cand.motion], side=cand.side, **params)
         self.chosen[cand.motion] += len(ids)
 
-    def _avoid(self, sim, nb, ids, look, need_w, need_f, jitter, resting):
+    def _avoid(self, sim, nb, ids, look, need_w, need_f, jitter, resting, keep):
         """Blocked fish: the feasible candidate of least cost, else brake (or stay at rest)."""
         st, table = sim.state, sim.table
         L = table.length_m[st.species[ids]]
@@ -170,16 +185,28 @@ class Brain:
         top = self.world.size[1] - probe[:, 1] < need_w + L
         wall = np.minimum(probe[:, [0, 2]], self.world.size[[0, 2]] - probe[:, [0, 2]]).min(axis=1) < need_w + L
         cost = np.full((len(ids), len(self.candidates)), np.inf)
-        rooms = np.empty_like(cost)  # min of world and fish clearance per candidate, for a last resort
-        plans = []
+        room_w = np.empty_like(cost)  # margins to the world and to fish per candidate, for a last resort
+        room_f = np.empty_like(cost)
+        plans = [self._params(cand, L) for cand in self.candidates]
+        k, n_c = len(ids), len(self.candidates)
+        paths = np.empty((n_c, k, 4, 3))
+        for motion in dict.fromkeys(c.motion for c in self.candidates):  # one plan per motion kind
+            cs = [c for c, cand in enumerate(self.candidates) if cand.motion == motion]
+            kw = {key: np.concatenate([plans[c][key] for c in cs]) for key in plans[cs[0]]}
+            side = np.repeat([self.candidates[c].side for c in cs], k)
+            paths[cs] = plan_paths(table, np.tile(st.species[ids], len(cs)), np.tile(st.position[ids], (len(cs), 1)),
+                                   np.tile(st.rotation[ids], (len(cs), 1, 1)), motion, side,
+                                   **kw).reshape(len(cs), k, 4, 3)
+        rep = np.tile(ids, n_c)
+        w, f = sweep(self.world, paths.reshape(-1, 4, 3), np.tile(extension, n_c), np.tile(L, n_c),
+                     np.tile(np.maximum(st.speed[ids], 0.5 * table.cruise_speed_mps[st.species[ids]]), n_c), rep, nb)
+        w, f = w.reshape(n_c, k).T, f.reshape(n_c, k).T
+        room_w[:], room_f[:] = w - need_w[:, None], f - need_f[:, None]
+        ok = (room_w >= 0) & (room_f >= 0)
         for c, cand in enumerate(self.candidates):  # once per candidate kind
-            paths, kw = self._plan(sim, ids, cand, L)
-            ok, room, room_f = self._free(sim, nb, ids, paths, extension, need_w, need_f)
-            rooms[:, c] = np.minimum(room - need_w, room_f - need_f)
             base = cand.cost - BED_BONUS * ((cand.motion == "ascend") & bed) - \
                 BED_BONUS * ((cand.motion == "descend") & top) - WALL_BONUS * ((cand.motion == "l-turn") & wall)
-            cost[:, c] = np.where(ok, base + jitter[:, c] - 0.5 * np.minimum(room, L), np.inf)
-            plans.append(kw)
+            cost[:, c] = np.where(ok[:, c], base + jitter[:, c] - 0.5 * np.minimum(w[:, c], L), np.inf)
         best = cost.argmin(axis=1)
         found = np.isfinite(cost[np.arange(len(ids)), best])
         for c, cand in enumerate(self.candidates):
@@ -193,13 +220,19 @@ class Brain:
         stop = STOP_LENGTHS * L + STOP_S * st.speed[ids]
         stop_w, stop_f = sweep(self.world, straight_paths(st.position[ids], st.forward[ids], stop),
                                np.zeros(len(ids)), L, st.speed[ids], ids, nb)
-        can_stop = (stop_w >= need_w) & (stop_f >= need_f)
-        brake = stuck & ~resting & can_stop
-        rescue = stuck & ~can_stop
+        # last resorts, the world first (it cannot move out of the way; other fish can): the world-free candidate
+        # that leaves other fish most room; else brake where the run to a stop is clear of the world; else keep a
+        # path still clear of the world; else the candidate with most room from the world
+        can_stop = stop_w >= need_w
+        world_ok = room_w >= 0
+        any_ok = world_ok.any(axis=1)
+        rescue_pick = np.where(any_ok, np.where(world_ok, room_f, -np.inf).argmax(axis=1), room_w.argmax(axis=1))
+        braking = st.motion[ids] == self.ids.get("brake", -1)  # already braking: let the brake go on
+        rescue = stuck & (any_ok | (~can_stop & ~keep & ~resting))
+        brake = stuck & ~rescue & ~braking & can_stop
         if rescue.any():
-            best = np.where(np.isfinite(rooms), rooms, -np.inf).argmax(axis=1)
             for c, cand in enumerate(self.candidates):
-                pick = rescue & (best == c)
+                pick = rescue & (rescue_pick == c)
                 if pick.any():
                     self._start(sim, ids[pick], cand, {k: v[pick] for k, v in plans[c].items()})
         if brake.any() and "brake" in self.ids:
@@ -207,6 +240,7 @@ class Brain:
             which[ids[brake]] = True
             start_motion(sim.library, table, st, which, self.ids["brake"])
             _skip_lead_in(sim.library, st, which, self.ids["brake"])
+            st.on_path[which] = False  # a brake has no path: the fish leaves the one it was on
             self.chosen["brake"] += int(brake.sum())
 
     def _cruise(self, sim, nb, ids, look, need_w, need_f, u):
@@ -216,8 +250,8 @@ class Brain:
         interval = self.every * self.dt  # s between decisions
         pos = st.position[ids]
         probe = pos + st.forward[ids] * look[:, None]
-        bed = np.maximum(self.world.seabed.height_at(probe[:, 0], probe[:, 2]),
-                         self.world.seabed.height_at(pos[:, 0], pos[:, 2]))
+        along = pos[:, None, :] + (probe - pos)[:, None, :] * np.linspace(0.0, 1.0, 4)[None, :, None]
+        bed = self.world.seabed.height_at(along[..., 0], along[..., 2]).max(axis=1)
         target = np.minimum(bed + self.altitude[ids], self.world.size[1] - 2 * L)
         error = target - pos[:, 1]
         climb = error > p.follow_bed_lengths * L
@@ -266,6 +300,7 @@ class Brain:
                 which[ids[sel]] = True
                 start_motion(lib, sim.table, st, which, self.ids[name])
                 _skip_lead_in(lib, st, which, self.ids[name])
+                st.on_path[which] = False
                 self.chosen[name] += int(sel.sum())
 
 

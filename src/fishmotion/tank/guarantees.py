@@ -155,6 +155,6 @@ class Guard:
                 self._note(st.time, ids[overlap], ["overlap"] * int(overlap.sum()))
 
     def _note(self, time, fish, kinds):
-        for f, k in zip(fish[:5], kinds[:5], strict=False):
-            if len(self.first) < 10:
+        for f, k in zip(fish, kinds, strict=False):
+            if sum(1 for x in self.first if x[2] == k) < 4:  # the first few of each kind
                 self.first.append((round(float(time), 4), int(f), k))

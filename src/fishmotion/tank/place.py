@@ -17,7 +17,7 @@ from .sense import build_grid, grid_cell_size, point_segment
 BODY_POINTS = 5  # head tip to tail tip, for placement checks
 AHEAD_LENGTHS = 5.0  # and the straight run ahead of a randomly placed fish is free this far (room to turn)
 ROOM_LENGTHS = 0.5  # a placed body keeps this many body lengths from the world...
-GAP_LENGTHS = 0.3  # ...and from other bodies
+GAP_LENGTHS = 1.0  # ...and from other bodies
 
 
 def _body(position, heading, length):

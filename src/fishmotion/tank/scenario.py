@@ -71,11 +71,11 @@ class ObstacleModel(_Model):
     @model_validator(mode="after")
     def _check(self):
         need = {"box": ("size",), "sphere": ("radius",), "cylinder": ("radius", "height")}[self.shape]
-        for key in ("size", "radius", "height"):
-            given = getattr(self, key) is not None
-            if key in need and not given:
+        for key in need:
+            if getattr(self, key) is None:
                 raise ValueError(f"{key}: required for a {self.shape}")
-            if key not in need and given:
+        for key in ("size", "radius", "height"):
+            if key not in need and getattr(self, key) is not None:
                 raise ValueError(f"{key}: not used by a {self.shape}")
         return self
 
@@ -109,13 +109,13 @@ class BehaviourModel(_Model):
     look_ahead_s: Pos = 1.0
     clearance_lengths: Pos = 0.15  # body points must keep this·L + clearance_m from the world
     clearance_m: NonNeg = 0.01
-    fish_clearance_lengths: NonNeg = 0.1  # and this·L from the predicted bodies of other fish
+    fish_clearance_lengths: NonNeg = 0.3  # and this·L from the predicted bodies of other fish
     neighbour_horizon_s: Pos = 0.6  # how far ahead neighbours' positions are predicted
     spontaneous_turn_per_s: NonNeg = 0.06  # chance per second of an unprompted turn
     burst_per_s: NonNeg = 0.04  # chance per second of a burst-and-glide bout
     glide_end_per_s: NonNeg = 0.3  # chance per second a gliding fish goes back to cruising
     altitude_m: tuple[NonNeg, NonNeg] = (0.1, 0.5)  # preferred height above the sea bed, drawn per fish
-    follow_bed_lengths: Pos = 1.5  # climb or dive when the preferred height is this many L away
+    follow_bed_lengths: Pos = 1.0  # climb or dive when the preferred height is this many L away
 
 
 class GuaranteesModel(_Model):

@@ -6,9 +6,10 @@ distance at which fish can meet within the prediction horizon.
 
 `sweep` is the one collision test: it samples a cubic Bezier path (Eq. 5–6) and the straight run past its end,
 lays the body along the tangent (Eq. 7) behind each sample — the head tip follows the path and X_b stays along
-T — and returns, per path, the smallest clearance of those body points to the world and to the neighbours'
-predicted bodies (each neighbour coasting along its heading at its speed, as a segment head→tail). The look-ahead
-of a cruising fish is the same sweep along a straight path whose length grows with speed.
+T — with room for the tail's beat and bend, and returns, per path, the smallest clearance of those body points
+to the world and to the neighbours' predicted bodies (each neighbour along its own path if it is on one, else
+coasting along its heading, as a segment head→tail). The look-ahead of a cruising fish is the same sweep along a
+straight path whose length grows with speed.
 
 Cost: O(K paths × samples × (obstacles + neighbours in 27 cells)), parallel over paths.
 """
@@ -27,6 +28,9 @@ PATH_SAMPLES = 14  # along the Bezier, uniform in t
 EXTENSION_SAMPLES = 4  # along the straight run after the path
 BODY_SAMPLES = 4  # head tip, then L/3, 2L/3, L back along the tangent
 MAX_CELLS = 4_000_000
+# The real body is not the straight line behind the head: the tail beats (±0.1 L) and bends into the turn's
+# C. Clearance asked of a body point grows toward the tail by this fraction of L.
+TAIL_SWING = 0.2
 PARALLEL_FROM = 256  # paths; below this one thread is faster than starting the pool
 
 
@@ -155,6 +159,7 @@ def _sweep_one(k, paths, t_start, extension, body, speed, self_id, size, heights
             back = body[k] * b / (BODY_SAMPLES - 1)
             c, _ = clearance_at(r[0] - tx * back, r[1] - ty * back, r[2] - tz * back,
                                 size, heights, dx, dz, kind, center, half)
+            c -= TAIL_SWING * body[k] * b / (BODY_SAMPLES - 1)
             if c < best_w:
                 best_w = c
         tau = s / v
@@ -169,6 +174,11 @@ def _sweep_one(k, paths, t_start, extension, body, speed, self_id, size, heights
                         f = g_order[q]
                         if f == self_id[k]:
                             continue
+                        # too far to reach this sample in time: skip the prediction
+                        reach = nb_speed[f] * tau + nb_len[f] + body[k] + nb_width[f] + 0.05
+                        if (nb_pos[f, 0] - r[0]) ** 2 + (nb_pos[f, 1] - r[1]) ** 2 + \
+                                (nb_pos[f, 2] - r[2]) ** 2 > reach * reach:
+                            continue
                         _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, pred)
                         ln = nb_len[f]
                         hx, hy, hz = pred[0], pred[1], pred[2]
@@ -177,6 +187,7 @@ def _sweep_one(k, paths, t_start, extension, body, speed, self_id, size, heights
                             back = body[k] * b / (BODY_SAMPLES - 1)
                             d = point_segment(r[0] - tx * back, r[1] - ty * back, r[2] - tz * back,
                                               hx, hy, hz, ex, ey, ez) - nb_width[f]
+                            d -= TAIL_SWING * body[k] * b / (BODY_SAMPLES - 1)
                             if d < best_f:
                                 best_f = d
     out_world[k] = best_w

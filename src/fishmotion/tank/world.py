@@ -21,6 +21,7 @@ SHAPES = {"box": BOX, "sphere": SPHERE, "cylinder": CYLINDER}
 # what a clearance is measured to, for counting violations by kind
 WALL, SURFACE, SEABED, OBSTACLE = 0, 1, 2, 3
 CONSTRAINT_NAMES = ("wall", "surface", "seabed", "obstacle")
+PARALLEL_FROM = 4096  # points; fewer are faster on one thread than waking the pool
 
 
 @dataclass(frozen=True)
@@ -196,13 +197,26 @@ def clearance_at(x, y, z, size, heights, dx, dz, kind, center, half):
 
 
 @numba.njit(cache=True, parallel=True)
-def _clearance_many(points, size, heights, dx, dz, kind, center, half, out, what):
+def _clearance_parallel(points, size, heights, dx, dz, kind, center, half, out, what):
     for m in numba.prange(points.shape[0]):
         out[m], what[m] = clearance_at(points[m, 0], points[m, 1], points[m, 2], size, heights, dx, dz,
                                        kind, center, half)
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True)
+def _clearance_serial(points, size, heights, dx, dz, kind, center, half, out, what):
+    for m in range(points.shape[0]):
+        out[m], what[m] = clearance_at(points[m, 0], points[m, 1], points[m, 2], size, heights, dx, dz,
+                                       kind, center, half)
+
+
+def _clearance_many(points, size, heights, dx, dz, kind, center, half, out, what):
+    """Clearance and constraint kind of every point (M, 3) into out, what (M,); threads only for many points."""
+    kernel = _clearance_parallel if len(points) >= PARALLEL_FROM else _clearance_serial
+    kernel(points, size, heights, dx, dz, kind, center, half, out, what)
+
+
+@numba.njit(cache=True)
 def _bed_heights(heights, dx, dz, x, z, out):
-    for m in numba.prange(x.shape[0]):
+    for m in range(x.shape[0]):
         out[m] = bed_height(heights, dx, dz, x[m], z[m])[0]

@@ -1,0 +1,69 @@
+"""Fish in a tank sense what lies ahead and take a free motion: around a cube, away from a wall, round in a
+corner, over a mound; and nothing is ever violated."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def _no_violations(sim):
+    assert sim.guard.total == 0, (sim.guard.violations, sim.guard.first)
+    assert sim.guard.smallest_clearance > 0
+
+
+def test_fish_heading_for_a_cube_bypasses_it(tank_run):
+    sim, track = tank_run("""
+[[obstacles]]
+shape = "box"
+center = [1.2, 0.6, 0.75]
+size = [0.25, 0.25, 0.25]
+[[fish]]
+positions = [[0.4, 0.6, 0.75]]
+headings_deg = [0.0]
+""", seconds=6.0)
+    x = track["position"][:, 0, 0]
+    assert x.max() > 1.2 + 0.125 + 0.1  # got past the far face of the cube
+    assert sum(sim.brain.chosen[m] for m in ("s-turn", "ascend", "descend", "l-turn", "c-turn")) >= 1
+    _no_violations(sim)
+
+
+def test_fish_heading_for_a_wall_turns_away(tank_run):
+    sim, track = tank_run("""
+[[fish]]
+positions = [[2.2, 0.6, 0.75]]
+headings_deg = [0.0]
+""", seconds=5.0)
+    f = track["forward"][:, 0]
+    assert f[:, 0].min() < 0.0  # at some time it swims back from the wall (+X is toward it)
+    assert track["position"][:, 0, 0].max() < 3.0
+    _no_violations(sim)
+
+
+def test_fish_in_a_corner_turns_round(tank_run):
+    h = -45.0  # toward +x and +z: into the corner x = 3, z = 1.5
+    sim, track = tank_run(f"""
+[[fish]]
+positions = [[2.55, 0.6, 1.05]]
+headings_deg = [{h}]
+""", seconds=5.0)
+    f0 = track["forward"][0, 0]
+    assert (track["forward"][:, 0] @ f0).min() < -0.5  # it ends up heading back out of the corner
+    _no_violations(sim)
+
+
+def test_fish_facing_a_mound_climbs_over_it(tank_run):
+    sim, track = tank_run("""
+[seabed]
+kind = "mounds"
+base = 0.05
+mounds = [{ center = [1.5, 0.75], radius = 1.2, height = 0.35 }]
+[[fish]]
+positions = [[0.3, 0.2, 0.75]]
+headings_deg = [0.0]
+""", seconds=8.0, behaviour="altitude_m = [0.08, 0.1]")
+    p = track["position"][:, 0]
+    near_top = np.abs(p[:, 0] - 1.5) < 0.2
+    assert near_top.any()  # it swam across the mound's top…
+    assert p[near_top, 1].min() > 0.05 + 0.35  # …above it, not around it
+    assert sim.brain.chosen["ascend"] >= 1
+    _no_violations(sim)

@@ -1,0 +1,95 @@
+"""Scenarios: shipped ones load; every bad one exits 2 with one line naming the entry; runs repeat by seed."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fishmotion.cli import main
+from fishmotion.tank import load_scenario, scenario_names
+
+GOOD = """
+seed = 1
+[tank]
+size = [3.0, 1.2, 1.5]
+[[obstacles]]
+shape = "box"
+center = [1.0, 0.3, 0.7]
+size = [0.3, 0.6, 0.3]
+[[fish]]
+species = "rainbow-trout"
+count = 5
+"""
+
+
+def test_shipped_scenarios_load():
+    names = scenario_names()
+    for name in ("paper-fig13", "paper-50", "large-10k", "large-100k"):
+        assert name in names
+    fig13 = load_scenario("paper-fig13")
+    assert fig13.n_fish == 100 and len(fig13.world.obstacles) == 11
+    assert all(o.shape == "box" and np.ptp(o.size) == 0 for o in fig13.world.obstacles)  # cubes
+    assert np.ptp(fig13.world.seabed.heights) > 0.05  # uneven bed
+    p50 = load_scenario("paper-50")
+    assert p50.n_fish == 50 and len(p50.world.obstacles) == 10
+
+
+def test_random_placement_is_clear_and_fish_option_scales():
+    sc = load_scenario("paper-fig13", fish=40)
+    assert sc.n_fish == 40
+    assert (sc.world.clearance(sc.position) > 0).all()
+    assert sc.world.inside_obstacle(sc.position).max() < 0
+
+
+BAD = {
+    "unknown key": (GOOD.replace("seed = 1", "seed = 1\ncolour = 'red'"), "colour: unknown key"),
+    "unknown nested key": (GOOD.replace('shape = "box"', 'shape = "box"\nweight = 3'),
+                           "obstacles[0].weight: unknown key"),
+    "wrong type": (GOOD.replace("count = 5", 'count = "five"'), "fish[0].count"),
+    "negative size": (GOOD.replace("size = [0.3, 0.6, 0.3]", "size = [0.3, -0.6, 0.3]"),
+                      "obstacles[0].size: must be positive"),
+    "negative tank": (GOOD.replace("size = [3.0, 1.2, 1.5]", "size = [3.0, 0.0, 1.5]"),
+                      "tank.size: must be positive"),
+    "unknown shape": (GOOD.replace('shape = "box"', 'shape = "cone"'), "obstacles[0].shape"),
+    "sphere without radius": (GOOD.replace('shape = "box"', 'shape = "sphere"'), "obstacles[0].radius: required"),
+    "unknown species": (GOOD.replace('"rainbow-trout"', '"shark"'), "fish[0].species: unknown species"),
+    "no tank": (GOOD.replace("[tank]\nsize = [3.0, 1.2, 1.5]", ""), "tank: required"),
+    "fish inside obstacle": (GOOD.replace("count = 5", "positions = [[0.2, 0.6, 0.2], [1.0, 0.3, 0.7]]"),
+                             "fish[0].positions[1]: inside obstacles[0]"),
+    "fish outside the water": (GOOD.replace("count = 5", "positions = [[0.5, 1.5, 0.7]]"),
+                               "fish[0].positions[0]: outside the water"),
+    "not toml": ("seed = = 1", "not valid TOML"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_scenario_exits_2_with_one_line(case, tmp_path, capsys):
+    text, expected = BAD[case]
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    out = tmp_path / "out.csv"
+    assert main(["tank", str(path), "--out", str(out), "--seconds", "0.1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert err.startswith("fishmotion: error: scenario bad.toml: ")
+    assert expected in err, err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("args", [["nope"], ["--fish", "0"], ["--seconds", "-1"], ["--fps", "0"]])
+def test_bad_arguments_exit_2_with_one_line(args, tmp_path, capsys):
+    out = tmp_path / "out.csv"
+    assert main(["tank", *args, "--out", str(out)]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_same_seed_gives_identical_tables(tmp_path, capsys):
+    paths = [tmp_path / f"run{i}.csv" for i in range(3)]
+    for path, seed in zip(paths, (5, 5, 6), strict=True):
+        assert main(["tank", "paper-50", "--out", str(path), "--fish", "12", "--seconds", "2", "--seed",
+                     str(seed)]) == 0
+    a, b, c = (p.read_bytes() for p in paths)
+    assert a == b
+    assert a != c
+    assert "violations 0" in capsys.readouterr().err
