@@ -97,6 +97,61 @@ def figure(name, out, species):
 
 
 @cli.command()
+@click.option("--out", "out", default="fishmotion-demo.mp4", show_default=True,
+              help="Video (.mp4, .gif) or snapshot sheet (.png).")
+@click.option("--scenario", default="paper-fig13", show_default=True, help="A shipped scenario or a TOML file.")
+@click.option("--fish", default=100, show_default=True, type=int, help="Number of fish.")
+@click.option("--seconds", default=20.0, show_default=True, type=float, help="Length of the video.")
+@click.option("--fps", default=30.0, show_default=True, type=float, help="Frames per second.")
+@click.option("--size", default="1280x720", show_default=True, help="Picture size, WIDTHxHEIGHT pixels.")
+@click.option("--camera", default="front", show_default=True, help="front, top, follow[:K] or orbit.")
+@click.option("--seed", default=None, type=int, help="Random seed (default: the scenario's).")
+@click.option("--still", default=None, help="Also save the mid-run frame as this PNG.")
+def demo(out, scenario, fish, seconds, fps, size, camera, seed, still):
+    """The paper's tank (Fig. 13: 100 fish, 11 obstacles) rendered to a video; prints a cost profile."""
+    from .render.demo import cost_profile, run_demo
+
+    with progress_bar("demo") as progress:
+        sim, writer, wall = run_demo(out, scenario=scenario, fish=fish, seconds=seconds, fps=fps,
+                                     size=_parse_size(size), camera=camera, seed=seed, still=still,
+                                     progress=progress)
+    click.echo(f"wrote {out}: {sim.state.n} fish, {sim.state.time:.1f} s at {fps:g} fps, made in {wall:.1f} s "
+               f"({wall / max(sim.state.time, 1e-9):.2f}x real time)")
+    if still:
+        click.echo(f"wrote {still}")
+    click.echo("cost profile (as the paper's Table 3):")
+    for name, spent, percent in cost_profile(sim.timings, getattr(writer, "timings", None), wall):
+        click.echo(f"  {name:28} {spent:7.2f} s {percent:5.1f} %")
+
+
+@cli.command()
+@click.argument("scenario", default="paper-fig13")
+@click.option("--fish", default=None, type=int, help="Number of fish (default: the scenario's).")
+@click.option("--size", default="1280x720", show_default=True, help="Window size, WIDTHxHEIGHT pixels.")
+@click.option("--seed", default=None, type=int, help="Random seed (default: the scenario's).")
+@click.option("--frames", default=None, type=int, help="Close after this many frames (for tests and timing).")
+@click.option("--screenshot", default=None, help="Save the last frame shown as this PNG on closing.")
+def live(scenario, fish, size, seed, frames, screenshot):
+    """A window that simulates SCENARIO and renders it as it runs.
+
+    Drag to orbit, scroll to zoom, space to pause, +/- to change the simulation speed, C to cycle cameras,
+    Esc to quit. The overlay shows fps, fish count and the motions in progress.
+    """
+    from .render.live import run_live
+
+    shown = run_live(scenario, fish=fish, size=_parse_size(size), seed=seed, frames=frames, screenshot=screenshot)
+    click.echo(f"showed {shown} frames" + (f"; wrote {screenshot}" if screenshot else ""), err=True)
+
+
+def _parse_size(text: str) -> tuple[int, int]:
+    """(width, height) from "1280x720"."""
+    w, sep, h = str(text).lower().partition("x")
+    if not (sep and w.isdigit() and h.isdigit()):
+        raise FishmotionError(f"--size must look like 1280x720, got {text!r}")
+    return int(w), int(h)
+
+
+@cli.command()
 @click.argument("scenario", default="paper-fig13")
 @click.option("--out", "out", required=True, help=OUTPUT_HELP)
 @click.option("--fish", default=None, type=int, help="Number of fish (default: the scenario's).")

@@ -1,0 +1,10 @@
+#version 330
+#include water
+uniform mat4 inv_view_proj;
+in vec2 v_ndc;
+out vec4 f_colour;
+void main() {
+    vec4 far = inv_view_proj * vec4(v_ndc, 1.0, 1.0);
+    vec3 dir = normalize(far.xyz / far.w - eye);
+    f_colour = vec4(water_colour(dir), 1.0);
+}

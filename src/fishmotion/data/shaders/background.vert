@@ -1,0 +1,8 @@
+#version 330
+// One triangle covering the screen; the fragment shader paints the water seen along each pixel's ray.
+out vec2 v_ndc;
+void main() {
+    vec2 p = vec2((gl_VertexID == 1) ? 3.0 : -1.0, (gl_VertexID == 2) ? 3.0 : -1.0);
+    v_ndc = p;
+    gl_Position = vec4(p, 0.9999, 1.0);
+}

@@ -1,0 +1,120 @@
+"""``.png``: a sheet of five snapshots, as the paper's Figs. 10–12.
+
+For a single motion (no tank) the five poses are drawn together seen from above, along the head's path, each
+labelled with its time — one picture of the whole manoeuvre. For a tank run the sheet is a 3×2 grid: five front
+views at evenly spaced times and a top view of the last. Only the five chosen frames (and, for up to ten fish, the
+head path) are kept, so memory stays flat however long the run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import FishmotionError
+from ..recording import Frame, RecordingInfo
+from . import AtomicFile
+
+SNAPSHOTS = 5
+PATH_FISH = 10  # draw head paths for runs of at most this many fish
+
+
+def _stack_frames(frames: list[Frame]) -> Frame:
+    """One frame holding every fish of ``frames`` (fish of frame k after those of frame k − 1)."""
+    values = {}
+    for f in dataclasses.fields(Frame):
+        first = getattr(frames[0], f.name)
+        values[f.name] = np.concatenate([getattr(fr, f.name) for fr in frames]) if isinstance(
+            first, np.ndarray) else first
+    return Frame(**values)
+
+
+class SheetWriter:
+    def __init__(self, path: Path, size=None, samples=None):
+        from .video import _check_size
+
+        self.path = Path(path)
+        self.size = _check_size(size) if size else None
+        self.samples = samples
+        self.file = AtomicFile(self.path)
+
+    def open(self, info: RecordingInfo) -> None:
+        self.info = info
+        self.wanted = set(np.round(np.linspace(0, info.n_frames - 1, SNAPSHOTS)).astype(int).tolist())
+        self.frames: list[Frame] = []
+        self.path_points = [] if info.n_fish <= PATH_FISH else None
+
+    def write(self, frame: Frame) -> None:
+        if frame.index in self.wanted:
+            self.frames.append(frame)
+        if self.path_points is not None:
+            self.path_points.append(frame.position.copy())
+
+    def close(self) -> None:
+        if not self.frames:
+            raise FishmotionError(f"cannot write {str(self.path)!r}: the run made no frames")
+        image = self._tank_sheet() if self.info.scene is not None else self._motion_sheet()
+        image.save(self.file.tmp, format="PNG", optimize=True)
+        self.file.commit()
+
+    def abort(self) -> None:
+        self.file.discard()
+
+    def _motion_sheet(self):
+        from PIL import Image, ImageDraw
+
+        from ..render import Camera, Renderer
+
+        w, h = self.size or (1600, 900)
+        frames = self.frames
+        both = _stack_frames(frames)
+        info = dataclasses.replace(self.info, species=np.tile(self.info.species, len(frames)))
+        pts = both.points.reshape(-1, 3)
+        if self.path_points is not None:
+            pts = np.concatenate([pts, np.concatenate(self.path_points)])
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        centre = (lo + hi) / 2
+        length = float(np.max(info.table.length_m[info.species]))
+        extent = max(hi[2] - lo[2], (hi[0] - lo[0]) * h / w) + 1.5 * length  # Z is up the picture, X across
+        fov = 35.0
+        dist = extent / (2 * np.tan(np.radians(fov) / 2))
+        cam = Camera(tuple(centre + [0, dist, 0]), tuple(centre), up=(0.0, 0.0, -1.0), fov_deg=fov,
+                     near=dist * 0.05, far=dist * 10)
+        renderer = Renderer(info, w, h, samples=self.samples, camera=lambda frame: cam, detail="full")
+        try:
+            image = Image.fromarray(renderer.render(both).copy())
+        finally:
+            renderer.release()
+        draw = ImageDraw.Draw(image)
+        if self.path_points is not None:
+            heads = np.stack(self.path_points, axis=1)  # (N, frames, 3)
+            for track in cam.project(heads, w, h):  # a few fish at most
+                draw.line([tuple(p) for p in track], fill=(255, 220, 120), width=2)
+        for fr in frames:
+            x, y = cam.project(fr.points[:, 8], w, h)[0]
+            draw.text((x + 12, y + 12), f"t = {fr.time:.2f} s", fill=(255, 255, 255))
+        return image
+
+    def _tank_sheet(self):
+        from PIL import Image, ImageDraw
+
+        from ..render import Renderer
+
+        w, h = self.size or (1920, 720)
+        pw, ph = w // 3 - (w // 3) % 2, h // 2 - (h // 2) % 2
+        sheet = Image.new("RGB", (pw * 3, ph * 2))
+        draw = ImageDraw.Draw(sheet)
+        front = Renderer(self.info, pw, ph, samples=self.samples, camera="front")
+        top = Renderer(self.info, pw, ph, samples=self.samples, camera="top", ctx=front.ctx)
+        try:
+            panels = [(front, fr, "front") for fr in self.frames] + [(top, self.frames[-1], "top")]
+            for k, (renderer, fr, view) in enumerate(panels):
+                x, y = (k % 3) * pw, (k // 3) * ph
+                sheet.paste(Image.fromarray(renderer.render(fr).copy()), (x, y))
+                draw.text((x + 10, y + 8), f"t = {fr.time:.2f} s, {view}", fill=(255, 255, 255))
+        finally:
+            front.release()
+            top.release()
+        return sheet

@@ -1,0 +1,181 @@
+"""Video outputs: ``.mp4`` (H.264 through PyAV, yuv420p, plays everywhere) and ``.gif`` (Pillow, streamed).
+
+Each frame is rendered offscreen (`fishmotion.render.Renderer`) and encoded as it arrives, so memory stays flat.
+Options: ``size`` (width, height) pixels; ``fps`` (default: the run's; frames are dropped evenly for a lower
+rate); ``camera`` (a preset, see `fishmotion.render.camera`); ``samples`` (MSAA); ``crf`` and ``preset``
+(H.264 quality and speed); ``still`` (a PNG path: also save the frame at ``still_at`` seconds, default mid-run).
+``timings`` splits the writer's time into rendering and encoding, for cost profiles.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import FishmotionError
+from ..recording import Frame, RecordingInfo
+from . import AtomicFile
+
+
+def _check_size(size) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in size)
+    except (TypeError, ValueError):
+        raise FishmotionError(f"size must be two whole numbers (width, height), got {size!r}") from None
+    if not (16 <= w <= 7680 and 16 <= h <= 4320):
+        raise FishmotionError(f"size {w}x{h} is out of range (16x16 to 7680x4320)")
+    return w, h
+
+
+class _VideoWriter:
+    default_size = (1280, 720)
+    even = False  # the pixel format needs an even width and height
+
+    def __init__(self, path: Path, size=None, fps: float | None = None, camera="front", samples=None, still=None,
+                 still_at: float | None = None, **render):
+        self.path = Path(path)
+        self.size = _check_size(size or self.default_size)
+        if self.even and (self.size[0] % 2 or self.size[1] % 2):
+            raise FishmotionError(f"MP4 (yuv420p) needs an even width and height, got {self.size[0]}x{self.size[1]}")
+        self.still_at = still_at
+        self.fps = fps
+        self.camera = camera
+        self.samples = samples
+        self.render_options = render
+        self.file = AtomicFile(self.path)
+        self.still = AtomicFile(Path(still)) if still else None
+        self.timings = {"render": 0.0, "encode": 0.0}
+        self.frames_written = 0
+        self.renderer = None
+
+    def open(self, info: RecordingInfo) -> None:
+        from ..render import Renderer
+
+        fps = float(self.fps or info.fps)
+        if not 0 < fps <= info.fps:
+            raise FishmotionError(f"video fps must be in (0, {info.fps:g}] (the run's frame rate), got {fps:g}")
+        self.out_fps = fps
+        at = (info.n_frames - 1) / info.fps / 2 if self.still_at is None else self.still_at
+        self.still_index = int(round(min(max(at, 0.0), (info.n_frames - 1) / info.fps) * info.fps))
+        self.every = info.fps / fps  # take a frame whenever its index crosses a multiple of this
+        self.renderer = Renderer(info, *self.size, samples=self.samples, camera=self.camera, **self.render_options)
+        self._start(info)
+
+    def write(self, frame: Frame) -> None:
+        if int(frame.index / self.every + 1e-9) != self.frames_written:
+            return
+        t0 = time.perf_counter()
+        image = self.renderer.render(frame)
+        t1 = time.perf_counter()
+        if self.still is not None and frame.index >= self.still_index and not getattr(self, "_still_done", False):
+            from PIL import Image
+
+            Image.fromarray(image).save(self.still.tmp, format="PNG", optimize=True)
+            self._still_done = True
+        self._encode(image)
+        self.timings["render"] += t1 - t0
+        self.timings["encode"] += time.perf_counter() - t1
+        self.frames_written += 1
+
+    def close(self) -> None:
+        t0 = time.perf_counter()
+        self._finish()
+        self.timings["encode"] += time.perf_counter() - t0
+        self.renderer.release()
+        self.file.commit()
+        if self.still is not None:
+            self.still.commit()
+
+    def abort(self) -> None:
+        try:
+            self._finish()
+        except Exception:  # the file is discarded anyway; the original error matters
+            pass
+        if self.renderer is not None:
+            self.renderer.release()
+        self.file.discard()
+        if self.still is not None:
+            self.still.discard()
+
+
+class Mp4Writer(_VideoWriter):
+    """H.264 in MP4, yuv420p (even width and height), constant frame rate."""
+
+    even = True
+
+    def __init__(self, path: Path, crf: int = 20, preset: str = "superfast", **options):
+        super().__init__(path, **options)
+        self.crf, self.preset = int(crf), preset
+        self.container = None
+
+    def _start(self, info: RecordingInfo) -> None:
+        try:
+            import av
+        except ImportError:
+            raise FishmotionError("writing .mp4 needs PyAV: pip install 'fishmotion[video]'") from None
+        from fractions import Fraction
+
+        self._av = av
+        self.container = av.open(str(self.file.tmp), mode="w", format="mp4")
+        rate = Fraction(self.out_fps).limit_denominator(1001)
+        self.stream = self.container.add_stream("libx264", rate=rate)
+        self.stream.width, self.stream.height = self.size
+        self.stream.pix_fmt = "yuv420p"
+        self.stream.options = {"crf": str(self.crf), "preset": self.preset}
+        if info.title:
+            self.container.metadata["title"] = info.title
+
+    def _encode(self, image: np.ndarray) -> None:
+        frame = self._av.VideoFrame.from_ndarray(np.ascontiguousarray(image), format="rgb24")
+        for packet in self.stream.encode(frame):
+            self.container.mux(packet)
+
+    def _finish(self) -> None:
+        if self.container is None:
+            return
+        container, self.container = self.container, None
+        try:
+            for packet in self.stream.encode():
+                container.mux(packet)
+        finally:
+            container.close()
+
+
+class GifWriter(_VideoWriter):
+    """Animated GIF, looping, one 256-colour palette taken from the first frame (water scenes change little).
+
+    Streams through Pillow's frame-level GIF writer, so memory stays flat. Default 480×270: GIFs are large.
+    """
+
+    default_size = (480, 270)
+
+    def __init__(self, path: Path, **options):
+        options.setdefault("samples", 0)
+        super().__init__(path, **options)
+        self.fp = None
+
+    def _start(self, info: RecordingInfo) -> None:
+        self.fp = open(self.file.tmp, "wb")
+        self.palette = None
+        self.duration = int(round(1000 / self.out_fps))
+
+    def _encode(self, image: np.ndarray) -> None:
+        from PIL import GifImagePlugin, Image
+
+        im = Image.fromarray(image)
+        if self.palette is None:
+            self.palette = im.quantize(256, method=Image.Quantize.MEDIANCUT)
+            header, _ = GifImagePlugin.getheader(self.palette, info={"loop": 0})  # loop 0: forever
+            for chunk in header:
+                self.fp.write(chunk)
+        frame = im.quantize(palette=self.palette, dither=Image.Dither.NONE)
+        for chunk in GifImagePlugin.getdata(frame, duration=self.duration, disposal=1):
+            self.fp.write(chunk)
+
+    def _finish(self) -> None:
+        if self.fp is not None:
+            fp, self.fp = self.fp, None
+            fp.write(b";")
+            fp.close()

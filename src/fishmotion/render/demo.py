@@ -1,0 +1,46 @@
+"""`fishmotion demo`: the paper's tank (Fig. 13) simulated and rendered to a video, with a cost profile.
+
+The profile groups the run's time as the paper's Table 3 does: motion models (play, propel, pose), sensing and
+decisions (the tank's behaviour stage, which senses and decides in one pass), collision checks (the guarantees
+after each step), rendering and encoding (the video writer's own split).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from ..exporters import exporter_for
+
+
+def run_demo(out="fishmotion-demo.mp4", scenario="paper-fig13", fish=100, seconds=20.0, fps=30.0,
+             size=(1280, 720), camera="front", seed=None, still=None, progress=None):
+    """Simulate ``scenario`` and write it to ``out``; returns (simulation, writer, wall seconds)."""
+    from ..tank import load_scenario, tank_simulation
+
+    sc = load_scenario(scenario, fish=fish, seconds=seconds, seed=seed, fps=fps)
+    sim = tank_simulation(sc)
+    options = {"size": size, "camera": camera}
+    if Path(out).suffix.lower() in (".mp4", ".gif") and still:
+        options["still"] = still
+    writer = exporter_for(out, **options)
+    t0 = time.perf_counter()
+    sim.run(sc.seconds, sc.fps, [writer], progress=progress, title=f"fishmotion demo: {sc.name}")
+    return sim, writer, time.perf_counter() - t0
+
+
+def cost_profile(timings: dict, writer_timings: dict | None, wall: float) -> list[tuple[str, float, float]]:
+    """[(part, seconds, percent of wall)] in the paper's Table 3 grouping, plus what is left over."""
+    t = dict(timings)
+    output = sum(v for k, v in t.items() if k.startswith("output:"))
+    render = (writer_timings or {}).get("render", 0.0)
+    encode = (writer_timings or {}).get("encode", output - render)
+    parts = [
+        ("motion models", t.get("play", 0.0) + t.get("propel", 0.0) + t.get("pose", 0.0)),
+        ("sensing & decisions", t.get("behaviour", 0.0)),
+        ("collision checks", t.get("checks", 0.0)),
+        ("rendering", render),
+        ("encoding", encode),
+    ]
+    parts.append(("other (setup, bookkeeping)", max(wall - sum(v for _, v in parts), 0.0)))
+    return [(name, v, 100.0 * v / wall if wall > 0 else 0.0) for name, v in parts]

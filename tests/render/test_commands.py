@@ -1,0 +1,51 @@
+"""`fishmotion demo` end to end (short), and `fishmotion live` under Xvfb with a screenshot."""
+
+import os
+import shutil
+import subprocess
+import sys
+
+import av
+import numpy as np
+import pytest
+from PIL import Image
+
+from fishmotion.cli import main
+
+
+def test_demo_writes_the_tank_video_and_a_cost_profile(tmp_path, capsys):
+    out, still = tmp_path / "demo.mp4", tmp_path / "still.png"
+    assert main(["demo", "--seconds", "2", "--fish", "30", "--size", "320x180", "--out", str(out),
+                 "--still", str(still)]) == 0
+    text = capsys.readouterr().out
+    assert f"wrote {out}" in text and "30 fish" in text
+    for part in ("motion models", "sensing & decisions", "collision checks", "rendering", "encoding"):
+        assert part in text
+    percents = [float(line.split()[-2]) for line in text.splitlines() if line.rstrip().endswith("%")]
+    assert sum(percents) == pytest.approx(100, abs=1.0)
+    with av.open(str(out)) as c:
+        frames = list(c.decode(video=0))
+    assert len(frames) == 61 and (frames[0].width, frames[0].height) == (320, 180)
+    assert Image.open(still).size == (320, 180)
+
+
+def test_demo_bad_size_is_one_line(capsys):
+    assert main(["demo", "--size", "big"]) == 2
+    assert "--size must look like 1280x720" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="needs Xvfb (apt-get install xvfb)")
+def test_live_window_under_xvfb_shows_the_tank(tmp_path):
+    pytest.importorskip("moderngl_window")
+    shot = tmp_path / "live.png"
+    cmd = ["xvfb-run", "-a", "-s", "-screen 0 640x480x24", sys.executable, "-m", "fishmotion.cli", "live",
+           "--fish", "20", "--size", "320x180", "--frames", "12", "--screenshot", str(shot)]
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "showed 12 frames" in res.stderr
+    px = np.asarray(Image.open(shot).convert("RGB")).astype(int)
+    assert px.shape == (180, 320, 3)
+    assert px.std() > 5  # the tank, not a blank window
+    # the overlay (white text, top left) is drawn over the picture
+    assert (px[:24, :160].min(axis=-1) > 200).sum() > 20
