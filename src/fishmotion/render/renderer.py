@@ -246,8 +246,19 @@ class Renderer:
         data = self.resolve.read(components=3, alignment=1)
         return np.frombuffer(data, np.uint8).reshape(self.height, self.width, 3)[::-1]
 
+    def resize(self, width: int, height: int) -> None:
+        """Draw at a new size from the next frame on (a window was resized)."""
+        if (int(width), int(height)) != (self.width, self.height):
+            self._release_targets()
+            self.width, self.height = int(width), int(height)
+
+    def _release_targets(self) -> None:
+        for obj in {id(o): o for o in (self._fbo, getattr(self, "_static", None), getattr(self, "resolve", None))
+                    if o is not None}.values():
+            obj.release()
+        self._fbo = None
+
     def release(self) -> None:
         """Free the GPU objects (the context itself is shared and stays)."""
-        for obj in {id(o): o for o in (self._fbo, getattr(self, "_static", None), getattr(self, "resolve", None),
-                                       self.skin) if o is not None}.values():
-            obj.release()
+        self._release_targets()
+        self.skin.release()
