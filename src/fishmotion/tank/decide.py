@@ -119,14 +119,15 @@ class Brain:
         ahead_w, ahead_f = sweep(self.world, paths, np.where(on, 0.6 * look, 0.0), L, speed, idx, nb, t0)
         resting = (st.motion[idx] == self.ids.get("brake", -1)) & (st.speed[idx] <= 0.05 * table.cruise_speed_mps[
             st.species[idx]])
-        blocked = (ahead_w < need_w) | (ahead_f < need_f) | resting
+        # a path was swept against the (fixed) world when it was chosen; on it only other fish can get in the way
+        blocked = ((ahead_w < need_w) & ~on) | (ahead_f < need_f) | resting
         u = self.rng.random((len(idx), 4))  # drawn for every due fish, so the stream does not depend on outcomes
         jitter = self.rng.random((len(idx), len(self.candidates))) * JITTER
         free = ~blocked & ~on
         if blocked.any():
-            keep = on & (ahead_w >= need_w)  # on a path that is still clear of the world
+            keep = on  # on a path that is clear of the world
             self._avoid(sim, nb, idx[blocked], look[blocked], need_w[blocked], need_f[blocked], jitter[blocked],
-                        resting[blocked], keep[blocked])
+                        resting[blocked], keep[blocked], ahead_f[blocked])
         if free.any():
             self._cruise(sim, nb, idx[free], look[free], need_w[free], need_f[free], u[free])
 
@@ -174,7 +175,7 @@ class Brain:
         start_motion(sim.library, sim.table, st, which, self.ids[cand.motion], side=cand.side, **params)
         self.chosen[cand.motion] += len(ids)
 
-    def _avoid(self, sim, nb, ids, look, need_w, need_f, jitter, resting, keep):
+    def _avoid(self, sim, nb, ids, look, need_w, need_f, jitter, resting, keep, current_f):
         """Blocked fish: the feasible candidate of least cost, else brake (or stay at rest)."""
         st, table = sim.state, sim.table
         L = table.length_m[st.species[ids]]
@@ -221,20 +222,21 @@ class Brain:
         stop_w, stop_f = sweep(self.world, straight_paths(st.position[ids], st.forward[ids], stop),
                                np.zeros(len(ids)), L, st.speed[ids], ids, nb)
         # last resorts, the world first (it cannot move out of the way; other fish can): the world-free candidate
-        # that leaves other fish most room; else brake where the run to a stop is clear of the world; else keep a
-        # path still clear of the world; else the candidate with most room from the world
+        # that leaves other fish most room, if it leaves more than the path the fish is on; else a fish on a path
+        # keeps it (it is clear of the world, and the other fish replans too); else brake where the run to a stop
+        # is clear of the world; else the candidate with most room from the world
         can_stop = stop_w >= need_w
         world_ok = room_w >= 0
-        any_ok = world_ok.any(axis=1)
-        rescue_pick = np.where(any_ok, np.where(world_ok, room_f, -np.inf).argmax(axis=1), room_w.argmax(axis=1))
+        best_ok = np.where(world_ok, room_f, -np.inf)
+        switch = stuck & world_ok.any(axis=1) & (~keep | (best_ok.max(axis=1) > current_f - need_f + 0.005))
         braking = st.motion[ids] == self.ids.get("brake", -1)  # already braking: let the brake go on
-        rescue = stuck & (any_ok | (~can_stop & ~keep & ~resting))
-        brake = stuck & ~rescue & ~braking & can_stop
-        if rescue.any():
-            for c, cand in enumerate(self.candidates):
-                pick = rescue & (rescue_pick == c)
-                if pick.any():
-                    self._start(sim, ids[pick], cand, {k: v[pick] for k, v in plans[c].items()})
+        brake = stuck & ~switch & ~keep & ~braking & can_stop
+        last = stuck & ~switch & ~keep & ~can_stop & ~resting
+        pick_of = np.where(switch, best_ok.argmax(axis=1), room_w.argmax(axis=1))
+        for c, cand in enumerate(self.candidates):
+            pick = (switch | last) & (pick_of == c)
+            if pick.any():
+                self._start(sim, ids[pick], cand, {k: v[pick] for k, v in plans[c].items()})
         if brake.any() and "brake" in self.ids:
             which = np.zeros(st.n, bool)
             which[ids[brake]] = True

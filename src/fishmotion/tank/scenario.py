@@ -108,9 +108,9 @@ class BehaviourModel(_Model):
     look_ahead_lengths: Pos = 2.5  # look-ahead = this·L + look_ahead_s·speed: it grows with speed
     look_ahead_s: Pos = 1.0
     clearance_lengths: Pos = 0.15  # body points must keep this·L + clearance_m from the world
-    clearance_m: NonNeg = 0.01
-    fish_clearance_lengths: NonNeg = 0.3  # and this·L from the predicted bodies of other fish
-    neighbour_horizon_s: Pos = 0.6  # how far ahead neighbours' positions are predicted
+    clearance_m: NonNeg = 0.015
+    fish_clearance_lengths: NonNeg = 0.5  # and this·L from the predicted bodies of other fish
+    neighbour_horizon_s: Pos = 1.0  # how far ahead neighbours' positions are predicted
     spontaneous_turn_per_s: NonNeg = 0.06  # chance per second of an unprompted turn
     burst_per_s: NonNeg = 0.04  # chance per second of a burst-and-glide bout
     glide_end_per_s: NonNeg = 0.3  # chance per second a gliding fish goes back to cruising

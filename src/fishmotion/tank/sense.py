@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from ..propel import arc_to_t, bezier_point, bezier_tangent
+from ..propel import bezier_point, bezier_tangent
 from .world import clearance_at
 
 PATH_SAMPLES = 14  # along the Bezier, uniform in t
@@ -31,6 +31,7 @@ MAX_CELLS = 4_000_000
 # The real body is not the straight line behind the head: the tail beats (±0.1 L) and bends into the turn's
 # C. Clearance asked of a body point grows toward the tail by this fraction of L.
 TAIL_SWING = 0.2
+FISH_FROM_SAMPLE = 0  # neighbours are checked from this sample on
 PARALLEL_FROM = 256  # paths; below this one thread is faster than starting the pool
 
 
@@ -96,6 +97,24 @@ def point_segment(px, py, pz, ax, ay, az, bx, by, bz):
 
 
 @numba.njit(cache=True, inline="always")
+def _arc_to_t(arc, s):
+    """Bezier parameter at arc length s, linear in the arc table (a prediction needs no more)."""
+    n = arc.shape[0]
+    if s <= 0.0:
+        return 0.0
+    if s >= arc[n - 1]:
+        return 1.0
+    lo, hi = 0, n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if arc[mid] <= s:
+            lo = mid
+        else:
+            hi = mid
+    return (lo + (s - arc[lo]) / (arc[hi] - arc[lo])) / (n - 1)
+
+
+@numba.njit(cache=True, inline="always")
 def _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, out):
     """Head (out[0:3]) and forward (out[3:6]) of fish f in tau seconds: along its path if it is on one, else
     coasting along its heading."""
@@ -103,7 +122,7 @@ def _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, out
     if nb_on[f]:
         s = nb_s[f] + go
         total = nb_arc[f, nb_arc.shape[1] - 1]
-        t = arc_to_t(nb_arc[f], s)
+        t = _arc_to_t(nb_arc[f], s)
         p = nb_path[f]
         head = out[0:3]
         bezier_point(p, t, head)
@@ -163,7 +182,8 @@ def _sweep_one(k, paths, t_start, extension, body, speed, self_id, size, heights
             if c < best_w:
                 best_w = c
         tau = s / v
-        if tau > horizon or nb_pos.shape[0] == 0:
+        # the first sample is where the fish already is, whatever it chooses: it would rank every choice alike
+        if m < FISH_FROM_SAMPLE or tau > horizon or nb_pos.shape[0] == 0:
             continue
         ci, cj, ck = cell_of(r[0], r[1], r[2], g_cell, g_dims)
         for i in range(max(ci - 1, 0), min(ci + 2, g_dims[0])):

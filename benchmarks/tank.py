@@ -1,0 +1,113 @@
+"""Steps per second of the tank at 100, 1k, 10k and 100k fish, beside Mesa's boid flockers at the same N.
+
+    python benchmarks/tank.py                 # fishmotion only, unless .venv-bench exists
+    python -m venv .venv-bench && .venv-bench/bin/pip install mesa    # once, for the Mesa column
+
+A tank step is the whole recipe — sense, decide (candidate paths swept against world and neighbours), play,
+propel, and the guarantee checks — with poses computed only at recorded frames (30 fps). Rows: 100 fish in
+paper-fig13 (11 cubes); 1k fish in large-10k's tank (44 obstacles, a tenth of its density); 10k in large-10k;
+100k in large-100k (100 obstacles). Mesa runs its BoidFlockers example (2-D, vision 10, default rules) at the
+density of its defaults (100 boids in 100 × 100) in the venv's own interpreter, measured in the same run; Mesa
+is not a dependency of fishmotion. A Mesa row whose first step would take longer than --mesa-budget seconds
+(estimated from the previous row, its cost grows as N²) is skipped and the estimate shown.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+ROWS = (  # fish, scenario, simulated seconds measured
+    (100, "paper-fig13", 2.0),
+    (1_000, "large-10k", 1.0),
+    (10_000, "large-10k", 0.5),
+    (100_000, "large-100k", 0.2),
+)
+
+MESA = r"""
+import json, os, sys, time, types
+import mesa
+pkg = types.ModuleType("mesa.examples")  # the examples package imports every example (and their extras)
+pkg.__path__ = [os.path.join(os.path.dirname(mesa.__file__), "examples")]
+sys.modules["mesa.examples"] = pkg
+from mesa.examples.basic.boid_flockers.model import BoidFlockers
+n, budget = int(sys.argv[1]), float(sys.argv[2])
+side = 100 * (n / 100) ** 0.5
+t0 = time.perf_counter()
+m = BoidFlockers(population_size=n, width=side, height=side, seed=1)
+build = time.perf_counter() - t0
+steps, t0 = 0, time.perf_counter()
+while steps < 3 or time.perf_counter() - t0 < min(budget, 5.0):
+    m.step()
+    steps += 1
+    if time.perf_counter() - t0 > budget:
+        break
+print(json.dumps({"steps_per_s": steps / (time.perf_counter() - t0), "version": mesa.__version__}))
+"""
+
+
+def run_tank(n, scenario, seconds):
+    from fishmotion.tank import load_scenario, tank_simulation
+
+    t0 = time.perf_counter()
+    sim = tank_simulation(load_scenario(scenario, fish=n, seconds=seconds))
+    setup = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    sim.run(seconds, 30.0, [])
+    wall = time.perf_counter() - t0
+    g = sim.guard
+    return {"steps_per_s": sim.steps / wall, "steps": sim.steps, "setup_s": setup,
+            "share": {k: v / wall for k, v in sim.timings.items()}, "violations": g.total,
+            "clearance_mm": g.smallest_clearance * 1000}
+
+
+def run_mesa(python, n, budget):
+    out = subprocess.run([str(python), "-c", MESA, str(n), str(budget)], capture_output=True, text=True,
+                         timeout=budget * 4 + 600)
+    if out.returncode:
+        raise RuntimeError(out.stderr.strip().splitlines()[-1])
+    return json.loads(out.stdout)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--max-fish", type=int, default=100_000)
+    ap.add_argument("--mesa", default=str(ROOT / ".venv-bench" / "bin" / "python"), help="Python with mesa")
+    ap.add_argument("--mesa-budget", type=float, default=60.0, help="seconds one Mesa row may take")
+    args = ap.parse_args()
+    mesa = Path(args.mesa)
+    if not mesa.exists():
+        print(f"(no {mesa}: python -m venv .venv-bench && .venv-bench/bin/pip install mesa — Mesa column skipped)")
+    run_tank(50, "paper-fig13", 0.2)  # compile the numba kernels (cached on disk after the first run)
+    print(f"{'fish':>8} {'fishmotion steps/s':>19} {'mesa boids steps/s':>19} {'ratio':>8}  violations  "
+          "time per stage (share of wall time)")
+    mesa_prev = None
+    for n, scenario, seconds in ROWS:
+        if n > args.max_fish:
+            continue
+        r = run_tank(n, scenario, seconds)
+        m_text, ratio = "-", ""
+        if mesa.exists():
+            estimate = None if mesa_prev is None else mesa_prev[1] * (n / mesa_prev[0]) ** 2
+            if estimate is not None and estimate > args.mesa_budget:
+                m_text = f"~{1 / estimate:.1e} est."
+                ratio = f"~{r['steps_per_s'] * estimate:.0f}×"
+            else:
+                m = run_mesa(mesa, n, args.mesa_budget)
+                mesa_prev = (n, 1 / m["steps_per_s"])
+                m_text = f"{m['steps_per_s']:.3g}"
+                ratio = f"{r['steps_per_s'] / m['steps_per_s']:.0f}×"
+        share = ", ".join(f"{k} {v:.0%}" for k, v in sorted(r["share"].items(), key=lambda kv: -kv[1]))
+        print(f"{n:>8} {r['steps_per_s']:>19.1f} {m_text:>19} {ratio:>8}  {r['violations']:>10}  {share}",
+              flush=True)
+
+
+if __name__ == "__main__":
+    main()
