@@ -75,6 +75,10 @@ def test_species_option_and_listing(tmp_path, capsys):
         ["motion", "glide", "--fps", "abc", "--out", "{dir}/x.csv"],
         ["motion", "glide", "--out", "{dir}/x.txt"],
         ["motion", "glide", "--out", "{dir}/missing/x.csv"],
+        ["motion", "glide", "--seed", "-1", "--out", "{dir}/x.csv"],
+        ["motion", "glide", "--fps", "1e-310", "--out", "{dir}/x.csv"],
+        ["motion", "glide", "--fps", "5000", "--out", "{dir}/x.csv"],
+        ["motion", "glide", "--seconds", "1e308", "--out", "{dir}/x.csv"],
         ["motion", "glide"],
         ["figure", "fig99", "--out", "{dir}/x.png"],
         ["figure", "speed", "--out", "{dir}/x.jpg"],
@@ -101,6 +105,20 @@ def test_gestures_file_replaces_key_frames(tmp_path):
     b = pacsv.read_csv(shipped).column("z_m").to_numpy()
     # the shipped brake bends the tail toward the fish's left (−Z_w); these key frames bend it right
     assert a[-1] > 0 > b[-1]
+
+
+def test_out_that_is_a_directory_exit_2(tmp_path, capsys):
+    (tmp_path / "d.csv").mkdir()
+    assert main(["motion", "glide", "--out", str(tmp_path / "d.csv")]) == 2
+    assert "is a directory" in capsys.readouterr().err
+    assert [p.name for p in tmp_path.iterdir()] == ["d.csv"]
+
+
+def test_binary_gestures_file_exit_2(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_bytes(b"\xff\xfe\x00garbage")
+    assert main(["motion", "brake", "--gestures", str(bad), "--out", str(tmp_path / "x.csv")]) == 2
+    assert "UTF-8" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("text", ["[gestures]\nbend = [1, 2]\n", "not toml [", "[other]\nx = 1\n",

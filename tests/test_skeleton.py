@@ -5,7 +5,7 @@ import pytest
 
 from conftest import segment_lengths
 from fishmotion import get_species, simulate_motion
-from fishmotion.skeleton import joint_frames, segment_yaw
+from fishmotion.skeleton import joint_frames
 from fishmotion.species import N_POINTS, SpeciesTable
 
 
@@ -33,10 +33,10 @@ def test_tail_beats_at_v_over_lambda(species_name):
 
 
 def test_tail_sweeps_a_fifth_of_body_length(trout):
-    """Trout tail-tip amplitude ≈ 0.2 L peak to peak (Bainbridge 1958); within 25 %."""
+    """Trout tail-tip amplitude ≈ 0.2 L peak to peak (Bainbridge 1958); within 5 %."""
     rec = simulate_motion("cruise", seconds=4, fps=200)
     tail = lateral(rec)[:, -1]
-    assert np.ptp(tail) / trout.length_m == pytest.approx(0.2, rel=0.25)
+    assert np.ptp(tail) / trout.length_m == pytest.approx(0.2, rel=0.05)
 
 
 def test_neck_swings_least_and_tail_most(trout):
@@ -76,8 +76,6 @@ def test_numba_pose_matches_numpy_reference(trout_table):
     """The hot kernel equals a plain composition of the segment directions from `segment_yaw`."""
     rec = simulate_motion("c-turn", seconds=2, fps=30)
     for f in rec.frames[::7]:
-        yaw = segment_yaw(trout_table, rec.info.species, np.zeros(1), np.zeros(1), f.gesture)
-        assert yaw.shape == (1, 16)
         seg = trout_table.segment_m[0]
         body = np.stack([-np.cumsum(seg * np.cos(f.yaw[0])), np.zeros(16), np.cumsum(seg * np.sin(f.yaw[0]))], -1)
         ref = f.position[0] + np.vstack([np.zeros(3), body]) @ f.rotation[0].T

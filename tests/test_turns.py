@@ -26,6 +26,11 @@ def test_c_turn_ends_at_commanded_heading(angle, side):
     assert rec.stack("heading_deg")[-1, 0] == pytest.approx(side * angle, abs=0.5)
 
 
+def test_heading_unwrapped_even_at_one_frame_per_second():
+    rec = run("c-turn", fps=1, angle=180.0, side=1.0, seconds=4)
+    assert rec.stack("heading_deg")[-1, 0] == pytest.approx(180.0, abs=0.5)
+
+
 @pytest.mark.parametrize("side", [1.0, -1.0])
 def test_l_turn_ends_at_right_angle(side):
     rec = run("l-turn", side=side)
@@ -54,6 +59,7 @@ def test_climb_and_dive_end_level_at_height(motion, sign):
 def test_head_tip_stays_on_its_curve(motion):
     sim_rec = run(motion, fps=100)
     on = path_stage_mask(sim_rec)
+    on[np.flatnonzero(on)[-1]] = False  # the last path frame may lie past the end, where the fish goes straight on
     pos = sim_rec.stack("position")[on, 0]
     from fishmotion.api import motion_setup
 
@@ -72,28 +78,75 @@ def test_speed_along_curve_is_the_integrators(motion):
     speed = rec.stack("speed")[:, 0]
     both = on[1:] & on[:-1]
     travelled = np.linalg.norm(np.diff(pos, axis=0), axis=1)[both]
-    np.testing.assert_allclose(travelled, speed[1:][both] * rec.info.dt, rtol=0.02)
+    np.testing.assert_allclose(travelled, speed[1:][both] * rec.info.dt, rtol=2e-3)
 
 
-def test_key_frames_hit_at_key_times():
-    """At the end of each stage the body holds that stage's key frame (scaled by angle and side)."""
-    rec = run("c-turn", fps=200, angle=120.0, side=1.0)
+@pytest.mark.parametrize("motion,angle,reference", [("c-turn", 120.0, 120.0), ("c-turn", 60.0, 120.0),
+                                                   ("c-turn", 180.0, 120.0), ("l-turn", None, 90.0),
+                                                   ("s-turn", None, None)])
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_key_frames_hit_at_key_times(motion, angle, reference, side):
+    """At the end of each stage the body holds that stage's key frame: centerline angles × side × angle/reference,
+    fins unmirrored."""
+    kw = {"angle": angle} if angle else {}
+    rec = run(motion, fps=200, side=side, **kw)
     lib = rec.info.library
-    cid = lib.id("c-turn")
-    motion = rec.stack("motion")[:, 0]
-    stage = rec.stack("stage")[:, 0]
-    gesture = rec.stack("gesture")[:, 0]
-    for s in range(len(lib.stage_names(cid))):
-        idx = np.flatnonzero((motion == cid) & (stage == s))
-        last = idx[-1]
-        np.testing.assert_allclose(np.degrees(gesture[last]), np.degrees(lib.gesture[cid, s]), atol=1.5)
+    mid = lib.id(motion)
+    stages = rec.stack("stage")[:, 0]
+    on = rec.stack("motion")[:, 0] == mid
+    gesture = np.degrees(rec.stack("gesture")[:, 0])
+    gain = side * (angle / reference if angle else 1.0)
+    for s in range(len(lib.stage_names(mid))):
+        last = np.flatnonzero(on & (stages == s))[-1]
+        key = np.degrees(lib.gesture[mid, s])
+        key[:15] *= gain
+        np.testing.assert_allclose(gesture[last], key, atol=1.5)
 
 
-def test_c_turn_bends_body_into_a_c():
-    rec = run("c-turn", fps=100, angle=150.0, side=1.0)
+@pytest.mark.parametrize("motion", ["c-turn", "l-turn", "s-turn", "brake", "glide", "burst"])
+@pytest.mark.parametrize("seed", [0, 1, 2, 3, 4])
+def test_every_stage_gets_its_wave_intensity(motion, seed, trout):
+    """I(t) reaches each stage's level within its 0.2-beat edge, whatever the tail-beat phase at the start."""
+    rec = simulate_motion(motion, seconds=4, fps=200, seed=seed)
+    lib = rec.info.library
+    m, s = rec.stack("motion")[:, 0], rec.stack("stage")[:, 0]
+    intensity = rec.stack("intensity")[:, 0]
+    level = lib.intensity[m, s]
+    level = np.where(np.isnan(level), trout.burst_intensity, level)
+    edge = 0.2 / trout.tail_beat_hz * trout.burst_intensity  # longest edge: 0 → burst
+    change = np.flatnonzero((np.diff(m) != 0) | (np.diff(s) != 0)) + 1
+    starts = np.concatenate([[0], change])
+    ends = np.concatenate([change, [len(m)]])
+    checked = 0
+    for a, b in zip(starts, ends):
+        if rec.times[b - 1] - rec.times[a] > edge + 0.01:
+            assert intensity[b - 1] == pytest.approx(level[a], abs=1e-9)
+            checked += 1
+    assert checked >= 2
+
+
+def test_new_motion_mid_turn_eases_from_the_current_pose():
+    """Interrupting a bent fish with another motion (as the tank does) never flips or snaps the body."""
+    from fishmotion import start_motion
+    from fishmotion.api import motion_setup
+
+    for follow, kw in (("s-turn", {"side": -1.0}), ("c-turn", {"angle": 30.0}), ("brake", {}), ("cruise", {})):
+        sim = motion_setup("c-turn", angle=120.0)
+        for _ in range(40):
+            sim.step(1 / 200)
+        before = sim.frame().gesture[0, :15].sum()
+        start_motion(sim.library, sim.table, sim.state, np.ones(1, bool), sim.library.id(follow), **kw)
+        sim.step(1 / 200)
+        after = sim.frame().gesture[0, :15].sum()
+        assert abs(np.degrees(after - before)) < 5.0, follow
+
+
+@pytest.mark.parametrize("seed", [0, 3, 4])
+def test_c_turn_bends_body_into_a_c(seed):
+    rec = run("c-turn", fps=100, angle=150.0, side=1.0, seed=seed)
     lib = rec.info.library
     names = [lib.stage_names(m)[s] for m, s in zip(rec.stack("motion")[:, 0], rec.stack("stage")[:, 0])]
-    bent = np.array([n in ("bend", "tail") for n in names])
+    bent = np.array([n == "bend" for n in names])  # key frame 2 (Fig. 6a): the wave stops, the body is a C
     yaw = rec.stack("yaw")[:, 0]
     bend = yaw[:, 0] - yaw[:, -1]  # head direction relative to the tail's, positive: curved toward the left
     assert np.degrees(bend[bent]).max() > 90
@@ -126,6 +179,9 @@ def test_flexible_eel_turns_tighter_than_trout():
         ["ascend", "--height", "-0.1"],
         ["s-turn", "--offset", "0"],
         ["l-turn", "--height", "0.1"],
+        ["s-turn", "--offset", "1e308"],
+        ["ascend", "--height", "1e200"],
+        ["c-turn", "--angle", "nan"],
     ],
 )
 def test_bad_turn_parameters_exit_2(tmp_path, capsys, args):

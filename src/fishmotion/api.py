@@ -25,13 +25,22 @@ from .state import FishState, heading_rotation
 from .turns import DEFAULT_ANGLE_DEG, arc_table, check_params, plan_paths
 
 
-def check_run(seconds: float, fps: float) -> None:
-    """FishmotionError unless seconds and fps are positive finite numbers."""
+MAX_SECONDS = 24 * 3600.0
+MAX_FPS = 1000.0
+MIN_FPS = 0.1
+
+
+def check_run(seconds: float, fps: float, seed: int = 0) -> None:
+    """FishmotionError unless seconds and fps are positive finite numbers in range and seed is ≥ 0."""
     for name, value in (("seconds", seconds), ("fps", fps)):
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
             raise FishmotionError(f"--{name} must be a positive number, got {value!r}")
-    if fps > 1000:
-        raise FishmotionError(f"--fps must be at most 1000, got {fps!r}")
+    if not MIN_FPS <= fps <= MAX_FPS:
+        raise FishmotionError(f"--fps must be between {MIN_FPS:g} and {MAX_FPS:g}, got {fps!r}")
+    if seconds > MAX_SECONDS:
+        raise FishmotionError(f"--seconds must be at most {MAX_SECONDS:g} (a day), got {seconds!r}")
+    if not (isinstance(seed, int) and seed >= 0):
+        raise FishmotionError(f"--seed must be a whole number ≥ 0, got {seed!r}")
 
 
 def start_motion(lib: MotionLibrary, table: SpeciesTable, state: FishState, which, motion_id: int,
@@ -51,8 +60,9 @@ def start_motion(lib: MotionLibrary, table: SpeciesTable, state: FishState, whic
     if np.isfinite(ref):
         turn = np.radians(np.broadcast_to(DEFAULT_ANGLE_DEG.get(name, 90.0) if angle is None else angle, (n,)))
         gain = gain * turn / ref
+    enter(lib, state, which, motion_id, 0)  # captures the pose now, under the old motion's gain
     state.gesture_gain[which] = gain[which]
-    enter(lib, state, which, motion_id, 0)
+    state.on_path[which] = False
     if lib.motions[motion_id].path:
         def pick(v):
             return None if v is None else np.broadcast_to(np.asarray(v, float), (n,))[which]
@@ -90,7 +100,7 @@ def motion_setup(name: str, species: str = "rainbow-trout", seed: int = 0, gestu
 def simulate_motion(name: str, seconds: float = 3.0, fps: float = 30.0, species: str = "rainbow-trout",
                     seed: int = 0, gestures: str | Path | None = None, **params) -> Recording:
     """Simulate one fish performing ``name``; the frames in memory (see `Recording`)."""
-    check_run(seconds, fps)
+    check_run(seconds, fps, seed)
     sim = motion_setup(name, species=species, seed=seed, gestures=gestures, **params)
     rec = Recording()
     sim.run(seconds, fps, [rec], title=name)
@@ -100,7 +110,7 @@ def simulate_motion(name: str, seconds: float = 3.0, fps: float = 30.0, species:
 def write_motion(name: str, out: str | Path, seconds: float = 3.0, fps: float = 30.0,
                  species: str = "rainbow-trout", seed: int = 0, gestures=None, progress=None, **params):
     """Simulate ``name`` and write it to ``out`` (format from the suffix). Returns the RecordingInfo."""
-    check_run(seconds, fps)
-    sim = motion_setup(name, species=species, seed=seed, gestures=gestures, **params)
+    check_run(seconds, fps, seed)
     sink = exporter_for(out)
+    sim = motion_setup(name, species=species, seed=seed, gestures=gestures, **params)
     return sim.run(seconds, fps, [sink], progress=progress, title=name)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+import threading
 from contextlib import contextmanager
 
 import click
@@ -119,7 +120,7 @@ def demo(out, scenario, fish, seconds, fps, size, camera, seed, still):
                f"({wall / max(sim.state.time, 1e-9):.2f}x real time)")
     if still:
         click.echo(f"wrote {still}")
-    click.echo("cost profile (as the paper's Table 3):")
+    click.echo("cost profile (as the paper's Table 3, share of the work):")
     for name, spent, percent in cost_profile(sim.timings, getattr(writer, "timings", None), wall):
         click.echo(f"  {name:28} {spent:7.2f} s {percent:5.1f} %")
 
@@ -180,8 +181,16 @@ def tank(scenario, out, fish, seconds, fps, seed):
     click.echo(summary(sim, time.perf_counter() - t0), err=True)
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt  # SIGTERM cleans up like Ctrl-C: sinks discard their temporary files
+
+
 def main(argv=None) -> int:
     """Entry point: runs the CLI and turns every bad input into one line and exit status 2."""
+    import signal
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _interrupt)
     try:
         cli.main(args=argv, prog_name="fishmotion", standalone_mode=False)
     except FishmotionError as exc:

@@ -38,16 +38,19 @@ def _figure_controllable(fig, species):
     rec = simulate_motion("glide", seconds=4.0, fps=200.0, species=species)
     t = rec.times
     intensity = rec.stack("intensity")[:, 0]
-    # the normal body wave at the tail tip, and the controllable one (Eq. 2) as the simulation applied it
-    phase = 2 * np.pi * s.tail_beat_hz * t
-    normal = s.amplitude[-1] * np.sin(2 * np.pi * s.length_m / s.wavelength_m - phase)
+    # the tail tip's sideways position relative to the head tip, toward the fish's left, as simulated
+    pts = rec.stack("points")[:, 0]
+    left = -rec.stack("rotation")[:, 0, :, 2]
+    tail = np.einsum("ti,ti->t", pts[:, -1] - pts[:, 0], left) / s.length_m
     ax = fig.subplots(3, 1, sharex=True)
-    ax[0].plot(t, normal, color="tab:blue")
-    ax[0].set_title("normal body wave at the tail, Z_b(L, t) / L (Eq. 1)")
-    ax[1].plot(t, intensity, color="tab:orange", drawstyle="steps-post")
+    normal = simulate_motion("cruise", seconds=4.0, fps=200.0, species=species)
+    npts = normal.stack("points")[:, 0]
+    ax[0].plot(t, -(npts[:, -1, 2] - npts[:, 0, 2]) / s.length_m, color="tab:blue")
+    ax[0].set_title("normal body wave: tail tip sideways, / L (Eq. 1, cruising)")
+    ax[1].plot(t, intensity, color="tab:orange")
     ax[1].set_title("square wave I(t) of a burst-and-glide fish")
-    ax[2].plot(t, normal * intensity, color="tab:green")
-    ax[2].set_title("controllable body wave Z'_b = Z_b · I(t) (Eq. 2)")
+    ax[2].plot(t, tail, color="tab:green")
+    ax[2].set_title("controllable body wave Z'_b = Z_b · I(t) (Eq. 2): the same fish's tail tip, / L")
     ax[2].set_xlabel("time, s")
     fig.suptitle(f"Controllable body wave, Fig. 4 ({s.common_name})")
 

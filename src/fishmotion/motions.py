@@ -154,9 +154,11 @@ def with_gestures_file(motion: Motion, path: str | Path) -> Motion:
     """
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise FishmotionError(f"gestures file {path}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise FishmotionError(f"gestures file {path}: not a UTF-8 text file") from None
     raw = _read_toml(text, f"gestures file {path}")
     if set(raw) - {"gestures"} or not isinstance(raw.get("gestures"), dict):
         raise FishmotionError(f"gestures file {path}: needs one [gestures] table and nothing else")

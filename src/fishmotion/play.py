@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from .motions import END, MotionLibrary  # noqa: F401  (END documents the kernel's kind codes)
+from .motions import END, MotionLibrary
 from .species import N_CENTERLINE_JOINTS, SpeciesTable
 from .state import FishState
 
@@ -33,13 +33,21 @@ def path_fraction(state: FishState) -> np.ndarray:
     return np.where(total > 0, state.path_s / np.where(total > 0, total, 1.0), 0.0)
 
 
+MIN_BLEND_S = 0.1  # s; the quickest a gesture may change, so an interrupted bend eases out, never snaps
+SECONDS, BEATS, SPEED_BELOW, GLIDE_THRESHOLD, AT_REST, PATH = (
+    END[k] for k in ("seconds", "beats", "speed_below", "glide_threshold", "at_rest", "path"))
+
+
 @numba.njit(cache=True)
 def _gesture_kernel(motion, stage, key, blend, on_path, gain, start, stage_time, fraction, stage_path, out):
     n, j = out.shape
     for f in range(n):
         m, s = motion[f], stage[f]
-        elapsed = fraction[f] - stage_path[f] if on_path[m, s] else stage_time[f]
-        w = 1.0 if blend[m, s] <= 0.0 else min(max(elapsed / blend[m, s], 0.0), 1.0)
+        # linear over the stage's blend, but never quicker than MIN_BLEND_S, so no pose snaps
+        w = min(stage_time[f] / MIN_BLEND_S, 1.0)
+        if blend[m, s] > 0.0:
+            elapsed = fraction[f] - stage_path[f] if on_path[m, s] else stage_time[f]
+            w = min(max(elapsed / blend[m, s], 0.0), w)
         for i in range(j):
             target = key[m, s, i] * (gain[f] if i < N_CENTERLINE_JOINTS else 1.0)
             out[f, i] = start[f, i] + (target - start[f, i]) * w
@@ -61,17 +69,17 @@ def _stage_kernel(motion, stage, species, speed, phase, stage_time, stage_phase,
     for f in range(motion.shape[0]):
         m, s, sp = motion[f], stage[f], species[f]
         kind, value = end_kind[m, s], end_value[m, s]
-        if kind == 1:  # seconds
+        if kind == SECONDS:
             d = stage_time[f] >= value
-        elif kind == 2:  # beats
+        elif kind == BEATS:
             d = phase[f] - stage_phase[f] >= 2.0 * np.pi * value
-        elif kind == 3:  # speed_below, fraction of cruising speed
+        elif kind == SPEED_BELOW:  # a fraction of cruising speed
             d = speed[f] < value * cruise[sp]
-        elif kind == 4:  # glide_threshold
+        elif kind == GLIDE_THRESHOLD:
             d = speed[f] < threshold[sp] * cruise[sp]
-        elif kind == 5:  # at_rest
+        elif kind == AT_REST:
             d = speed[f] <= 0.0
-        elif kind == 6:  # path fraction
+        elif kind == PATH:  # fraction of the path travelled
             d = fraction[f] >= value
         else:  # never
             d = False
@@ -94,11 +102,6 @@ def _stage_controls(lib: MotionLibrary, table: SpeciesTable, state: FishState):
                   table.glide_threshold, table.burst_intensity, table.glide_drag, table.brake_drag,
                   table.fin_brake, done, target, drag, fin, follow)
     return done, Controls(intensity=target, drag=drag, fin_brake=fin, on_path=follow)
-
-
-def stage_done(lib: MotionLibrary, table: SpeciesTable, state: FishState) -> np.ndarray:
-    """(N,) bool: each fish's current stage has met its end condition."""
-    return _stage_controls(lib, table, state)[0]
 
 
 def enter(lib: MotionLibrary, state: FishState, which: np.ndarray, motion, stage) -> None:

@@ -8,8 +8,9 @@ integrated by explicit Euler. With I = 0 and no fin braking this is exactly Eq. 
 speed settles at u_c (Sec. IV.1); with I > 1 (a burst) it rises toward I·u_c. Fin braking (the last brake step)
 adds a constant deceleration and the fish stops at u = 0, never swimming backward.
 
-I(t) is a square wave (Eq. 2, Fig. 4): its level changes only when the body wave completes a cycle, to the level
-the motion asks for then; each edge ramps over a fifth of a tail beat so the body does not jump between poses.
+I(t) is a square wave (Eq. 2, Fig. 4) whose level is set by the motion's stage: stages that make waves last whole
+tail beats (glide's "one normal wave" is a one-beat stage), and each edge ramps over a fifth of a tail beat so the
+body does not jump between poses. The level changes when the stage does, so short key steps of a turn get theirs.
 
 Position: on a path the head tip advances by arc length u·Δt along the cubic Bezier (Eq. 5–6) and X_b is laid
 along its tangent (Eq. 7); off a path the fish coasts along X_b. One numba kernel, parallel over fish.
@@ -46,8 +47,16 @@ def bezier_tangent(p, t, a):
 
 
 @numba.njit(cache=True, inline="always")
-def arc_to_t(arc, s):
-    """Bezier parameter at arc length s, by bisection in the arc table and linear interpolation."""
+def _speed(p, t):
+    tx, ty, tz = bezier_tangent(p, t, 0), bezier_tangent(p, t, 1), bezier_tangent(p, t, 2)
+    return np.sqrt(tx * tx + ty * ty + tz * tz)
+
+
+@numba.njit(cache=True, inline="always")
+def arc_to_t(arc, s, p):
+    """Bezier parameter at arc length s: bisection in the arc table, linear interpolation, then one Newton step
+    on the arc length (Simpson's rule for the piece from the sample below), so speed along the curve is exact to
+    ~1e-4 even where |r'(t)| changes fast (the short first edge of a C-turn)."""
     n = arc.shape[0]
     if s <= 0.0:
         return 0.0
@@ -61,7 +70,13 @@ def arc_to_t(arc, s):
         else:
             hi = mid
     w = (s - arc[lo]) / (arc[hi] - arc[lo])
-    return (lo + w) / (n - 1)
+    t_lo = lo / (n - 1)
+    t = (lo + w) / (n - 1)
+    piece = (t - t_lo) / 6.0 * (_speed(p, t_lo) + 4.0 * _speed(p, 0.5 * (t_lo + t)) + _speed(p, t))
+    speed = _speed(p, t)
+    if speed > 0.0:
+        t += (s - arc[lo] - piece) / speed
+    return min(max(t, 0.0), 1.0)
 
 
 @numba.njit(cache=True, inline="always")
@@ -79,19 +94,16 @@ def set_frame(rotation, f, fx, fy, fz):
 
 
 def _propel_kernel(
-    dt, species, position, rotation, speed, phase, intensity, latched, path, path_arc, path_s, on_path,
+    dt, species, position, rotation, heading, speed, phase, intensity, path, path_arc, path_s, on_path,
     target, drag, fin_brake, follow, length, omega, cruise,
 ):
     n = position.shape[0]
     for f in numba.prange(n):
         s = species[f]
-        # wave phase; the square wave takes its new level when a cycle completes
-        old = phase[f]
-        phase[f] = old + omega[s] * dt
-        if np.floor(phase[f] / TWO_PI) != np.floor(old / TWO_PI):
-            latched[f] = target[f]
+        # wave phase, and the square wave's edge toward the stage's level
+        phase[f] += omega[s] * dt
         step = dt * omega[s] / (TWO_PI * EDGE_BEATS)
-        gap = latched[f] - intensity[f]
+        gap = target[f] - intensity[f]
         intensity[f] += min(max(gap, -step), step)
         # speed, in body lengths per second (b is per body length)
         u = speed[f] / length[s]
@@ -106,9 +118,9 @@ def _propel_kernel(
         if follow[f]:
             path_s[f] += ds
             total = path_arc[f, ARC_SAMPLES - 1]
-            t = arc_to_t(path_arc[f], path_s[f])
-            bezier_point(path[f], t, position[f])
             p = path[f]
+            t = arc_to_t(path_arc[f], path_s[f], p)
+            bezier_point(p, t, position[f])
             set_frame(rotation, f, bezier_tangent(p, t, 0), bezier_tangent(p, t, 1), bezier_tangent(p, t, 2))
             if path_s[f] > total:  # past the end: go on straight along the end tangent
                 extra = path_s[f] - total
@@ -118,6 +130,9 @@ def _propel_kernel(
         else:
             for a in range(3):
                 position[f, a] += rotation[f, a, 0] * ds
+        # heading kept continuous step by step (a step turns far less than half a turn)
+        h = np.arctan2(-rotation[f, 2, 0], rotation[f, 0, 0])
+        heading[f] += (h - heading[f] + np.pi) % TWO_PI - np.pi
 
 
 _propel_serial = numba.njit(cache=True)(_propel_kernel)
@@ -128,8 +143,8 @@ def propel(table: SpeciesTable, state: FishState, controls: Controls, dt: float)
     """Integrate every fish by ``dt`` seconds in place."""
     kernel = _propel_parallel if state.n >= PARALLEL_MIN_FISH else _propel_serial
     kernel(
-        dt, state.species, state.position, state.rotation, state.speed, state.phase, state.intensity,
-        state.latched, state.path, state.path_arc, state.path_s, state.on_path,
+        dt, state.species, state.position, state.rotation, state.heading, state.speed, state.phase,
+        state.intensity, state.path, state.path_arc, state.path_s, state.on_path,
         controls.intensity, controls.drag, controls.fin_brake, controls.on_path,
         table.length_m, table.angular_frequency, table.cruise_speed_mps,
     )

@@ -50,7 +50,6 @@ class Simulation:
         self.cruise_id = library.id("cruise")
         self.timings = defaultdict(float)  # seconds spent per stage of the recipe, for cost profiles
         self.steps = 0
-        self._heading = None  # unwrapped heading of the last frame, rad
 
     def step(self, dt: float) -> None:
         """One step of the recipe: behaviour (sense, decide) → play → propel → after_step (checks)."""
@@ -76,10 +75,7 @@ class Simulation:
         st = self.state
         gesture = current_gesture(self.library, st)
         points = pose_points(self.table, st.species, st.position, st.rotation, st.phase, st.intensity, gesture)
-        heading, pitch = heading_pitch(st.rotation)
-        if self._heading is not None:  # unwrap against the previous frame
-            heading = self._heading + (heading - self._heading + np.pi) % (2 * np.pi) - np.pi
-        self._heading = heading
+        pitch = heading_pitch(st.rotation)[1]
         frame = Frame(
             index=index,
             time=st.time,
@@ -89,7 +85,7 @@ class Simulation:
             yaw=segment_yaw(self.table, st.species, st.phase, st.intensity, gesture),
             gesture=gesture,
             speed=st.speed.copy(),
-            heading_deg=np.degrees(heading),
+            heading_deg=np.degrees(st.heading),
             pitch_deg=np.degrees(pitch),
             motion=st.motion.copy(),
             stage=st.stage.copy(),

@@ -19,6 +19,7 @@ from .errors import FishmotionError
 N_CENTERLINE_JOINTS = 15
 N_POINTS = N_CENTERLINE_JOINTS + 2  # head tip, 15 joints, tail tip
 N_JOINTS = N_CENTERLINE_JOINTS + 2  # 15 centerline joints + left and right pectoral fin
+DEFAULT_SPECIES = "rainbow-trout"
 
 
 @dataclass(frozen=True)
@@ -104,15 +105,13 @@ def species_names() -> tuple[str, ...]:
 
 
 @cache
-def get_species(name: str = "rainbow-trout") -> Species:
+def get_species(name: str = DEFAULT_SPECIES) -> Species:
     """The shipped species called ``name``; FishmotionError naming the choices if there is none."""
     if name not in species_names():
         raise FishmotionError(f"unknown species {name!r}; choose one of: {', '.join(species_names())}")
     path = _species_dir() / f"{name}.toml"
     return _load(path.read_text(), f"species file {name}.toml")
 
-
-DEFAULT_SPECIES = "rainbow-trout"
 
 
 @dataclass(frozen=True)

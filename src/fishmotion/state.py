@@ -17,7 +17,7 @@ class FishState:
 
     position (N, 3) m, the head tip; rotation (N, 3, 3) body frame (forward, up, right columns);
     speed (N,) m/s along X_b; phase (N,) rad, ω t of Eq. 1; intensity (N,) the square wave I(t) of Eq. 2 as
-    applied; latched (N,) the level I(t) holds for the current tail beat; motion, stage (N,) int ids into the
+    applied; heading (N,) rad about +Y_w, left positive, unwrapped; motion, stage (N,) int ids into the
     motion library; stage_time (N,) s since the stage began; stage_phase (N,) rad, phase at stage entry;
     stage_path (N,) path fraction at stage entry; gesture_from (N, 17) rad, joint angles at stage entry;
     gesture_gain (N,) signed scale of the motion's key frames (side and angle); path (N, 4, 3) m, Bezier control
@@ -31,7 +31,7 @@ class FishState:
     speed: np.ndarray
     phase: np.ndarray = None
     intensity: np.ndarray = None
-    latched: np.ndarray = None
+    heading: np.ndarray = None
     motion: np.ndarray = None
     stage: np.ndarray = None
     stage_time: np.ndarray = None
@@ -50,7 +50,6 @@ class FishState:
         defaults = dict(
             phase=np.zeros(n),
             intensity=np.ones(n),
-            latched=np.ones(n),
             motion=np.zeros(n, np.int64),
             stage=np.zeros(n, np.int64),
             stage_time=np.zeros(n),
@@ -70,6 +69,8 @@ class FishState:
         self.position = np.asarray(self.position, float)
         self.rotation = np.asarray(self.rotation, float)
         self.speed = np.asarray(self.speed, float)
+        if self.heading is None:
+            self.heading = heading_pitch(self.rotation)[0]
 
     @property
     def n(self) -> int:

@@ -24,6 +24,7 @@ from .state import ARC_SAMPLES
 
 PATH_MOTIONS = ("c-turn", "l-turn", "s-turn", "ascend", "descend")
 DEFAULT_ANGLE_DEG = {"c-turn": 120.0, "l-turn": 90.0}
+MAX_OFFSET_M = 100.0  # sideways offset of an S-turn, or height of a climb or dive
 
 
 def _rotate_about_up(v, angle):
@@ -128,11 +129,13 @@ def check_params(motion: str, max_turn_deg: float, angle_deg=None, offset_m=None
         if motion != "s-turn":
             raise FishmotionError(f"--offset applies to s-turn, not {motion}")
         o = np.asarray(offset_m, float)
-        if not np.all(np.isfinite(o)) or np.any(o <= 0):
-            raise FishmotionError(f"--offset must be a positive distance in metres, got {offset_m}")
+        if not np.all(np.isfinite(o)) or np.any(o <= 0) or np.any(o > MAX_OFFSET_M):
+            raise FishmotionError(f"--offset must be a distance in metres, above 0 and at most {MAX_OFFSET_M:g}, "
+                                  f"got {offset_m}")
     if height_m is not None:
         if motion not in ("ascend", "descend"):
             raise FishmotionError(f"--height applies to ascend and descend, not {motion}")
         h = np.asarray(height_m, float)
-        if not np.all(np.isfinite(h)) or np.any(h <= 0):
-            raise FishmotionError(f"--height must be a positive distance in metres, got {height_m}")
+        if not np.all(np.isfinite(h)) or np.any(h <= 0) or np.any(h > MAX_OFFSET_M):
+            raise FishmotionError(f"--height must be a distance in metres, above 0 and at most {MAX_OFFSET_M:g}, "
+                                  f"got {height_m}")

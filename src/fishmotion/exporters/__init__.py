@@ -41,22 +41,34 @@ def exporter_for(path: str | Path, **options):
 
 
 class AtomicFile:
-    """A temporary file beside ``path``, renamed onto it by ``commit`` or removed by ``discard``."""
+    """A temporary file beside ``path`` (made on first use of ``tmp``), renamed onto it by ``commit`` or removed by
+    ``discard``. Bad targets (a missing folder, a directory) are refused at construction, before any work."""
 
     def __init__(self, path: Path):
         self.path = Path(path)
         if not self.path.parent.is_dir():
             raise FishmotionError(f"cannot write {str(path)!r}: folder {str(self.path.parent)!r} does not exist")
-        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".part" + self.path.suffix,
-                                   dir=self.path.parent)
-        os.close(fd)
-        self.tmp = Path(tmp)
+        if self.path.is_dir():
+            raise FishmotionError(f"cannot write {str(path)!r}: it is a directory")
+        self._tmp = None
+
+    @property
+    def tmp(self) -> Path:
+        if self._tmp is None:
+            fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".part" + self.path.suffix,
+                                       dir=self.path.parent)
+            os.close(fd)
+            self._tmp = Path(tmp)
+        return self._tmp
 
     def commit(self) -> None:
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(self.tmp, 0o666 & ~umask)  # mkstemp makes files private; outputs get the usual permissions
         os.replace(self.tmp, self.path)
+        self._tmp = None
 
     def discard(self) -> None:
-        self.tmp.unlink(missing_ok=True)
+        if self._tmp is not None:
+            self._tmp.unlink(missing_ok=True)
+            self._tmp = None
