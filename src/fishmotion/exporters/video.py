@@ -5,10 +5,15 @@ Options: ``size`` (width, height) pixels; ``fps`` (default: the run's; frames ar
 rate); ``camera`` (a preset, see `fishmotion.render.camera`); ``samples`` (MSAA); ``crf`` and ``preset``
 (H.264 quality and speed); ``still`` (a PNG path: also save the frame at ``still_at`` seconds, default mid-run).
 ``timings`` splits the writer's time into rendering and encoding, for cost profiles.
+
+MP4 frames are encoded on a thread of their own (PyAV releases the GIL while it converts and encodes), so on two
+cores encoding overlaps the simulation and the rendering of the next frames; a short queue keeps memory flat.
 """
 
 from __future__ import annotations
 
+import queue
+import threading
 import time
 from pathlib import Path
 
@@ -81,8 +86,10 @@ class _VideoWriter:
 
     def close(self) -> None:
         t0 = time.perf_counter()
+        encoded = self.timings["encode"]
         self._finish()
-        self.timings["encode"] += time.perf_counter() - t0
+        if self.timings["encode"] == encoded:  # writers that encode on this thread
+            self.timings["encode"] += time.perf_counter() - t0
         self.renderer.release()
         self.file.commit()
         if self.still is not None:
@@ -104,6 +111,7 @@ class Mp4Writer(_VideoWriter):
     """H.264 in MP4, yuv420p (even width and height), constant frame rate."""
 
     even = True
+    queue_frames = 6  # frames waiting for the encoder at most (6 × 2.7 MB at 720p)
 
     def __init__(self, path: Path, crf: int = 20, preset: str = "superfast", **options):
         super().__init__(path, **options)
@@ -126,21 +134,47 @@ class Mp4Writer(_VideoWriter):
         self.stream.options = {"crf": str(self.crf), "preset": self.preset}
         if info.title:
             self.container.metadata["title"] = info.title
+        self._queue = queue.Queue(maxsize=self.queue_frames)
+        self._error = None
+        self._busy = 0.0
+        self._thread = threading.Thread(target=self._encoder, name="fishmotion-mp4", daemon=True)
+        self._thread.start()
+
+    def _encoder(self) -> None:
+        while (image := self._queue.get()) is not None:
+            if self._error is not None:
+                continue  # drain; the writer raises it
+            t0 = time.perf_counter()
+            try:
+                frame = self._av.VideoFrame.from_ndarray(np.ascontiguousarray(image), format="rgb24")
+                for packet in self.stream.encode(frame):
+                    self.container.mux(packet)
+            except Exception as exc:
+                self._error = exc
+            self._busy += time.perf_counter() - t0
 
     def _encode(self, image: np.ndarray) -> None:
-        frame = self._av.VideoFrame.from_ndarray(np.ascontiguousarray(image), format="rgb24")
-        for packet in self.stream.encode(frame):
-            self.container.mux(packet)
+        if self._error is not None:
+            raise FishmotionError(f"cannot encode {str(self.path)!r}: {self._error}")
+        self._queue.put(image)
 
     def _finish(self) -> None:
         if self.container is None:
             return
+        self._queue.put(None)
+        self._thread.join()
         container, self.container = self.container, None
+        t0 = time.perf_counter()
         try:
-            for packet in self.stream.encode():
-                container.mux(packet)
+            if self._error is None:
+                for packet in self.stream.encode():
+                    container.mux(packet)
         finally:
             container.close()
+        self._busy += time.perf_counter() - t0
+        self.timings["encode"] = self._busy  # the encoder thread's own time, not the main thread's waits
+        if self._error is not None:
+            raise FishmotionError(f"cannot encode {str(self.path)!r}: {self._error}")
 
 
 class GifWriter(_VideoWriter):

@@ -2,7 +2,8 @@
 
 The profile groups the run's time as the paper's Table 3 does: motion models (play, propel, pose), sensing and
 decisions (the tank's behaviour stage, which senses and decides in one pass), collision checks (the guarantees
-after each step), rendering and encoding (the video writer's own split).
+after each step), rendering and encoding (the video writer's own split; MP4 encoding runs on its own thread,
+overlapping the rest, so the parts add up to more than the wall time and percentages are of the work done).
 """
 
 from __future__ import annotations
@@ -30,17 +31,20 @@ def run_demo(out="fishmotion-demo.mp4", scenario="paper-fig13", fish=100, second
 
 
 def cost_profile(timings: dict, writer_timings: dict | None, wall: float) -> list[tuple[str, float, float]]:
-    """[(part, seconds, percent of wall)] in the paper's Table 3 grouping, plus what is left over."""
+    """[(part, seconds, percent of all the work)] in the paper's Table 3 grouping, plus setup and bookkeeping
+    (wall time on the main thread not in any stage)."""
     t = dict(timings)
     output = sum(v for k, v in t.items() if k.startswith("output:"))
     render = (writer_timings or {}).get("render", 0.0)
     encode = (writer_timings or {}).get("encode", output - render)
+    main_thread = sum(v for k, v in t.items() if not k.startswith("output:")) + output
     parts = [
         ("motion models", t.get("play", 0.0) + t.get("propel", 0.0) + t.get("pose", 0.0)),
         ("sensing & decisions", t.get("behaviour", 0.0)),
         ("collision checks", t.get("checks", 0.0)),
         ("rendering", render),
         ("encoding", encode),
+        ("other (setup, bookkeeping)", max(wall - main_thread, 0.0)),
     ]
-    parts.append(("other (setup, bookkeeping)", max(wall - sum(v for _, v in parts), 0.0)))
-    return [(name, v, 100.0 * v / wall if wall > 0 else 0.0) for name, v in parts]
+    work = sum(v for _, v in parts)
+    return [(name, v, 100.0 * v / work if work > 0 else 0.0) for name, v in parts]

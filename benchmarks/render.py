@@ -1,0 +1,114 @@
+"""Milliseconds per frame of the renderer at 100, 1k and 10k fish at 1280×720, and the demo end to end.
+
+    python benchmarks/render.py            # the table, then the full demo (20 s of video, about a minute)
+    python benchmarks/render.py --quick    # the table and a 4 s demo
+
+Each row renders frames of a real tank run (the fish posed by the simulation; paper-fig13 for 100 fish,
+large-10k's tank for 1k and 10k) offscreen on this machine's OpenGL (Mesa llvmpipe on a CPU) and reads the
+picture back, as the video writer does. "instanced" is the renderer as shipped: skin matrices in NumPy, one
+texture upload, one instanced draw per species, the static scene cached per camera, the mesh detail chosen
+for the fish count. "per-fish loop" is the baseline measured in the same run: the same meshes and shaders,
+one draw call per fish from a Python loop. "full mesh" draws every fish with the full ~2500-triangle mesh.
+Targets (issue 6): 100 fish ≥ 30 fps, 1k ≥ 15 fps; the demo made in no more than twice its running time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+ROWS = ((100, "paper-fig13", 30.0), (1_000, "large-10k", 15.0), (10_000, "large-10k", None))
+W, H = 1280, 720
+
+
+def frames_of(n, scenario, count=4):
+    from fishmotion import Recording
+    from fishmotion.tank import load_scenario, tank_simulation
+
+    sim = tank_simulation(load_scenario(scenario, fish=n, seconds=count / 30))
+    rec = Recording()
+    sim.run((count - 1) / 30, 30, [rec])
+    return rec
+
+
+def time_per_frame(render, frames, repeats):
+    render(frames[0])  # warm: shaders compiled, static scene drawn
+    spent = []
+    for k in range(repeats):
+        t0 = time.perf_counter()
+        render(frames[k % len(frames)])
+        spent.append(time.perf_counter() - t0)
+    return 1000 * statistics.median(spent)
+
+
+def per_fish_loop(renderer):
+    """The baseline: one draw call per fish, first_fish set from Python (same shaders, meshes, skin texture)."""
+    import numpy as np
+
+    def render(frame):
+        fbo = renderer.draw(frame, fish=False)
+        renderer.ctx.enable(renderer.ctx.DEPTH_TEST)
+        renderer._uniforms(renderer.fish_prog, renderer.camera, W / H, frame.time)
+        renderer.skin_rows[: renderer.n_fish] = renderer.skin_matrices(frame)
+        renderer.skin.write(renderer.skin_rows.tobytes())
+        renderer.skin.use(0)
+        for vao, first, count in renderer.draws:
+            for i in range(first, first + count):  # the loop the renderer avoids
+                renderer.fish_prog["first_fish"] = i
+                vao.render(instances=1)
+        renderer.ctx.copy_framebuffer(renderer.resolve, fbo) if renderer.resolve is not fbo else None
+        return np.frombuffer(renderer.resolve.read(components=3, alignment=1), np.uint8)
+
+    return render
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="a 4 s demo instead of 20 s")
+    ap.add_argument("--repeats", type=int, default=8)
+    args = ap.parse_args()
+
+    from fishmotion.render import Renderer
+    from fishmotion.render.context import offscreen_context
+
+    ctx = offscreen_context()
+    print(f"OpenGL: {ctx.info['GL_RENDERER']} ({ctx.info['GL_VERSION']}), {W}x{H}, no MSAA (llvmpipe default)")
+    print(f"{'fish':>6} {'triangles':>10} {'instanced ms':>13} {'fps':>6} {'per-fish loop ms':>17} {'speed-up':>9} "
+          f"{'full mesh ms':>13} {'target':>8}")
+    for n, scenario, target in ROWS:
+        rec = frames_of(n, scenario)
+        r = Renderer(rec.info, W, H)
+        ms = time_per_frame(r.render, rec.frames, args.repeats)
+        loop_ms = time_per_frame(per_fish_loop(r), rec.frames, max(2, args.repeats // 4))
+        r.release()
+        if n <= 1000:
+            full = Renderer(rec.info, W, H, detail="full")
+            full_ms = f"{time_per_frame(full.render, rec.frames, max(2, args.repeats // 4)):13.1f}"
+            full.release()
+        else:
+            full_ms = f"{'—':>13}"
+        verdict = "—" if target is None else ("met" if 1000 / ms >= target else "missed") + f" {target:g}"
+        print(f"{n:6d} {r.triangles:10d} {ms:13.1f} {1000 / ms:6.1f} {loop_ms:17.1f} {loop_ms / ms:8.1f}x "
+              f"{full_ms} {verdict:>8}", flush=True)
+
+    import tempfile
+
+    from fishmotion.render.demo import cost_profile, run_demo
+
+    seconds = 4.0 if args.quick else 20.0
+    with tempfile.TemporaryDirectory() as tmp:
+        sim, writer, wall = run_demo(Path(tmp) / "demo.mp4", seconds=seconds)
+    print(f"\ndemo end to end: {seconds:g} s of 1280x720 video at 30 fps, 100 fish in paper-fig13: "
+          f"made in {wall:.1f} s = {wall / seconds:.2f}x its running time (target ≤ 2x)")
+    for name, spent, percent in cost_profile(sim.timings, writer.timings, wall):
+        print(f"  {name:28} {spent:7.2f} s {percent:5.1f} %")
+
+
+if __name__ == "__main__":
+    main()
