@@ -107,3 +107,27 @@ def test_odd_size_for_mp4_is_one_clear_error(tmp_path):
     with pytest.raises(FishmotionError, match="out of range"):
         exporter_for(tmp_path / "tiny.gif", size=(4, 4))
     assert list(tmp_path.iterdir()) == []
+
+
+def test_background_mp4_matches_and_an_interrupt_leaves_nothing(tmp_path):
+    out = tmp_path / "bg.mp4"
+    info, sink = run_motion(out, size=(160, 90), background=True)
+    with av.open(str(out)) as c:
+        frames = list(c.decode(video=0))
+    assert len(frames) == info.n_frames and (frames[0].width, frames[0].height) == (160, 90)
+    assert sink.timings["render"] > 0 and sink.timings["encode"] > 0  # reported back by the child
+    out.unlink()
+
+    sim = motion_setup("cruise")
+
+    class Boom:
+        def open(self, info): pass
+        def write(self, frame):
+            if frame.index == 3:
+                raise KeyboardInterrupt
+        def close(self): pass
+        def abort(self): pass
+
+    with pytest.raises(KeyboardInterrupt):
+        sim.run(1.0, 10.0, [exporter_for(out, size=(160, 90), background=True), Boom()])
+    assert list(tmp_path.iterdir()) == []

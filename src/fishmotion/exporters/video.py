@@ -6,6 +6,10 @@ rate); ``camera`` (a preset, see `fishmotion.render.camera`); ``samples`` (MSAA)
 (H.264 quality and speed); ``still`` (a PNG path: also save the frame at ``still_at`` seconds, default mid-run).
 ``timings`` splits the writer's time into rendering and encoding, for cost profiles.
 
+With ``background=True`` rendering and encoding run in a child process (its own OpenGL context, its own GIL)
+while the simulation goes on in this one: on two cores the run then takes about the longer of the two instead
+of their sum; frames travel through a short queue (about 80 kB each for 100 fish), so memory stays flat. The
+child is spawned, so a script using it needs the usual ``if __name__ == "__main__":`` guard.
 MP4 frames are encoded on a thread of their own (PyAV releases the GIL while it converts and encodes), so on two
 cores encoding overlaps the simulation and the rendering of the next frames; a short queue keeps memory flat.
 """
@@ -39,7 +43,11 @@ class _VideoWriter:
     even = False  # the pixel format needs an even width and height
 
     def __init__(self, path: Path, size=None, fps: float | None = None, camera="front", samples=None, still=None,
-                 still_at: float | None = None, **render):
+                 still_at: float | None = None, background: bool = False, **render):
+        self.options = dict(size=size, fps=fps, camera=camera, samples=samples, still=still, still_at=still_at,
+                            **render)
+        self.background = background
+        self.worker = None
         self.path = Path(path)
         self.size = _check_size(size or self.default_size)
         if self.even and (self.size[0] % 2 or self.size[1] % 2):
@@ -56,6 +64,9 @@ class _VideoWriter:
         self.renderer = None
 
     def open(self, info: RecordingInfo) -> None:
+        if self.background:
+            self._open_worker(info)
+            return
         from ..render import Renderer
 
         fps = float(self.fps or info.fps)
@@ -68,7 +79,42 @@ class _VideoWriter:
         self.renderer = Renderer(info, *self.size, samples=self.samples, camera=self.camera, **self.render_options)
         self._start(info)
 
+    def _open_worker(self, info: RecordingInfo) -> None:
+        import multiprocessing
+
+        ctx = multiprocessing.get_context("spawn")  # a fresh interpreter: no forked GL or thread-pool state
+        self.inbox, self.outbox = ctx.Queue(maxsize=8), ctx.Queue()
+        self.worker = ctx.Process(target=_worker, name="fishmotion-video", daemon=True,
+                                  args=(type(self), self.path, self._child_options(), info, self.inbox, self.outbox))
+        self.worker.start()
+        self._worker_error(block=True)
+
+    def _child_options(self) -> dict:
+        return dict(self.options)
+
+    def _worker_error(self, block: bool) -> None:
+        """Raise the child's error, if it reported one (``block``: wait for its first report)."""
+        while True:
+            try:
+                kind, value = self.outbox.get(timeout=0.5) if block else self.outbox.get_nowait()
+                break
+            except queue.Empty:
+                if not self.worker.is_alive():
+                    self.worker = None
+                    raise FishmotionError("the video worker process died (scripts that use background=True "
+                                          "need an `if __name__ == '__main__':` guard)") from None
+                if not block:
+                    return
+        if kind == "error":
+            self.worker.join()
+            self.worker = None
+            raise FishmotionError(value)
+
     def write(self, frame: Frame) -> None:
+        if self.worker is not None:
+            self._worker_error(block=False)
+            self.inbox.put(("frame", frame))
+            return
         if int(frame.index / self.every + 1e-9) != self.frames_written:
             return
         t0 = time.perf_counter()
@@ -85,6 +131,15 @@ class _VideoWriter:
         self.frames_written += 1
 
     def close(self) -> None:
+        if self.worker is not None:
+            self.inbox.put(("close", None))
+            kind, value = self.outbox.get()
+            self.worker.join()
+            self.worker = None
+            if kind == "error":
+                raise FishmotionError(value)
+            self.timings = value
+            return
         t0 = time.perf_counter()
         encoded = self.timings["encode"]
         self._finish()
@@ -96,6 +151,15 @@ class _VideoWriter:
             self.still.commit()
 
     def abort(self) -> None:
+        if self.worker is not None:
+            try:
+                self.inbox.put(("abort", None), timeout=5)
+                self.worker.join(timeout=30)
+            finally:
+                if self.worker.is_alive():
+                    self.worker.terminate()
+                self.worker = None
+            return
         try:
             self._finish()
         except Exception:  # the file is discarded anyway; the original error matters
@@ -105,6 +169,30 @@ class _VideoWriter:
         self.file.discard()
         if self.still is not None:
             self.still.discard()
+
+
+def _worker(cls, path, options, info, inbox, outbox) -> None:
+    """Child process: a writer of ``cls`` fed from ``inbox``; ("done", timings) or ("error", message) at the end."""
+    writer = None
+    try:
+        writer = cls(path, **options)
+        writer.open(info)
+        outbox.put(("ready", None))
+        while True:
+            kind, value = inbox.get()
+            if kind == "frame":
+                writer.write(value)
+            elif kind == "close":
+                writer.close()
+                outbox.put(("done", dict(writer.timings)))
+                return
+            else:  # abort
+                writer.abort()
+                return
+    except BaseException as exc:  # Ctrl-C reaches the child too: leave no file either way
+        if writer is not None:
+            writer.abort()
+        outbox.put(("error", str(exc) if isinstance(exc, FishmotionError) else f"{type(exc).__name__}: {exc}"))
 
 
 class Mp4Writer(_VideoWriter):
@@ -117,6 +205,9 @@ class Mp4Writer(_VideoWriter):
         super().__init__(path, **options)
         self.crf, self.preset = int(crf), preset
         self.container = None
+
+    def _child_options(self) -> dict:
+        return dict(self.options, crf=self.crf, preset=self.preset)
 
     def _start(self, info: RecordingInfo) -> None:
         try:

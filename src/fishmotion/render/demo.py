@@ -21,7 +21,7 @@ def run_demo(out="fishmotion-demo.mp4", scenario="paper-fig13", fish=100, second
 
     sc = load_scenario(scenario, fish=fish, seconds=seconds, seed=seed, fps=fps)
     sim = tank_simulation(sc)
-    options = {"size": size, "camera": camera}
+    options = {"size": size, "camera": camera, "background": True}  # render and encode beside the simulation
     if Path(out).suffix.lower() in (".mp4", ".gif") and still:
         options["still"] = still
     writer = exporter_for(out, **options)
