@@ -1,4 +1,3 @@
-import numpy as np
 import pytest
 
 from fishmotion import SpeciesTable, get_species, species_names
@@ -18,7 +17,3 @@ def trout():
 def trout_table(trout):
     return SpeciesTable.of((trout,))
 
-
-def segment_lengths(points):
-    """(..., 16) distances between consecutive midline points."""
-    return np.linalg.norm(np.diff(points, axis=-2), axis=-1)

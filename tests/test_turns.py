@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from conftest import segment_lengths
+from engine_helpers import segment_lengths
 from fishmotion import get_species, simulate_motion
 from fishmotion.cli import main
 from fishmotion.turns import bezier
