@@ -2,6 +2,7 @@
 
     python benchmarks/render.py            # the table, then the full demo (20 s of video, about a minute)
     python benchmarks/render.py --quick    # the table and a 4 s demo
+    python benchmarks/render.py --no-demo  # the table only
 
 Each row renders frames of a real tank run (the fish posed by the simulation; paper-fig13 for 100 fish,
 large-10k's tank for 1k and 10k) offscreen on this machine's OpenGL (Mesa llvmpipe on a CPU) and reads the
@@ -72,6 +73,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="a 4 s demo instead of 20 s")
     ap.add_argument("--repeats", type=int, default=8)
+    ap.add_argument("--no-demo", action="store_true", help="the table only")
     args = ap.parse_args()
 
     from fishmotion.render import Renderer
@@ -97,6 +99,8 @@ def main() -> None:
         print(f"{n:6d} {r.triangles:10d} {ms:13.1f} {1000 / ms:6.1f} {loop_ms:17.1f} {loop_ms / ms:8.1f}x "
               f"{full_ms} {verdict:>8}", flush=True)
 
+    if args.no_demo:
+        return
     import tempfile
 
     from fishmotion.render.demo import cost_profile, run_demo

@@ -78,11 +78,11 @@ def front_camera(size, aspect: float = 16 / 9, fov_deg: float = 40.0) -> Camera:
 
 
 def top_camera(size, aspect: float = 16 / 9, fov_deg: float = 40.0) -> Camera:
-    """Straight down on the tank: X to the right, +Z down the picture."""
+    """Straight down on the tank: X to the right, +Z down the picture; the mid-depth plane fills the view."""
     sx, sy, sz = (float(v) for v in size)
-    dist = _fit_distance(max(sz, sx / aspect) * 1.05, fov_deg)
-    return Camera((sx / 2, sy + dist, sz / 2), (sx / 2, 0.0, sz / 2), up=(0.0, 0.0, -1.0), fov_deg=fov_deg,
-                  far=dist + sy * 2)
+    dist = max(_fit_distance(max(sz, sx / aspect) * 1.02, fov_deg), sy * 0.75)
+    return Camera((sx / 2, sy / 2 + dist, sz / 2), (sx / 2, 0.0, sz / 2), up=(0.0, 0.0, -1.0), fov_deg=fov_deg,
+                  near=0.02 * dist, far=dist + sy * 2)
 
 
 def orbit_camera(size, t: float, aspect: float = 16 / 9, period: float = 40.0) -> Camera:
