@@ -9,7 +9,8 @@ large-10k's tank for 1k and 10k) offscreen on this machine's OpenGL (Mesa llvmpi
 picture back, as the video writer does. "instanced" is the renderer as shipped: skin matrices in NumPy, one
 texture upload, one instanced draw per species, the static scene cached per camera, the mesh detail chosen
 for the fish count. "per-fish loop" is the baseline measured in the same run: the same meshes and shaders,
-one draw call per fish from a Python loop. "full mesh" draws every fish with the full ~2500-triangle mesh.
+one draw call per fish from a Python loop. "full mesh" draws every fish with the full ~2500-triangle mesh;
+"scene each frame" redraws the static scene every frame (what a moving camera costs) instead of copying it.
 Targets (issue 6): 100 fish ≥ 30 fps, 1k ≥ 15 fps; the demo made in no more than twice its running time.
 """
 
@@ -82,7 +83,7 @@ def main() -> None:
     ctx = offscreen_context()
     print(f"OpenGL: {ctx.info['GL_RENDERER']} ({ctx.info['GL_VERSION']}), {W}x{H}, no MSAA (llvmpipe default)")
     print(f"{'fish':>6} {'triangles':>10} {'instanced ms':>13} {'fps':>6} {'per-fish loop ms':>17} {'speed-up':>9} "
-          f"{'full mesh ms':>13} {'target':>8}")
+          f"{'full mesh ms':>13} {'scene each frame ms':>20} {'target':>8}")
     for n, scenario, target in ROWS:
         rec = frames_of(n, scenario)
         r = Renderer(rec.info, W, H)
@@ -95,9 +96,12 @@ def main() -> None:
             full.release()
         else:
             full_ms = f"{'—':>13}"
+        moving = Renderer(rec.info, W, H, static_refresh=1e-6)  # every frame's time differs: redrawn each frame
+        scene_ms = time_per_frame(moving.render, rec.frames, args.repeats)
+        moving.release()
         verdict = "—" if target is None else ("met" if 1000 / ms >= target else "missed") + f" {target:g}"
         print(f"{n:6d} {r.triangles:10d} {ms:13.1f} {1000 / ms:6.1f} {loop_ms:17.1f} {loop_ms / ms:8.1f}x "
-              f"{full_ms} {verdict:>8}", flush=True)
+              f"{full_ms} {scene_ms:20.1f} {verdict:>8}", flush=True)
 
     if args.no_demo:
         return
