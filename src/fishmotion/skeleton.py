@@ -30,41 +30,44 @@ def _pose_kernel(position, rotation, phase, intensity, gesture, species, sin_ks,
     n = position.shape[0]
     for f in numba.prange(n):
         s = species[f]
-        cphi = np.cos(phase[f])
-        sphi = np.sin(phase[f])
-        gain = intensity[f]
+        # Eq. 1, Z_b = A(x) sin(k x − ω t) with sin(a − b) expanded: one sin/cos per fish, not per point
+        cphi = np.cos(phase[f]) * intensity[f]
+        sphi = np.sin(phase[f]) * intensity[f]
         has_gesture = False
         for j in range(N_CENTERLINE_JOINTS):
             if gesture[f, j] != 0.0:
                 has_gesture = True
-        # body-frame point: b_fwd (along X_b), b_right (along −Z_b)
-        b_fwd = 0.0
+        # the fish's frame in locals: the compiler cannot know `points` does not alias it
+        px, py, pz = position[f, 0], position[f, 1], position[f, 2]
+        fx, fy, fz = rotation[f, 0, 0], rotation[f, 1, 0], rotation[f, 2, 0]
+        rx, ry, rz = rotation[f, 0, 2], rotation[f, 1, 2], rotation[f, 2, 2]
+        points[f, 0, 0], points[f, 0, 1], points[f, 0, 2] = px, py, pz
+        b_fwd = 0.0  # body-frame point: along X_b, and along −Z_b (the fish's right)
         b_right = 0.0
-        z_prev = gain * amp[s, 0] * (sin_ks[s, 0] * cphi - cos_ks[s, 0] * sphi)
+        z_prev = amp[s, 0] * (sin_ks[s, 0] * cphi - cos_ks[s, 0] * sphi)
         bend = 0.0
-        for p in range(N_POINTS):
-            if p > 0:
-                i = p - 1
-                # Eq. 1, Z_b = A(x) sin(k x − ω t) with sin(a − b) expanded: one sin/cos per fish, not per point
-                z = gain * amp[s, p] * (sin_ks[s, p] * cphi - cos_ks[s, p] * sphi)
-                ds = seg[s, i]
-                dz = z - z_prev
-                z_prev = z
-                inv = 1.0 / np.sqrt(ds * ds + dz * dz)
-                # segment direction (cos ψ, sin ψ) toward the head, ψ positive to the left: going toward the tail
-                # the lateral offset grows by dz (to the left), so sin ψ = −dz / |segment|
-                c = ds * inv
-                sn = -dz * inv
-                if has_gesture:
-                    if i >= 1:
-                        bend += gesture[f, i - 1]
-                    cb = np.cos(bend)
-                    sb = np.sin(bend)
-                    c, sn = c * cb + sn * sb, sn * cb - c * sb  # rotate by −bend
-                b_fwd -= ds * c
-                b_right += ds * sn
-            for a in range(3):
-                points[f, p, a] = position[f, a] + rotation[f, a, 0] * b_fwd + rotation[f, a, 2] * b_right
+        for p in range(1, N_POINTS):
+            i = p - 1
+            z = amp[s, p] * (sin_ks[s, p] * cphi - cos_ks[s, p] * sphi)
+            ds = seg[s, i]
+            dz = z - z_prev
+            z_prev = z
+            inv = 1.0 / np.sqrt(ds * ds + dz * dz)
+            # segment direction (cos ψ, sin ψ) toward the head, ψ positive to the left: going toward the tail
+            # the lateral offset grows by dz (to the left), so sin ψ = −dz / |segment|
+            c = ds * inv
+            sn = -dz * inv
+            if has_gesture:
+                if i >= 1:
+                    bend += gesture[f, i - 1]
+                cb = np.cos(bend)
+                sb = np.sin(bend)
+                c, sn = c * cb + sn * sb, sn * cb - c * sb  # rotate by −bend
+            b_fwd -= ds * c
+            b_right += ds * sn
+            points[f, p, 0] = px + fx * b_fwd + rx * b_right
+            points[f, p, 1] = py + fy * b_fwd + ry * b_right
+            points[f, p, 2] = pz + fz * b_fwd + rz * b_right
 
 
 _pose_serial = numba.njit(cache=True, fastmath=True)(_pose_kernel)
