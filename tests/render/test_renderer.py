@@ -103,3 +103,16 @@ def test_unknown_camera_is_one_clear_error(school):
         camera_rig("side", school.info)
     with pytest.raises(FishmotionError, match="only 6 fish"):
         camera_rig("follow:9", school.info)
+
+
+def test_follow_camera_keeps_its_fish_in_the_middle(school):
+    r = Renderer(school.info, W, H, camera="follow:2", samples=0)
+    try:
+        for frame in school.frames:
+            img = r.render(frame).copy()
+            empty = r.render(frame, fish=False).copy()
+            mid = r.camera.project(frame.points[2, 8], W, H)
+            assert abs(mid[0] - W / 2) < W * 0.2 and abs(mid[1] - H / 2) < H * 0.25
+            assert changed(img, empty, mid[None])[0]
+    finally:
+        r.release()
