@@ -56,6 +56,7 @@ CANDIDATES = (
     Candidate("c-turn", -1, 3.5, angle_deg=180.0),
 )
 STOP_LENGTHS, STOP_S = 1.0, 0.8  # a braking fish needs this·L + this·speed of free water ahead
+NEIGHBOUR_CELL_M = 0.25  # grid cell for neighbour queries; a path's query covers the cells of its box
 JITTER = 0.4  # random spread added to costs: fish of one kind in one place do not all choose alike
 BED_BONUS = 1.0  # climbing is cheaper when it is the sea bed that blocks (and diving when it is the surface)
 WALL_BONUS = 0.8  # L-turns are cheaper at a wall
@@ -103,7 +104,7 @@ class Brain:
         table, p = sim.table, self.params
         length = table.length_m[st.species]
         width = self.width[st.species]
-        cell = grid_cell_size(self.world.size, 2 * length.max() + 2 * st.speed.max() * p.neighbour_horizon_s)
+        cell = grid_cell_size(self.world.size, NEIGHBOUR_CELL_M)
         nb = Neighbours(build_grid(st.position, self.world.size, cell), st.position,
                         np.ascontiguousarray(st.forward), st.speed, length, width, p.neighbour_horizon_s,
                         st.path, st.path_arc, st.path_s, st.on_path)
@@ -226,6 +227,15 @@ class Brain:
         # keeps it (it is clear of the world, and the other fish replans too); else brake where the run to a stop
         # is clear of the world; else the candidate with most room from the world
         can_stop = stop_w >= need_w
+        hemmed = stuck & ~(room_w >= 0).any(axis=1)
+        if hemmed.any():  # nothing leaves a long free run after it: accept one body length, then decide again
+            sub = np.flatnonzero(hemmed)
+            short = STOP_LENGTHS * L[sub]
+            w2, f2 = sweep(self.world, paths[:, sub].reshape(-1, 4, 3), np.tile(short, n_c), np.tile(L[sub], n_c),
+                           np.tile(np.maximum(st.speed[ids[sub]], 0.5 * table.cruise_speed_mps[st.species[ids[sub]]]),
+                                   n_c), np.tile(ids[sub], n_c), nb)
+            room_w[sub] = w2.reshape(n_c, -1).T - need_w[sub, None]
+            room_f[sub] = f2.reshape(n_c, -1).T - need_f[sub, None]
         world_ok = room_w >= 0
         best_ok = np.where(world_ok, room_f, -np.inf)
         switch = stuck & world_ok.any(axis=1) & (~keep | (best_ok.max(axis=1) > current_f - need_f + 0.005))

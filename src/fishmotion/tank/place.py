@@ -17,7 +17,8 @@ from .sense import build_grid, grid_cell_size, point_segment
 BODY_POINTS = 5  # head tip to tail tip, for placement checks
 AHEAD_LENGTHS = 5.0  # and the straight run ahead of a randomly placed fish is free this far (room to turn)
 ROOM_LENGTHS = 0.5  # a placed body keeps this many body lengths from the world...
-GAP_LENGTHS = 1.0  # ...and from other bodies
+GAP_LENGTHS = 1.0  # ...and from other bodies...
+FRONT_LENGTHS = 2.0  # ...and the water this far ahead of each from other bodies and their water ahead
 
 
 def _body(position, heading, length):
@@ -126,14 +127,15 @@ def _separate(world, rng, species, position, heading, lengths, fixed, origin, ro
     n = len(position)
     if n == 0:
         return species, position, heading
-    cell = grid_cell_size(world.size, 2.2 * lengths.max())
+    cell = grid_cell_size(world.size, (2 * FRONT_LENGTHS + 2 + GAP_LENGTHS) * lengths.max())
     earlier = np.where(fixed, -1, np.arange(n))  # given fish always win
     for _ in range(rounds):
         _, f = _body(position, heading, lengths)
         tails = position - f * lengths[:, None]
+        fronts = position + f * (FRONT_LENGTHS * lengths[:, None])  # and the water just ahead: no head-on start
         grid = build_grid(position, world.size, cell)
         crowded = np.empty(n, bool)
-        _crowded(position, tails, lengths, earlier, grid.start, grid.order, grid.cell, grid.dims,
+        _crowded(fronts, tails, lengths, earlier, grid.start, grid.order, grid.cell, grid.dims,
                  GAP_LENGTHS * lengths, crowded)
         if not crowded.any():
             return species, position, heading

@@ -106,7 +106,7 @@ class BehaviourModel(_Model):
 
     decision_interval_s: Pos = 0.05  # each fish senses and decides this often (staggered)
     look_ahead_lengths: Pos = 2.5  # look-ahead = this·L + look_ahead_s·speed: it grows with speed
-    look_ahead_s: Pos = 1.0
+    look_ahead_s: Pos = 1.5
     clearance_lengths: Pos = 0.15  # body points must keep this·L + clearance_m from the world
     clearance_m: NonNeg = 0.015
     fish_clearance_lengths: NonNeg = 0.5  # and this·L from the predicted bodies of other fish

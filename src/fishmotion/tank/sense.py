@@ -31,6 +31,7 @@ MAX_CELLS = 4_000_000
 # The real body is not the straight line behind the head: the tail beats (±0.1 L) and bends into the turn's
 # C. Clearance asked of a body point grows toward the tail by this fraction of L.
 TAIL_SWING = 0.2
+MAX_NEAR = 2048  # neighbours considered per path (the nearest cells fill it first only by chance: keep it large)
 FISH_FROM_SAMPLE = 0  # neighbours are checked from this sample on
 PARALLEL_FROM = 256  # paths; below this one thread is faster than starting the pool
 
@@ -144,8 +145,9 @@ def _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, out
 @numba.njit(cache=True, inline="always")
 def _sweep_one(k, paths, t_start, extension, body, speed, self_id, size, heights, dx, dz, kind, center, half,
                g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width,
-               nb_path, nb_arc, nb_s, nb_on, horizon, out_world, out_fish):
+               nb_path, nb_arc, nb_s, nb_on, limits, out_world, out_fish):
     n_samples = PATH_SAMPLES + EXTENSION_SAMPLES
+    horizon, nb_reach = limits[0], limits[1]  # s of neighbour prediction, m a neighbour can reach (see sweep)
     p = paths[k]
     r = np.empty(3)
     end = np.empty(3)
@@ -158,6 +160,42 @@ def _sweep_one(k, paths, t_start, extension, body, speed, self_id, size, heights
     best_w = 1e9
     best_f = 1e9
     v = max(speed[k], 0.05)
+    # the neighbours that could reach the path at all: heads within nb_reach of its bounding box (a Bezier
+    # lies in the box of its control points), gathered once from the grid cells the box covers
+    lo = np.empty(3)
+    hi = np.empty(3)
+    tx, ty, tz = bezier_tangent(p, 1.0, 0), bezier_tangent(p, 1.0, 1), bezier_tangent(p, 1.0, 2)
+    tn = max(np.sqrt(tx * tx + ty * ty + tz * tz), 1e-12)
+    tip = np.empty(3)
+    tip[0], tip[1], tip[2] = tx / tn, ty / tn, tz / tn
+    for a in range(3):
+        e = end[a] + tip[a] * extension[k]
+        low, high = e, e
+        for c in range(4):
+            low = min(low, p[c, a])
+            high = max(high, p[c, a])
+        lo[a] = low - nb_reach - body[k]
+        hi[a] = high + nb_reach + body[k]
+    i0, j0, k0 = cell_of(lo[0], lo[1], lo[2], g_cell, g_dims)
+    i1, j1, k1 = cell_of(hi[0], hi[1], hi[2], g_cell, g_dims)
+    near = np.empty(MAX_NEAR, np.int64)
+    n_near = 0
+    if nb_pos.shape[0] > 0:
+        for i in range(i0, i1 + 1):
+            for j in range(j0, j1 + 1):
+                for kk in range(k0, k1 + 1):
+                    c_id = (i * g_dims[1] + j) * g_dims[2] + kk
+                    for q in range(g_start[c_id], g_start[c_id + 1]):
+                        f = g_order[q]
+                        if f == self_id[k] or n_near >= MAX_NEAR:
+                            continue
+                        inside = True
+                        for a in range(3):
+                            if nb_pos[f, a] < lo[a] or nb_pos[f, a] > hi[a]:
+                                inside = False
+                        if inside:
+                            near[n_near] = f
+                            n_near += 1
     for m in range(n_samples):
         if m < PATH_SAMPLES:
             t = t0 + (1.0 - t0) * (m + 1.0) / PATH_SAMPLES
@@ -183,33 +221,25 @@ def _sweep_one(k, paths, t_start, extension, body, speed, self_id, size, heights
                 best_w = c
         tau = s / v
         # the first sample is where the fish already is, whatever it chooses: it would rank every choice alike
-        if m < FISH_FROM_SAMPLE or tau > horizon or nb_pos.shape[0] == 0:
+        if m < FISH_FROM_SAMPLE or tau > horizon or n_near == 0:
             continue
-        ci, cj, ck = cell_of(r[0], r[1], r[2], g_cell, g_dims)
-        for i in range(max(ci - 1, 0), min(ci + 2, g_dims[0])):
-            for j in range(max(cj - 1, 0), min(cj + 2, g_dims[1])):
-                for kk in range(max(ck - 1, 0), min(ck + 2, g_dims[2])):
-                    c_id = (i * g_dims[1] + j) * g_dims[2] + kk
-                    for q in range(g_start[c_id], g_start[c_id + 1]):
-                        f = g_order[q]
-                        if f == self_id[k]:
-                            continue
-                        # too far to reach this sample in time: skip the prediction
-                        reach = nb_speed[f] * tau + nb_len[f] + body[k] + nb_width[f] + 0.05
-                        if (nb_pos[f, 0] - r[0]) ** 2 + (nb_pos[f, 1] - r[1]) ** 2 + \
-                                (nb_pos[f, 2] - r[2]) ** 2 > reach * reach:
-                            continue
-                        _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, pred)
-                        ln = nb_len[f]
-                        hx, hy, hz = pred[0], pred[1], pred[2]
-                        ex, ey, ez = hx - pred[3] * ln, hy - pred[4] * ln, hz - pred[5] * ln
-                        for b in range(BODY_SAMPLES):
-                            back = body[k] * b / (BODY_SAMPLES - 1)
-                            d = point_segment(r[0] - tx * back, r[1] - ty * back, r[2] - tz * back,
-                                              hx, hy, hz, ex, ey, ez) - nb_width[f]
-                            d -= TAIL_SWING * body[k] * b / (BODY_SAMPLES - 1)
-                            if d < best_f:
-                                best_f = d
+        for q in range(n_near):
+            f = near[q]
+            # too far to reach this sample in time: skip the prediction
+            reach = nb_speed[f] * tau + nb_len[f] + body[k] + nb_width[f] + 0.05
+            if (nb_pos[f, 0] - r[0]) ** 2 + (nb_pos[f, 1] - r[1]) ** 2 + (nb_pos[f, 2] - r[2]) ** 2 > reach * reach:
+                continue
+            _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, pred)
+            ln = nb_len[f]
+            hx, hy, hz = pred[0], pred[1], pred[2]
+            ex, ey, ez = hx - pred[3] * ln, hy - pred[4] * ln, hz - pred[5] * ln
+            for b in range(BODY_SAMPLES):
+                back = body[k] * b / (BODY_SAMPLES - 1)
+                d = point_segment(r[0] - tx * back, r[1] - ty * back, r[2] - tz * back,
+                                  hx, hy, hz, ex, ey, ez) - nb_width[f]
+                d -= TAIL_SWING * body[k] * b / (BODY_SAMPLES - 1)
+                if d < best_f:
+                    best_f = d
     out_world[k] = best_w
     out_fish[k] = best_f
 
@@ -217,21 +247,21 @@ def _sweep_one(k, paths, t_start, extension, body, speed, self_id, size, heights
 @numba.njit(cache=True, parallel=True)
 def _sweep_parallel(paths, t_start, extension, body, speed, self_id, size, heights, dx, dz, kind, center, half,
         g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path, nb_arc, nb_s, nb_on,
-        horizon, out_world, out_fish):
+        limits, out_world, out_fish):
     for k in numba.prange(paths.shape[0]):
         _sweep_one(k, paths, t_start, extension, body, speed, self_id, size, heights, dx, dz, kind, center, half,
                 g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path, nb_arc, nb_s,
-                nb_on, horizon, out_world, out_fish)
+                nb_on, limits, out_world, out_fish)
 
 
 @numba.njit(cache=True)
 def _sweep_serial(paths, t_start, extension, body, speed, self_id, size, heights, dx, dz, kind, center, half, g_start,
-        g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path, nb_arc, nb_s, nb_on, horizon,
-        out_world, out_fish):
+        g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path, nb_arc, nb_s, nb_on,
+        limits, out_world, out_fish):
     for k in range(paths.shape[0]):
         _sweep_one(k, paths, t_start, extension, body, speed, self_id, size, heights, dx, dz, kind, center, half,
                 g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path, nb_arc, nb_s,
-                nb_on, horizon, out_world, out_fish)
+                nb_on, limits, out_world, out_fish)
 
 
 @dataclass
@@ -249,6 +279,13 @@ class Neighbours:
     arc: np.ndarray  # (N, 65)
     path_s: np.ndarray  # (N,)
     on_path: np.ndarray  # (N,) bool
+
+    @property
+    def reach(self) -> float:
+        """m: no neighbour head farther than this from a path can touch the sweeping body within the horizon."""
+        if len(self.speed) == 0:
+            return 0.0
+        return float(self.speed.max() * self.horizon + self.length.max() + self.width.max() + 0.05)
 
 
 def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start=None) -> tuple[np.ndarray, np.ndarray]:
@@ -268,7 +305,7 @@ def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start
            np.ascontiguousarray(body, dtype=float), np.ascontiguousarray(speed, dtype=float),
            np.ascontiguousarray(self_id, dtype=np.int64), *world.arrays, g.start, g.order, g.cell, g.dims,
            nb.position, nb.forward, nb.speed, nb.length, nb.width, nb.path, nb.arc, nb.path_s, nb.on_path,
-           nb.horizon, out_w, out_f)
+           np.array([nb.horizon, nb.reach]), out_w, out_f)
     return out_w, out_f
 
 
