@@ -127,12 +127,12 @@ def _propel_kernel(
                 for a in range(3):
                     position[f, a] += rotation[f, a, 0] * extra
                 on_path[f] = False
+            # the body frame turns only here, on a path; heading stays continuous step by step
+            h = np.arctan2(-rotation[f, 2, 0], rotation[f, 0, 0])
+            heading[f] += (h - heading[f] + np.pi) % TWO_PI - np.pi
         else:
             for a in range(3):
                 position[f, a] += rotation[f, a, 0] * ds
-        # heading kept continuous step by step (a step turns far less than half a turn)
-        h = np.arctan2(-rotation[f, 2, 0], rotation[f, 0, 0])
-        heading[f] += (h - heading[f] + np.pi) % TWO_PI - np.pi
 
 
 _propel_serial = numba.njit(cache=True)(_propel_kernel)
