@@ -1,7 +1,8 @@
 """``.png``: a sheet of five snapshots, as the paper's Figs. 10–12.
 
 For a single motion (no tank) the five poses are drawn together seen from above, along the head's path, each
-labelled with its time — one picture of the whole manoeuvre. For a tank run the sheet is a 3×2 grid: five front
+labelled with its time — one picture of the whole manoeuvre: the snapshots are spread over the frames from just
+before the fish leaves cruising to just after it cruises again (the whole run when it never does). For a tank run the sheet is a 3×2 grid: five front
 views at evenly spaced times and a top view of the last. Only the five chosen frames (and, for up to ten fish, the
 head path) are kept, so memory stays flat however long the run.
 """
@@ -45,14 +46,32 @@ class SheetWriter:
         self.wanted = set(np.round(np.linspace(0, info.n_frames - 1, SNAPSHOTS)).astype(int).tolist())
         self.frames: list[Frame] = []
         self.path_points = [] if info.n_fish <= PATH_FISH else None
+        # a few fish and no tank: keep every (small) frame, choose the snapshots once the manoeuvre is known
+        self.keep_all = info.scene is None and info.n_fish <= PATH_FISH
 
     def write(self, frame: Frame) -> None:
-        if frame.index in self.wanted:
+        if self.keep_all or frame.index in self.wanted:
             self.frames.append(frame)
         if self.path_points is not None:
             self.path_points.append(frame.position.copy())
 
+    def _manoeuvre(self) -> list[Frame]:
+        """Five frames spread over the manoeuvre of fish 0 (from the last cruising frame before it to the first
+        cruising frame after it), or over the whole run if the fish never leaves or never returns to cruising."""
+        cruise = self.info.library.id("cruise")
+        busy = np.array([f.motion[0] != cruise for f in self.frames])
+        first = int(np.argmax(busy)) if busy.any() else 0
+        after = np.flatnonzero(~busy[first:])
+        last = first + int(after[0]) if busy.any() and len(after) else len(self.frames) - 1
+        first = max(first - 1, 0)
+        if last - first < SNAPSHOTS:
+            first, last = 0, len(self.frames) - 1
+        pick = np.round(np.linspace(first, last, SNAPSHOTS)).astype(int)
+        return [self.frames[i] for i in sorted(set(pick.tolist()))]
+
     def close(self) -> None:
+        if self.keep_all and self.frames:
+            self.frames = self._manoeuvre()
         if not self.frames:
             raise FishmotionError(f"cannot write {str(self.path)!r}: the run made no frames")
         image = self._tank_sheet() if self.info.scene is not None else self._motion_sheet()
