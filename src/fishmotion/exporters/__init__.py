@@ -22,6 +22,9 @@ EXPORTERS = {
     ".gif": ("video", "GifWriter", "animated GIF"),
     ".png": ("sheet", "SheetWriter", "sheet of five snapshots, PNG"),
     ".glb": ("gltf", "GlbWriter", "glTF 2.0 binary: skinned fish mesh, skeleton animation, tank"),
+    ".usda": ("usd", "UsdWriter", "USD text (UsdSkel): skinned fish, skeleton animation; needs usd-core"),
+    ".usdc": ("usd", "UsdWriter", "USD binary crate (UsdSkel), as .usda; needs usd-core"),
+    ".usd": ("usd", "UsdWriter", "USD, written as a binary crate like .usdc; needs usd-core"),
 }
 
 

@@ -1,0 +1,196 @@
+"""USD export (``.usda`` text, ``.usdc`` / ``.usd`` binary crate) of a recording with UsdSkel: skinned fish whose
+skeletons are animated, for usdview, Blender's USD importer, Omniverse, Houdini.
+
+Layout (UsdSkel, https://openusd.org/release/api/_usd_skel__intro.html), stage metadata metersPerUnit = 1, upAxis Y,
+timeCodesPerSecond = framesPerSecond = the recording's fps, time code k = frame k:
+- ``/World`` (the default prim) holds, per fish, a ``SkelRoot`` ``fishNNN`` with
+  - ``skeleton``: a ``Skeleton`` whose 18 joints are named by paths in hierarchy order, parents first (``root``,
+    ``root/spine01`` … ``root/spine01/…/spine15``, the fins below their pectoral joint); joint order = the mesh's node
+    order, so the mesh's joint indices need no remapping. bindTransforms are the rest world transforms (the inverse of
+    `fishmotion.mesh.inverse_bind_matrices`), restTransforms the same as local transforms;
+  - ``animation``: a ``SkelAnimation`` bound by ``skel:animationSource``: per frame the 18 joints' local translations
+    and rotations (the root's translation and rotation are the fish's pose in the world; the others turn about their
+    up axis), unit scales. An attribute whose value never changes is stored once, not per frame;
+  - ``body``: the species' mesh, bound to ``skeleton``, with ``primvars:skel:jointIndices`` / ``jointWeights``
+    (elementSize 4), an identity ``geomBindTransform`` (the mesh is modelled in the skeleton's rest pose), normals,
+    UVs (``primvars:st``) and ``primvars:displayColor`` from the vertex colours (linear, as USD expects).
+- the mesh data is stored once per species, in a ``class`` prim ``/_species/NAME`` that every fish's ``body``
+  references, so a tank of 100 trout holds one trout mesh.
+
+Frames are kept as `GlbWriter` keeps them (time, root pose, 18 joint angles per fish; that writer's ``write`` is
+reused as is), and the stage is built at ``close`` and exported to a temporary file renamed into place.
+Cost: usd-core writes every time sample with one call, so closing costs about 2 calls per fish and frame (C++, a few
+microseconds each); on disk ~0.7 KB (``.usdc``) or ~1.3 KB (``.usda``) per fish and frame.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import FishmotionError
+from ..mesh import LEFT_FIN_NODE, N_NODES, RIGHT_FIN_NODE, fish_mesh, inverse_bind_matrices
+from .gltf import _NODE_NAMES, _SAME, GlbWriter, _continuous
+
+try:
+    from pxr import Gf, Sdf, Tf, Usd, UsdGeom, UsdSkel, Vt
+except ImportError:  # an optional extra: the error is raised when a USD file is asked for
+    Usd = None
+
+# Values are rounded before writing: 1 µm and 1e-6 of a unit quaternion are far below what a viewer shows, and the
+# text file halves in size against full float32 precision.
+_DIGITS = 6
+
+
+def joint_paths(pectoral_joint: int) -> list[str]:
+    """The 18 joint paths of a skeleton, in node order (parents first): ``root``, ``root/spine01``, …, the two
+    fins below centerline joint ``pectoral_joint`` (node ``pectoral_joint + 1``)."""
+    paths = [_NODE_NAMES[0]]
+    for n in range(1, LEFT_FIN_NODE):
+        paths.append(f"{paths[-1]}/{_NODE_NAMES[n]}")
+    parent = paths[pectoral_joint + 1]
+    paths += [f"{parent}/{_NODE_NAMES[LEFT_FIN_NODE]}", f"{parent}/{_NODE_NAMES[RIGHT_FIN_NODE]}"]
+    return paths
+
+
+def _parents(pectoral_joint: int) -> np.ndarray:
+    """(18,) parent node of each node, −1 for the root."""
+    parent = np.arange(N_NODES) - 1
+    parent[[LEFT_FIN_NODE, RIGHT_FIN_NODE]] = pectoral_joint + 1
+    return parent
+
+
+def _usd_matrices(m) -> Vt.Matrix4dArray:
+    """Our (…, 4, 4) column-vector matrices as USD stores them (row vectors: the transpose)."""
+    return Vt.Matrix4dArray.FromNumpy(np.ascontiguousarray(np.swapaxes(m, -1, -2), dtype=np.float64))
+
+
+def _species_prototype(stage, path: Sdf.Path, sp):
+    """The species' mesh with its skin weights, as a ``class`` prim that every fish's body references."""
+    mesh = fish_mesh(sp)
+    stage.CreateClassPrim(path)
+    geom = UsdGeom.Mesh.Define(stage, path)
+    geom.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(mesh.positions))
+    geom.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(mesh.indices), 3, np.int32)))
+    geom.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(mesh.indices.astype(np.int32).ravel()))
+    geom.CreateNormalsAttr(Vt.Vec3fArray.FromNumpy(mesh.normals))
+    geom.SetNormalsInterpolation(UsdGeom.Tokens.vertex)
+    geom.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)  # a polygon mesh: keep its own normals, do not subdivide
+    geom.CreateDoubleSidedAttr(True)  # fins are single sheets
+    geom.CreateExtentAttr(UsdGeom.Mesh.ComputeExtent(geom.GetPointsAttr().Get()))
+    geom.CreateDisplayColorPrimvar(UsdGeom.Tokens.vertex).Set(
+        Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(mesh.colors[:, :3])))
+    pv = UsdGeom.PrimvarsAPI(geom).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.vertex)
+    pv.Set(Vt.Vec2fArray.FromNumpy(mesh.uvs))
+    # the weights live here, once per species; the binding schema is applied on each fish's body, inside its SkelRoot
+    # (UsdSkel allows SkelBindingAPI only below a SkelRoot, and this class prim is not)
+    binding = UsdSkel.BindingAPI(geom.GetPrim())
+    binding.CreateJointIndicesPrimvar(False, 4).Set(Vt.IntArray.FromNumpy(mesh.joints.astype(np.int32).ravel()))
+    binding.CreateJointWeightsPrimvar(False, 4).Set(Vt.FloatArray.FromNumpy(mesh.weights.ravel()))
+    binding.CreateGeomBindTransformAttr(Gf.Matrix4d(1.0))
+
+
+class UsdWriter(GlbWriter):
+    """Sink writing a recording to ``.usda`` / ``.usdc`` / ``.usd`` (see the module docstring); the file's suffix
+    picks the encoding (``.usd`` is binary)."""
+
+    def __init__(self, path: Path):
+        if Usd is None:
+            raise FishmotionError(f"cannot write {str(path)!r}: USD export needs usd-core; "
+                                  "install it with: pip install 'fishmotion[usd]'")
+        super().__init__(path)
+
+    def close(self) -> None:
+        if self.file is None:
+            return
+        try:
+            if not self.times:
+                raise FishmotionError(f"cannot write {str(self.path)!r}: the recording has no frames")
+            stage = self.build()
+            if not stage.GetRootLayer().Export(str(self.file.tmp)):
+                raise OSError(f"usd-core could not write {str(self.path)!r}")
+            self.file.commit()
+        except BaseException:
+            self.file.discard()
+            raise
+        finally:
+            self.file = None
+
+    def build(self) -> Usd.Stage:
+        """The recording as an in-memory stage (see the module docstring)."""
+        info = self.info
+        stage = Usd.Stage.CreateInMemory()
+        UsdGeom.SetStageMetersPerUnit(stage, UsdGeom.LinearUnits.meters)
+        UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+        fps = float(info.fps)
+        n_t = len(self.times)
+        stage.SetTimeCodesPerSecond(fps)
+        stage.SetFramesPerSecond(fps)
+        stage.SetStartTimeCode(0.0)
+        stage.SetEndTimeCode(float(n_t - 1))
+        world = UsdGeom.Xform.Define(stage, "/World")
+        stage.SetDefaultPrim(world.GetPrim())
+        stage.GetRootLayer().documentation = f"fishmotion: {info.title or 'recording'}; metres, seconds, Y up"
+
+        # per-frame local joint transforms, (T, N, 18, ...): as the glTF writer's, but USD also wants translations
+        half = 0.5 * np.stack(self.angles).astype(float)
+        quat = np.zeros(half.shape + (4,))
+        quat[..., 1], quat[..., 3] = np.sin(half), np.cos(half)
+        quat[:, :, 0] = _continuous(np.stack(self.roots))
+        quat = np.round(quat, _DIGITS).astype(np.float32)
+        position = np.round(np.stack(self.positions).astype(float), _DIGITS).astype(np.float32)  # (T, N, 3)
+        species = np.asarray(info.species)
+
+        prototypes, rest = {}, {}
+        for s in np.unique(species):  # once per species
+            sp = info.table.species[s]
+            prototypes[s] = Sdf.Path(f"/_species/{Tf.MakeValidIdentifier(sp.name)}")
+            _species_prototype(stage, prototypes[s], sp)
+            bind = np.linalg.inv(inverse_bind_matrices(sp).astype(float))  # (18, 4, 4) rest world transforms
+            parent = _parents(sp.pectoral_joint)
+            local = bind.copy()
+            local[1:] = np.linalg.inv(bind[parent[1:]]) @ bind[1:]
+            bind, local = np.round(bind, 7), np.round(local, 7)  # 0.1 µm: float32 noise out of the text
+            rest[s] = (joint_paths(sp.pectoral_joint), bind, local)
+
+        moves = np.any(np.abs(position - position[0]) > _SAME, axis=(0, 2))  # (N,)
+        turns = np.any(np.abs(quat - quat[0]) > _SAME, axis=(0, 2, 3))  # (N,)
+        times = [Usd.TimeCode(k) for k in range(n_t)]
+        ones = Vt.Vec3hArray.FromNumpy(np.ones((N_NODES, 3), np.float16))
+        anims = []
+        for f in range(info.n_fish):  # the prims of each fish; their per-frame values are written below
+            s = species[f]
+            paths, bind, local = rest[s]
+            root = UsdSkel.Root.Define(stage, world.GetPath().AppendChild(f"fish{f:03d}"))
+            skel = UsdSkel.Skeleton.Define(stage, root.GetPath().AppendChild("skeleton"))
+            skel.CreateJointsAttr(Vt.TokenArray(paths))
+            skel.CreateBindTransformsAttr(_usd_matrices(bind))
+            skel.CreateRestTransformsAttr(_usd_matrices(local))
+            anim = UsdSkel.Animation.Define(stage, root.GetPath().AppendChild("animation"))
+            anim.CreateJointsAttr(Vt.TokenArray(paths))
+            anim.CreateScalesAttr(ones)
+            UsdSkel.BindingAPI.Apply(skel.GetPrim()).CreateAnimationSourceRel().SetTargets([anim.GetPath()])
+            body = UsdGeom.Mesh.Define(stage, root.GetPath().AppendChild("body"))
+            body.GetPrim().GetReferences().AddInternalReference(prototypes[s])
+            UsdSkel.BindingAPI.Apply(body.GetPrim()).CreateSkeletonRel().SetTargets([skel.GetPath()])
+            anims.append((anim.CreateTranslationsAttr(), anim.CreateRotationsAttr(), local[:, :3, 3]))
+
+        # values: a constant attribute gets its default, a changing one a sample per frame (one call each: this is
+        # how usd-core takes time samples)
+        translations = np.empty((n_t, N_NODES, 3), np.float32)
+        with Sdf.ChangeBlock():
+            for f, (t_attr, r_attr, rest_t) in enumerate(anims):
+                translations[:] = np.round(rest_t, _DIGITS)
+                translations[:, 0] = position[:, f]
+                if moves[f]:
+                    for k, tc in enumerate(times):
+                        t_attr.Set(Vt.Vec3fArray.FromNumpy(translations[k]), tc)
+                else:
+                    t_attr.Set(Vt.Vec3fArray.FromNumpy(translations[0]))
+                if turns[f]:
+                    for k, tc in enumerate(times):
+                        r_attr.Set(Vt.QuatfArray.FromNumpy(quat[k, f]), tc)
+                else:
+                    r_attr.Set(Vt.QuatfArray.FromNumpy(quat[0, f]))
+        return stage
