@@ -14,8 +14,8 @@ timeCodesPerSecond = framesPerSecond = the recording's fps, time code k = frame 
   - ``body``: the species' mesh, bound to ``skeleton``, with ``primvars:skel:jointIndices`` / ``jointWeights``
     (elementSize 4), an identity ``geomBindTransform`` (the mesh is modelled in the skeleton's rest pose), normals,
     UVs (``primvars:st``) and ``primvars:displayColor`` from the vertex colours (linear, as USD expects).
-- the mesh data is stored once per species, in a ``class`` prim ``/_species/NAME`` that every fish's ``body``
-  references, so a tank of 100 trout holds one trout mesh.
+- the mesh data, skin weights included, is stored once per species, in ``/_species/NAME`` below a ``class`` prim
+  (abstract: not drawn) that every fish's ``body`` references, so a tank of 100 trout holds one trout mesh.
 
 Frames are kept as `GlbWriter` keeps them (time, root pose, 18 joint angles per fish; that writer's ``write`` is
 reused as is), and the stage is built at ``close`` and exported to a temporary file renamed into place.
@@ -69,7 +69,6 @@ def _usd_matrices(m) -> Vt.Matrix4dArray:
 def _species_prototype(stage, path: Sdf.Path, sp):
     """The species' mesh with its skin weights, as a ``class`` prim that every fish's body references."""
     mesh = fish_mesh(sp)
-    stage.CreateClassPrim(path)
     geom = UsdGeom.Mesh.Define(stage, path)
     geom.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(mesh.positions))
     geom.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(mesh.indices), 3, np.int32)))
@@ -83,9 +82,7 @@ def _species_prototype(stage, path: Sdf.Path, sp):
         Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(mesh.colors[:, :3])))
     pv = UsdGeom.PrimvarsAPI(geom).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.vertex)
     pv.Set(Vt.Vec2fArray.FromNumpy(mesh.uvs))
-    # the weights live here, once per species; the binding schema is applied on each fish's body, inside its SkelRoot
-    # (UsdSkel allows SkelBindingAPI only below a SkelRoot, and this class prim is not)
-    binding = UsdSkel.BindingAPI(geom.GetPrim())
+    binding = UsdSkel.BindingAPI.Apply(geom.GetPrim())
     binding.CreateJointIndicesPrimvar(False, 4).Set(Vt.IntArray.FromNumpy(mesh.joints.astype(np.int32).ravel()))
     binding.CreateJointWeightsPrimvar(False, 4).Set(Vt.FloatArray.FromNumpy(mesh.weights.ravel()))
     binding.CreateGeomBindTransformAttr(Gf.Matrix4d(1.0))
@@ -142,10 +139,14 @@ class UsdWriter(GlbWriter):
         position = np.round(np.stack(self.positions).astype(float), _DIGITS).astype(np.float32)  # (T, N, 3)
         species = np.asarray(info.species)
 
+        # a class prim (abstract: not drawn, skipped by traversals) typed SkelRoot, as UsdSkel wants skin bindings
+        # to lie below one
+        library = UsdSkel.Root(stage.CreateClassPrim("/_species"))
+        library.GetPrim().SetTypeName("SkelRoot")
         prototypes, rest = {}, {}
         for s in np.unique(species):  # once per species
             sp = info.table.species[s]
-            prototypes[s] = Sdf.Path(f"/_species/{Tf.MakeValidIdentifier(sp.name)}")
+            prototypes[s] = library.GetPath().AppendChild(Tf.MakeValidIdentifier(sp.name))
             _species_prototype(stage, prototypes[s], sp)
             bind = np.linalg.inv(inverse_bind_matrices(sp).astype(float))  # (18, 4, 4) rest world transforms
             parent = _parents(sp.pectoral_joint)
