@@ -28,7 +28,7 @@ ROWS = (  # fish, scenario, simulated seconds measured
     (100, "paper-fig13", 2.0),
     (1_000, "large-10k", 1.0),
     (10_000, "large-10k", 0.5),
-    (100_000, "large-100k", 0.2),
+    (100_000, "large-100k", 0.1),
 )
 
 MESA = r"""

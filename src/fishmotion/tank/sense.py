@@ -31,6 +31,7 @@ MAX_CELLS = 4_000_000
 # The real body is not the straight line behind the head: the tail beats (±0.1 L) and bends into the turn's
 # C. Clearance asked of a body point grows toward the tail by this fraction of L.
 TAIL_SWING = 0.2
+OBSTACLE_MARGIN = 0.3  # m; clearances are exact up to this, and reported as at most this
 MAX_NEAR = 2048  # neighbours considered per path (the nearest cells fill it first only by chance: keep it large)
 FISH_FROM_SAMPLE = 0  # neighbours are checked from this sample on
 PARALLEL_FROM = 256  # paths; below this one thread is faster than starting the pool
@@ -178,6 +179,25 @@ def _sweep_one(k, paths, t_start, extension, body, speed, self_id, size, heights
         hi[a] = high + nb_reach + body[k]
     i0, j0, k0 = cell_of(lo[0], lo[1], lo[2], g_cell, g_dims)
     i1, j1, k1 = cell_of(hi[0], hi[1], hi[2], g_cell, g_dims)
+    # the obstacles near the path: the others are farther than OBSTACLE_MARGIN from every body point, and the
+    # clearance reported is then at most that margin (enough: what matters is clearance against a small need)
+    n_obs = 0
+    o_kind = np.empty(kind.shape[0], np.int64)
+    o_center = np.empty((kind.shape[0], 3))
+    o_half = np.empty((kind.shape[0], 3))
+    for o in range(kind.shape[0]):
+        gap = 0.0
+        for a in range(3):
+            box_lo = lo[a] + nb_reach - OBSTACLE_MARGIN
+            box_hi = hi[a] - nb_reach + OBSTACLE_MARGIN
+            extent = max(half[o, 0], max(half[o, 1], half[o, 2]))
+            gap = max(gap, max(box_lo - (center[o, a] + extent), (center[o, a] - extent) - box_hi))
+        if gap <= 0.0:
+            o_kind[n_obs] = kind[o]
+            for a in range(3):
+                o_center[n_obs, a] = center[o, a]
+                o_half[n_obs, a] = half[o, a]
+            n_obs += 1
     near = np.empty(MAX_NEAR, np.int64)
     n_near = 0
     if nb_pos.shape[0] > 0:
@@ -215,7 +235,8 @@ def _sweep_one(k, paths, t_start, extension, body, speed, self_id, size, heights
         for b in range(BODY_SAMPLES):
             back = body[k] * b / (BODY_SAMPLES - 1)
             c, _ = clearance_at(r[0] - tx * back, r[1] - ty * back, r[2] - tz * back,
-                                size, heights, dx, dz, kind, center, half)
+                                size, heights, dx, dz, o_kind[:n_obs], o_center[:n_obs], o_half[:n_obs])
+            c = min(c, OBSTACLE_MARGIN)
             c -= TAIL_SWING * body[k] * b / (BODY_SAMPLES - 1)
             if c < best_w:
                 best_w = c
