@@ -19,8 +19,9 @@ timeCodesPerSecond = framesPerSecond = the recording's fps, time code k = frame 
 
 Frames are kept as `GlbWriter` keeps them (time, root pose, 18 joint angles per fish; that writer's ``write`` is
 reused as is), and the stage is built at ``close`` and exported to a temporary file renamed into place.
-Cost: usd-core writes every time sample with one call, so closing costs about 2 calls per fish and frame (C++, a few
-microseconds each); on disk ~0.7 KB (``.usdc``) or ~1.3 KB (``.usda``) per fish and frame.
+Cost: usd-core takes time samples one call each, so closing makes ~2 calls per fish and frame (C++, a few
+microseconds each: 0.75 s for 100 fish × 301 frames to ``.usdc``); on disk ~0.55 KB (``.usdc``) or 1–2 KB (``.usda``)
+per fish and frame: 10 s at 30 fps of one trout is 180 KB / 570 KB, of a 100-fish tank 16 MB / 28 MB.
 """
 
 from __future__ import annotations
