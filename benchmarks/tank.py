@@ -4,12 +4,14 @@
     python -m venv .venv-bench && .venv-bench/bin/pip install mesa    # once, for the Mesa column
 
 A tank step is the whole recipe — sense, decide (candidate paths swept against world and neighbours), play,
-propel, and the guarantee checks — with poses computed only at recorded frames (30 fps). Rows: 100 fish in
-paper-fig13 (11 cubes); 1k fish in large-10k's tank (44 obstacles, a tenth of its density); 10k in large-10k;
-100k in large-100k (100 obstacles). Mesa runs its BoidFlockers example (2-D, vision 10, default rules) at the
-density of its defaults (100 boids in 100 × 100) in the venv's own interpreter, measured in the same run; Mesa
-is not a dependency of fishmotion. A Mesa row whose first step would take longer than --mesa-budget seconds
-(estimated from the previous row, its cost grows as N²) is skipped and the estimate shown.
+propel, and the guarantee checks — with poses computed only at recorded frames (30 fps), timed after the first
+0.2 s (when freshly placed fish all make their first decision at once). Rows: 100 fish in paper-fig13
+(11 cubes); 1k fish in large-10k's tank (44 obstacles, a tenth of its density); 10k in large-10k; 100k in
+large-100k (100 obstacles); the large ones decide ten times a second (their scenario's decision_interval_s).
+Mesa runs its BoidFlockers example (2-D, vision 10, default rules) at the density of its defaults (100 boids
+in 100 × 100) in the venv's own interpreter, measured in the same run; Mesa is not a dependency of fishmotion.
+A Mesa row whose first step would take longer than --mesa-budget seconds (estimated from the previous row, its
+cost grows as N²) is skipped and the estimate shown.
 """
 
 from __future__ import annotations
@@ -30,6 +32,8 @@ ROWS = (  # fish, scenario, simulated seconds measured
     (10_000, "large-10k", 0.5),
     (100_000, "large-100k", 0.1),
 )
+
+SETTLE_S = 0.2  # simulated seconds run before timing
 
 MESA = r"""
 import json, os, sys, time, types
@@ -59,11 +63,14 @@ def run_tank(n, scenario, seconds):
     t0 = time.perf_counter()
     sim = tank_simulation(load_scenario(scenario, fish=n, seconds=seconds))
     setup = time.perf_counter() - t0
+    sim.run(SETTLE_S, 30.0, [])  # the first decisions of freshly placed fish (all at once) are not steady state
+    sim.timings.clear()
+    steps0 = sim.steps
     t0 = time.perf_counter()
     sim.run(seconds, 30.0, [])
     wall = time.perf_counter() - t0
     g = sim.guard
-    return {"steps_per_s": sim.steps / wall, "steps": sim.steps, "setup_s": setup,
+    return {"steps_per_s": (sim.steps - steps0) / wall, "steps": sim.steps - steps0, "setup_s": setup,
             "share": {k: v / wall for k, v in sim.timings.items()}, "violations": g.total,
             "clearance_mm": g.smallest_clearance * 1000}
 
