@@ -24,7 +24,6 @@ from .species import SpeciesTable, get_species
 from .state import FishState, heading_rotation
 from .turns import DEFAULT_ANGLE_DEG, arc_table, check_params, plan_paths
 
-
 MAX_SECONDS = 24 * 3600.0
 MAX_FPS = 1000.0
 MIN_FPS = 0.1
