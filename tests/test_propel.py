@@ -112,3 +112,17 @@ def test_brake_ends_at_rest(species_name):
     gl = simulate_motion("glide", seconds=5, fps=30, species=species_name).stack("speed")[:, 0]
     t = rec.times
     assert u[np.searchsorted(t, 1.0)] < gl[np.searchsorted(t, 1.0)]
+
+
+def test_skip_lead_in_brakes_at_once(trout):
+    """A tank fish that must stop skips the clip's half second of cruising: braking starts this step."""
+    from fishmotion import start_motion
+    from fishmotion.api import motion_setup
+
+    sim = motion_setup("cruise")
+    lib = sim.library
+    start_motion(lib, sim.table, sim.state, np.ones(1, bool), lib.id("brake"), skip_lead_in=True)
+    assert lib.stage_names(lib.id("brake"))[sim.state.stage[0]] == "prepare"
+    for _ in range(int(0.3 * 200)):
+        sim.step(1 / 200)
+    assert sim.state.speed[0] < 0.8 * trout.cruise_speed_mps  # without the lead-in the fish is already slowing

@@ -43,12 +43,13 @@ def check_run(seconds: float, fps: float, seed: int = 0) -> None:
 
 
 def start_motion(lib: MotionLibrary, table: SpeciesTable, state: FishState, which, motion_id: int,
-                 side=1.0, angle=None, offset=None, height=None, sharp=False) -> None:
+                 side=1.0, angle=None, offset=None, height=None, sharp=False, skip_lead_in=False) -> None:
     """Begin motion ``motion_id`` for the fish selected by ``which`` (bool (N,)).
 
     Key frames are mirrored by ``side`` (+1 left, −1 right) and, for motions with a reference angle, scaled by
     angle / reference angle. Path motions get their Bezier path planned from each fish's pose now (see
     `fishmotion.turns.plan_paths`). side, angle (degrees), offset and height (metres) are scalars or (N,) arrays.
+    ``skip_lead_in`` starts after the stages marked ``lead_in`` (the half second of cruising that clips open with).
     """
     which = np.asarray(which, bool)
     n = state.n
@@ -59,7 +60,8 @@ def start_motion(lib: MotionLibrary, table: SpeciesTable, state: FishState, whic
     if np.isfinite(ref):
         turn = np.radians(np.broadcast_to(DEFAULT_ANGLE_DEG.get(name, 90.0) if angle is None else angle, (n,)))
         gain = gain * turn / ref
-    enter(lib, state, which, motion_id, 0)  # captures the pose now, under the old motion's gain
+    first = int(lib.first_stage[motion_id]) if skip_lead_in else 0
+    enter(lib, state, which, motion_id, first)  # captures the pose now, under the old motion's gain
     state.gesture_gain[which] = gain[which]
     state.on_path[which] = False
     if lib.motions[motion_id].path:

@@ -29,7 +29,7 @@ END_KINDS = ("never", "seconds", "beats", "speed_below", "glide_threshold", "at_
 END = {name: i for i, name in enumerate(END_KINDS)}
 DRAG_KINDS = ("glide", "brake")
 MOTION_NAMES = ("cruise", "burst", "glide", "brake", "c-turn", "l-turn", "s-turn", "ascend", "descend")
-STAGE_KEYS = {"name", "intensity", "drag", "fin_brake", "gesture", "blend", "end", "value", "next", "path"}
+STAGE_KEYS = {"name", "intensity", "drag", "fin_brake", "gesture", "blend", "end", "value", "next", "path", "lead_in"}
 MOTION_KEYS = {"name", "description", "reference_angle_deg", "sided", "path", "gestures", "stages"}
 
 
@@ -45,6 +45,7 @@ class Stage:
     value: float
     next: str | None  # None: the next stage in the list; "" after the last one: the motion ends
     path: bool  # the head tip follows the motion's Bezier path during this stage
+    lead_in: bool  # a stage that only shows the fish before the motion (skipped by `start_motion(skip_lead_in=True)`)
 
 
 @dataclass(frozen=True)
@@ -109,6 +110,7 @@ def parse_motion(raw: dict, origin: str) -> Motion:
                 value=float(value),
                 next=st.get("next"),
                 path=bool(st.get("path", False)),
+                lead_in=bool(st.get("lead_in", False)),
             )
         )
     names = [s.name for s in stages]
@@ -188,6 +190,7 @@ class MotionLibrary:
     end_value: np.ndarray  # (M, S)
     next_stage: np.ndarray  # (M, S) int; -1 ends the motion
     on_path: np.ndarray  # (M, S) bool
+    first_stage: np.ndarray  # (M,) int, the first stage after any lead-in stages
     reference_angle: np.ndarray  # (M,) radians; NaN: gestures do not scale with the angle
     sided: np.ndarray  # (M,) bool
 
@@ -225,6 +228,7 @@ class MotionLibrary:
             motions=motions,
             names=tuple(x.name for x in motions),
             n_stages=np.array([len(x.stages) for x in motions]),
+            first_stage=np.array([next((j for j, st in enumerate(x.stages) if not st.lead_in), 0) for x in motions]),
             reference_angle=np.array(
                 [np.radians(x.reference_angle_deg) if x.reference_angle_deg else np.nan for x in motions]
             ),
