@@ -81,6 +81,10 @@ def test_species_option_and_listing(tmp_path, capsys):
         ["motion", "glide", "--seconds", "1e308", "--out", "{dir}/x.csv"],
         ["motion", "glide"],
         ["figure", "fig99", "--out", "{dir}/x.png"],
+        ["demo", "--out", "{dir}/x.csv"],
+        ["demo", "--out", "{dir}/x.glb"],
+        ["demo", "--fps", "100000", "--out", "{dir}/x.mp4"],
+        ["demo", "--seconds", "1e9", "--out", "{dir}/x.mp4"],
         ["figure", "speed", "--out", "{dir}/x.jpg"],
     ],
 )

@@ -11,7 +11,8 @@ class Keep(SheetWriter):
     """The sheet's frame choice without rendering it."""
 
     def close(self):
-        self.frames = self._manoeuvre()
+        self.kept = len(self.frames)
+        self.frames, self.between = self._manoeuvre()
 
 
 @pytest.mark.parametrize("motion,kw", [("c-turn", {"angle": 150.0}), ("s-turn", {})])
@@ -26,4 +27,6 @@ def test_snapshots_span_the_manoeuvre(tmp_path, motion, kw):
     assert times[0] == 0.0 and sink.frames[-1].motion[0] == cruise
     assert sink.frames[-2].motion[0] != cruise
     assert times[-1] < 2.5  # not spread over the 4 s run, most of which is cruising on
+    assert sink.kept < 0.7 * 121  # frames after the manoeuvre are not kept
+    assert sink.between[0] is sink.frames[0] and sink.between[-1] is sink.frames[-1]
     assert not list(tmp_path.iterdir())  # nothing written by this stand-in

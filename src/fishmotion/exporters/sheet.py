@@ -3,7 +3,7 @@
 For a single motion (no tank) the five poses are drawn together seen from above, along the head's path, each
 labelled with its time — one picture of the whole manoeuvre: the snapshots are spread over the frames from just
 before the fish leaves cruising to just after it cruises again (the whole run when it never does); the few fish
-of such a run keep all their (small) frames until then. For a tank run the sheet is a 3×2 grid: five front views
+of such a run keep their (small) frames until the manoeuvre is over, no longer. For a tank run the sheet is a 3×2 grid: five front views
 at evenly spaced times and a top view of the last; only those five frames are kept, so memory stays flat however
 long the run.
 """
@@ -46,43 +46,57 @@ class SheetWriter:
         self.info = info
         self.wanted = set(np.round(np.linspace(0, info.n_frames - 1, SNAPSHOTS)).astype(int).tolist())
         self.frames: list[Frame] = []
-        self.path_points = [] if info.n_fish <= PATH_FISH else None
-        # a few fish and no tank: keep every (small) frame, choose the snapshots once the manoeuvre is known
+        # a few fish and no tank: keep the (small) frames until the manoeuvre is over, then choose the snapshots
         self.keep_all = info.scene is None and info.n_fish <= PATH_FISH
+        self.cruise = info.library.id("cruise")
+        self.busy_seen = False
+        self.after = 0  # frames kept since the manoeuvre ended
 
     def write(self, frame: Frame) -> None:
-        if self.keep_all or frame.index in self.wanted:
+        if not self.keep_all:
+            if frame.index in self.wanted:
+                self.frames.append(frame)
+            return
+        busy = frame.motion[0] != self.cruise
+        self.busy_seen |= busy
+        if self.busy_seen and not busy:
+            self.after += 1
+        if self.after <= 1 or not self.busy_seen:  # memory stays bounded once the fish cruises on
             self.frames.append(frame)
-        if self.path_points is not None:
-            self.path_points.append(frame.position.copy())
 
-    def _manoeuvre(self) -> list[Frame]:
-        """Five frames spread over the manoeuvre of fish 0 (from the last cruising frame before it to the first
-        cruising frame after it), or over the whole run if the fish never leaves or never returns to cruising."""
-        cruise = self.info.library.id("cruise")
-        busy = np.array([f.motion[0] != cruise for f in self.frames])
+    def _manoeuvre(self) -> tuple[list[Frame], list[Frame]]:
+        """(five frames spread over the manoeuvre of fish 0, every kept frame between the first and the last of
+        them). The manoeuvre runs from the last cruising frame before it to the first cruising frame after it, or
+        over the whole run if the fish never leaves or never returns to cruising."""
+        busy = np.array([f.motion[0] != self.cruise for f in self.frames])
         first = int(np.argmax(busy)) if busy.any() else 0
         after = np.flatnonzero(~busy[first:])
         last = first + int(after[0]) if busy.any() and len(after) else len(self.frames) - 1
         first = max(first - 1, 0)
         if last - first < SNAPSHOTS:
             first, last = 0, len(self.frames) - 1
-        pick = np.round(np.linspace(first, last, SNAPSHOTS)).astype(int)
-        return [self.frames[i] for i in sorted(set(pick.tolist()))]
+        pick = sorted(set(np.round(np.linspace(first, last, SNAPSHOTS)).astype(int).tolist()))
+        return [self.frames[i] for i in pick], self.frames[pick[0]: pick[-1] + 1]
 
     def close(self) -> None:
+        track = None
         if self.keep_all and self.frames:
-            self.frames = self._manoeuvre()
+            self.frames, between = self._manoeuvre()
+            track = np.stack([f.position for f in between], axis=1)  # (N, frames, 3) head paths
         if not self.frames:
             raise FishmotionError(f"cannot write {str(self.path)!r}: the run made no frames")
-        image = self._tank_sheet() if self.info.scene is not None else self._motion_sheet()
-        image.save(self.file.tmp, format="PNG", optimize=True)
-        self.file.commit()
+        try:
+            image = self._tank_sheet() if self.info.scene is not None else self._motion_sheet(track)
+            image.save(self.file.tmp, format="PNG", optimize=True)
+            self.file.commit()
+        except BaseException:
+            self.file.discard()
+            raise
 
     def abort(self) -> None:
         self.file.discard()
 
-    def _motion_sheet(self):
+    def _motion_sheet(self, track):
         from PIL import Image, ImageDraw
 
         from ..render import Camera, Renderer
@@ -92,12 +106,12 @@ class SheetWriter:
         both = _stack_frames(frames)
         info = dataclasses.replace(self.info, species=np.tile(self.info.species, len(frames)))
         pts = both.points.reshape(-1, 3)
-        if self.path_points is not None:
-            pts = np.concatenate([pts, np.concatenate(self.path_points)])
+        if track is not None:
+            pts = np.concatenate([pts, track.reshape(-1, 3)])
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         centre = (lo + hi) / 2
         length = float(np.max(info.table.length_m[info.species]))
-        extent = max(hi[2] - lo[2], (hi[0] - lo[0]) * h / w) + 1.5 * length  # Z is up the picture, X across
+        extent = max(hi[2] - lo[2], (hi[0] - lo[0]) * h / w) + 1.5 * length  # −Z is up the picture, X across
         fov = 35.0
         dist = extent / (2 * np.tan(np.radians(fov) / 2))
         cam = Camera(tuple(centre + [0, dist, 0]), tuple(centre), up=(0.0, 0.0, -1.0), fov_deg=fov,
@@ -108,10 +122,9 @@ class SheetWriter:
         finally:
             renderer.release()
         draw = ImageDraw.Draw(image)
-        if self.path_points is not None:
-            heads = np.stack(self.path_points, axis=1)  # (N, frames, 3)
-            for track in cam.project(heads, w, h):  # a few fish at most
-                draw.line([tuple(p) for p in track], fill=(255, 220, 120), width=2)
+        if track is not None:
+            for line in cam.project(track, w, h):  # a few fish at most
+                draw.line([tuple(p) for p in line], fill=(255, 220, 120), width=2)
         for fr in frames:
             x, y = cam.project(fr.points[:, 8], w, h)[0]
             draw.text((x + 12, y + 12), f"t = {fr.time:.2f} s", fill=(255, 255, 255))

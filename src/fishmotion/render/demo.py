@@ -11,19 +11,31 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from ..errors import FishmotionError
 from ..exporters import exporter_for
+
+DEMO_SUFFIXES = (".mp4", ".gif", ".png")
 
 
 def run_demo(out="fishmotion-demo.mp4", scenario="paper-fig13", fish=100, seconds=20.0, fps=30.0,
              size=(1280, 720), camera="front", seed=None, still=None, progress=None):
     """Simulate ``scenario`` and write it to ``out``; returns (simulation, writer, wall seconds)."""
+    from ..api import check_run
     from ..tank import load_scenario, tank_simulation
 
+    suffix = Path(out).suffix.lower()
+    if suffix not in DEMO_SUFFIXES:
+        raise FishmotionError(f"demo writes video or a snapshot sheet: --out must end in "
+                              f"{', '.join(DEMO_SUFFIXES)}, got {str(out)!r}")
+    check_run(seconds, fps)
     sc = load_scenario(scenario, fish=fish, seconds=seconds, seed=seed, fps=fps)
     sim = tank_simulation(sc)
-    options = {"size": size, "camera": camera, "background": True}  # render and encode beside the simulation
-    if Path(out).suffix.lower() in (".mp4", ".gif") and still:
-        options["still"] = still
+    if suffix == ".png":
+        options = {"size": size}
+    else:
+        options = {"size": size, "camera": camera, "background": True}  # render and encode beside the simulation
+        if still:
+            options["still"] = still
     writer = exporter_for(out, **options)
     t0 = time.perf_counter()
     sim.run(sc.seconds, sc.fps, [writer], progress=progress, title=f"fishmotion demo: {sc.name}")
