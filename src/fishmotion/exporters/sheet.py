@@ -3,9 +3,9 @@
 For a single motion (no tank) the five poses are drawn together seen from above, along the head's path, each
 labelled with its time — one picture of the whole manoeuvre: the snapshots are spread over the frames from just
 before the fish leaves cruising to just after it cruises again (the whole run when it never does); the few fish
-of such a run keep their (small) frames until the manoeuvre is over, no longer. For a tank run the sheet is a 3×2 grid: five front views
-at evenly spaced times and a top view of the last; only those five frames are kept, so memory stays flat however
-long the run.
+of such a run keep their (small) frames until the manoeuvre is over, no longer. For a tank run the sheet is a 3×2
+grid: five front views at evenly spaced times and a top view of the last; only those five frames are kept, so
+memory stays flat however long the run.
 """
 
 from __future__ import annotations
