@@ -61,3 +61,29 @@ def test_tail_bone_swings(blender):
     assert side.max() > 0.03 * length and side.min() < -0.03 * length
     # and the fish swims: the root moves forward along +X by roughly cruise speed × time
     assert root[-1, 0] - root[0, 0] > 0.5 * 4.0 * get_species("rainbow-trout").cruise_speed_mps
+
+
+@pytest.fixture(scope="module")
+def blender_turn(tmp_path_factory):
+    if not BLENDER_PYTHON.exists():
+        missing_tool(f"no bpy at {BLENDER_PYTHON}")
+    folder = tmp_path_factory.mktemp("blender-turn")
+    glb, report = folder / "cturn.glb", folder / "report.json"
+    write_motion("c-turn", glb, seconds=2.0, fps=30.0, angle=90.0, side=1.0)
+    run = subprocess.run([str(BLENDER_PYTHON), str(Path(__file__).with_name("blender_import.py")), str(glb), "30",
+                          str(report)], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-3000:]
+    return json.loads(report.read_text())
+
+
+def test_fish_faces_forward_and_turns_the_right_way(blender, blender_turn):
+    """Not mirrored, not backward: swimming +X the tail bone trails the head; a 90° left C-turn ends heading
+    toward glTF −Z, which is Blender's +Y (counter-clockwise seen from above in both)."""
+    (arm,) = blender["armatures"]
+    tail = np.array(arm["tail"])[:, 1]
+    root = np.array(arm["root"])
+    assert np.all(tail[:, 0] < root[:, 0] - 0.5 * get_species("rainbow-trout").length_m)
+    (turn,) = blender_turn["armatures"]
+    head = np.array(turn["root"])
+    travel = head[-1] - head[-4]  # the last 0.3 s, cruising on after the turn
+    assert travel[1] > 0 and abs(travel[1]) > 5 * abs(travel[0])
