@@ -1,6 +1,14 @@
-"""Video and sheet outputs read back by real readers: PyAV decodes the MP4, Pillow opens the GIF and PNG."""
+"""Video and sheet outputs read back by real readers: PyAV decodes the MP4, Pillow opens the GIF and PNG.
 
+The background writer's child is also killed in the ways CI and users kill things (SIGTERM to the process group,
+``kill -9`` of the parent, SIGKILL of the child): no temporary file and no process may outlive the run."""
+
+import os
+import signal
+import subprocess
 import sys
+import textwrap
+import time
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +24,19 @@ from fishmotion.exporters import exporter_for  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "render"))
 from render_scenes import school_recording, small_tank  # noqa: E402
+
+SRC = str(Path(__file__).parents[2] / "src")
+
+
+class Boom:
+    """A sink that interrupts the run (as Ctrl-C would) at frame 3."""
+
+    def open(self, info): pass
+    def write(self, frame):
+        if frame.index == 3:
+            raise KeyboardInterrupt
+    def close(self): pass
+    def abort(self): pass
 
 
 def run_motion(out, seconds=1.0, sim_fps=10.0, name="c-turn", **options):
@@ -87,15 +108,6 @@ def test_png_sheet_of_a_tank_run(tmp_path):
 def test_interrupted_render_leaves_no_file(tmp_path):
     out = tmp_path / "broken.mp4"
     sim = motion_setup("cruise")
-
-    class Boom:
-        def open(self, info): pass
-        def write(self, frame):
-            if frame.index == 3:
-                raise KeyboardInterrupt
-        def close(self): pass
-        def abort(self): pass
-
     with pytest.raises(KeyboardInterrupt):
         sim.run(1.0, 10.0, [exporter_for(out, size=(160, 90)), Boom()])
     assert list(tmp_path.iterdir()) == []
@@ -116,18 +128,163 @@ def test_background_mp4_matches_and_an_interrupt_leaves_nothing(tmp_path):
         frames = list(c.decode(video=0))
     assert len(frames) == info.n_frames and (frames[0].width, frames[0].height) == (160, 90)
     assert sink.timings["render"] > 0 and sink.timings["encode"] > 0  # reported back by the child
+    assert sink.frames_written == info.n_frames == 11
     out.unlink()
 
     sim = motion_setup("cruise")
+    with pytest.raises(KeyboardInterrupt):
+        sim.run(1.0, 10.0, [exporter_for(out, size=(160, 90), background=True), Boom()])
+    assert list(tmp_path.iterdir()) == []
 
-    class Boom:
+
+def gif_delays(path):
+    """Each frame's delay in ms, as Pillow reads them back."""
+    im = Image.open(path)
+    delays = []
+    for i in range(im.n_frames):
+        im.seek(i)
+        delays.append(im.info["duration"])
+    return delays
+
+
+def test_gif_delays_add_up_to_the_clip_at_30_fps(tmp_path):
+    out = tmp_path / "thirty.gif"
+    info, _ = run_motion(out, name="glide", sim_fps=30.0, size=(48, 27))
+    delays = gif_delays(out)
+    assert len(delays) == info.n_frames == 31
+    assert set(delays) == {30, 40}  # 33.3 ms in whole centiseconds
+    assert sum(delays) == pytest.approx(1000 * info.n_frames / 30, abs=10)  # plain rounding gave 31 × 30 = 930
+
+
+def test_gif_above_50_fps_keeps_every_other_frame(tmp_path):
+    out = tmp_path / "sixty.gif"
+    info, _ = run_motion(out, name="glide", sim_fps=60.0, size=(48, 27))
+    delays = gif_delays(out)
+    assert info.n_frames == 61 and len(delays) == 31  # 60 fps shown at 30
+    assert min(delays) >= 20  # browsers play shorter delays at 100 ms
+    assert sum(delays) == pytest.approx(1000 * 31 / 30, abs=10)
+
+
+def live_processes(pgid):
+    """Pids of the processes, zombies aside, in process group ``pgid``."""
+    pids = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:  # gone meanwhile
+            continue
+        if fields[0] != "Z" and int(fields[2]) == pgid:
+            pids.append(int(stat.parent.name))
+    return pids
+
+
+def alive(pid):
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def wait_for(condition, seconds):
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(0.1)
+    return condition()
+
+
+def child_env():
+    return dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [SRC, os.environ.get("PYTHONPATH")])),
+                PYTHONUNBUFFERED="1")
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads processes from /proc")
+def test_sigterm_to_the_process_group_leaves_no_file_and_no_process(tmp_path):
+    folder = tmp_path / "out"
+    folder.mkdir()
+    cmd = [sys.executable, "-m", "fishmotion.cli", "demo", "--seconds", "60", "--fish", "10", "--size", "160x90",
+           "--out", str(folder / "X.mp4")]
+    with open(tmp_path / "log", "w") as log:
+        proc = subprocess.Popen(cmd, stdout=log, stderr=log, start_new_session=True, env=child_env())
+    try:
+        assert wait_for(lambda: list(folder.glob("*.part.mp4")), 180), (tmp_path / "log").read_text()[-2000:]
+        time.sleep(1.5)  # the first frames reach the child
+        assert proc.poll() is None and len(live_processes(proc.pid)) >= 2  # the demo and its render child
+        os.killpg(proc.pid, signal.SIGTERM)
+        assert proc.wait(timeout=60) == 130, (tmp_path / "log").read_text()[-2000:]
+        assert wait_for(lambda: not live_processes(proc.pid), 10), live_processes(proc.pid)
+        assert list(folder.iterdir()) == []
+    finally:
+        if live_processes(proc.pid):
+            os.killpg(proc.pid, signal.SIGKILL)
+
+
+KILLED_PARENT = """
+import sys, time
+from fishmotion.api import motion_setup
+from fishmotion.exporters import exporter_for
+
+
+class Slow:
+    def open(self, info): pass
+    def write(self, frame):
+        if frame.index == 2:
+            print(video.worker.pid, flush=True)  # frames 0-2 are on their way to the child
+        time.sleep(0.2)
+    def close(self): pass
+    def abort(self): pass
+
+
+if __name__ == "__main__":
+    video = exporter_for(sys.argv[1], size=(160, 90), background=True)
+    motion_setup("cruise").run(120.0, 10.0, [video, Slow()])
+"""
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads processes from /proc")
+def test_child_of_a_killed_parent_exits_and_leaves_no_file(tmp_path):
+    folder = tmp_path / "out"
+    folder.mkdir()
+    script = tmp_path / "killed_parent.py"
+    script.write_text(textwrap.dedent(KILLED_PARENT))
+    proc = subprocess.Popen([sys.executable, str(script), str(folder / "X.mp4")], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True, env=child_env())
+    child = None
+    try:
+        line = proc.stdout.readline()
+        assert line.strip().isdigit(), proc.stderr.read()[-2000:] if proc.poll() is not None else line
+        child = int(line)
+        assert alive(child) and list(folder.glob("*.part.mp4"))
+        time.sleep(0.5)
+        proc.kill()
+        proc.wait(timeout=10)
+        assert wait_for(lambda: not alive(child), 8), "the render child outlived its killed parent"
+        assert list(folder.iterdir()) == []
+    finally:
+        if child is not None and alive(child):
+            os.kill(child, signal.SIGKILL)
+        proc.stdout.close()
+        proc.stderr.close()
+
+
+def test_a_child_killed_outright_has_its_file_removed_by_the_parent(tmp_path):
+    out = tmp_path / "bg.mp4"
+    video = exporter_for(out, size=(160, 90), background=True)
+    seen = []
+
+    class KillChild:
         def open(self, info): pass
         def write(self, frame):
             if frame.index == 3:
-                raise KeyboardInterrupt
+                seen.extend(p.name for p in tmp_path.iterdir())
+                os.kill(video.worker.pid, signal.SIGKILL)  # no clean-up of its own possible
+                video.worker.join(timeout=10)
         def close(self): pass
         def abort(self): pass
 
-    with pytest.raises(KeyboardInterrupt):
-        sim.run(1.0, 10.0, [exporter_for(out, size=(160, 90), background=True), Boom()])
+    with pytest.raises(FishmotionError, match="video worker process died"):
+        motion_setup("cruise").run(2.0, 10.0, [video, KillChild()])
+    assert len(seen) == 1 and seen[0].endswith(".part.mp4")  # the child's file existed
     assert list(tmp_path.iterdir()) == []

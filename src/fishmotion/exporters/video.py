@@ -9,14 +9,19 @@ rate); ``camera`` (a preset, see `fishmotion.render.camera`); ``samples`` (MSAA)
 With ``background=True`` rendering and encoding run in a child process (its own OpenGL context, its own GIL)
 while the simulation goes on in this one: on two cores the run then takes about the longer of the two instead
 of their sum; frames travel through a short queue (about 80 kB each for 100 fish), so memory stays flat. The
-child is spawned, so a script using it needs the usual ``if __name__ == "__main__":`` guard.
+child is spawned, so a script using it needs the usual ``if __name__ == "__main__":`` guard. The child cleans up
+like the parent: SIGTERM (what ``timeout`` and CI send to the process group) and Ctrl-C discard its temporary
+file; if the parent dies without a word (``kill -9``) the child notices within a second, discards its file and
+exits; and if the parent has to terminate a stuck child, it removes the child's temporary files itself.
 MP4 frames are encoded on a thread of their own (PyAV releases the GIL while it converts and encodes), so on two
 cores encoding overlaps the simulation and the rendering of the next frames; a short queue keeps memory flat.
 """
 
 from __future__ import annotations
 
+import os
 import queue
+import signal
 import threading
 import time
 from pathlib import Path
@@ -41,6 +46,7 @@ def _check_size(size) -> tuple[int, int]:
 class _VideoWriter:
     default_size = (1280, 720)
     even = False  # the pixel format needs an even width and height
+    max_fps: float | None = None  # the format's top frame rate; faster runs keep every k-th frame to stay under it
 
     def __init__(self, path: Path, size=None, fps: float | None = None, camera="front", samples=None, still=None,
                  still_at: float | None = None, background: bool = False, **render):
@@ -48,6 +54,7 @@ class _VideoWriter:
                             **render)
         self.background = background
         self.worker = None
+        self.worker_files: list[Path] = []  # the child's temporary files, reported with its "ready"
         self.path = Path(path)
         self.size = _check_size(size or self.default_size)
         if self.even and (self.size[0] % 2 or self.size[1] % 2):
@@ -60,7 +67,7 @@ class _VideoWriter:
         self.file = AtomicFile(self.path)
         self.still = AtomicFile(Path(still)) if still else None
         self.timings = {"render": 0.0, "encode": 0.0}
-        self.frames_written = 0
+        self.frames_written = 0  # frames rendered and encoded (in background mode, reported by the child on close)
         self.renderer = None
 
     def open(self, info: RecordingInfo) -> None:
@@ -72,6 +79,8 @@ class _VideoWriter:
         fps = float(self.fps or info.fps)
         if not 0 < fps <= info.fps:
             raise FishmotionError(f"video fps must be in (0, {info.fps:g}] (the run's frame rate), got {fps:g}")
+        if self.max_fps is not None and fps > self.max_fps:
+            fps /= np.ceil(fps / self.max_fps - 1e-9)  # a whole divisor, so the frames kept are evenly spaced
         self.out_fps = fps
         at = (info.n_frames - 1) / info.fps / 2 if self.still_at is None else self.still_at
         self.still_index = int(round(min(max(at, 0.0), (info.n_frames - 1) / info.fps) * info.fps))
@@ -92,23 +101,39 @@ class _VideoWriter:
     def _child_options(self) -> dict:
         return dict(self.options)
 
-    def _worker_error(self, block: bool) -> None:
-        """Raise the child's error, if it reported one (``block``: wait for its first report)."""
+    def _worker_report(self, block: bool):
+        """The child's next report (kind, value), or None if it has none yet (``block``: wait for one).
+
+        Raises the child's error, or a FishmotionError if the child died without a word (its files are removed)."""
         while True:
             try:
                 kind, value = self.outbox.get(timeout=0.5) if block else self.outbox.get_nowait()
                 break
             except queue.Empty:
                 if not self.worker.is_alive():
-                    self.worker = None
+                    self._drop_worker()
                     raise FishmotionError("the video worker process died (scripts that use background=True "
                                           "need an `if __name__ == '__main__':` guard)") from None
                 if not block:
-                    return
+                    return None
         if kind == "error":
             self.worker.join()
-            self.worker = None
+            self._drop_worker()
             raise FishmotionError(value)
+        return kind, value
+
+    def _worker_error(self, block: bool) -> None:
+        """Raise the child's error, if it reported one (``block``: wait for its first report)."""
+        report = self._worker_report(block)
+        if report is not None and report[0] == "ready":
+            self.worker_files = [Path(p) for p in report[1]]
+
+    def _drop_worker(self) -> None:
+        """Forget a child that has exited; whatever temporary files it left are removed here."""
+        self.inbox.cancel_join_thread()  # frames still queued for a dead child must not hold up this exit
+        for tmp in self.worker_files:
+            tmp.unlink(missing_ok=True)
+        self.worker, self.worker_files = None, []
 
     def write(self, frame: Frame) -> None:
         if self.worker is not None:
@@ -133,12 +158,10 @@ class _VideoWriter:
     def close(self) -> None:
         if self.worker is not None:
             self.inbox.put(("close", None))
-            kind, value = self.outbox.get()
+            _, (timings, frames) = self._worker_report(block=True)  # ("done", ...); errors are raised
             self.worker.join()
-            self.worker = None
-            if kind == "error":
-                raise FishmotionError(value)
-            self.timings = value
+            self.worker, self.worker_files = None, []
+            self.timings, self.frames_written = timings, frames
             return
         t0 = time.perf_counter()
         encoded = self.timings["encode"]
@@ -155,10 +178,13 @@ class _VideoWriter:
             try:
                 self.inbox.put(("abort", None), timeout=5)
                 self.worker.join(timeout=30)
+            except queue.Full:  # the child is stuck or gone with a full queue: terminated below
+                pass
             finally:
                 if self.worker.is_alive():
                     self.worker.terminate()
-                self.worker = None
+                    self.worker.join(timeout=5)
+                self._drop_worker()  # a terminated child cannot remove its own temporary files
             return
         try:
             self._finish()
@@ -171,27 +197,51 @@ class _VideoWriter:
             self.still.discard()
 
 
+def _terminated(signum, frame):
+    raise KeyboardInterrupt  # SIGTERM to the process group: clean up as for Ctrl-C
+
+
+class _ParentDied(Exception):
+    pass
+
+
 def _worker(cls, path, options, info, inbox, outbox) -> None:
-    """Child process: a writer of ``cls`` fed from ``inbox``; ("done", timings) or ("error", message) at the end."""
+    """Child process: a writer of ``cls`` fed from ``inbox``.
+
+    Reports ("ready", [its temporary files]) once open, then ("done", (timings, frames written)) or
+    ("error", message) at the end; exits without a report, its file discarded, when the parent has died."""
+    import multiprocessing
+
+    signal.signal(signal.SIGTERM, _terminated)
+    parent, parent_pid = multiprocessing.parent_process(), os.getppid()
     writer = None
     try:
         writer = cls(path, **options)
         writer.open(info)
-        outbox.put(("ready", None))
+        files = [writer.file.tmp] + ([writer.still.tmp] if writer.still is not None else [])
+        outbox.put(("ready", [str(f) for f in files]))
         while True:
-            kind, value = inbox.get()
+            try:
+                kind, value = inbox.get(timeout=1.0)
+            except queue.Empty:  # a parent killed outright sends nothing more: look for it once a second
+                if not parent.is_alive() or os.getppid() != parent_pid:
+                    raise _ParentDied from None
+                continue
             if kind == "frame":
                 writer.write(value)
             elif kind == "close":
                 writer.close()
-                outbox.put(("done", dict(writer.timings)))
+                outbox.put(("done", (dict(writer.timings), writer.frames_written)))
                 return
             else:  # abort
                 writer.abort()
                 return
-    except BaseException as exc:  # Ctrl-C reaches the child too: leave no file either way
+    except BaseException as exc:  # Ctrl-C and SIGTERM reach the child too: leave no file either way
         if writer is not None:
             writer.abort()
+        if isinstance(exc, _ParentDied):
+            outbox.cancel_join_thread()  # nobody will read it
+            return
         outbox.put(("error", str(exc) if isinstance(exc, FishmotionError) else f"{type(exc).__name__}: {exc}"))
 
 
@@ -272,9 +322,13 @@ class GifWriter(_VideoWriter):
     """Animated GIF, looping, one 256-colour palette taken from the first frame (water scenes change little).
 
     Streams through Pillow's frame-level GIF writer, so memory stays flat. Default 480×270: GIFs are large.
+    GIF delays are whole centiseconds, so each frame's delay is the step between its rounded end times (30 fps:
+    30, 40, 30 ms …) and the delays add up to the clip's length. Browsers play delays under 20 ms at 100 ms,
+    so above 50 fps every k-th frame is kept (60 fps → 30, 100 → 50).
     """
 
     default_size = (480, 270)
+    max_fps = 50.0
 
     def __init__(self, path: Path, **options):
         options.setdefault("samples", 0)
@@ -284,7 +338,7 @@ class GifWriter(_VideoWriter):
     def _start(self, info: RecordingInfo) -> None:
         self.fp = open(self.file.tmp, "wb")
         self.palette = None
-        self.duration = int(round(1000 / self.out_fps))
+        self.shown_cs = 0  # centiseconds of the clip covered by the frames written so far
 
     def _encode(self, image: np.ndarray) -> None:
         from PIL import GifImagePlugin, Image
@@ -296,7 +350,9 @@ class GifWriter(_VideoWriter):
             for chunk in header:
                 self.fp.write(chunk)
         frame = im.quantize(palette=self.palette, dither=Image.Dither.NONE)
-        for chunk in GifImagePlugin.getdata(frame, duration=self.duration, disposal=1):
+        end_cs = int(round((self.frames_written + 1) * 100 / self.out_fps))
+        delay_cs, self.shown_cs = end_cs - self.shown_cs, end_cs
+        for chunk in GifImagePlugin.getdata(frame, duration=10 * delay_cs, disposal=1):
             self.fp.write(chunk)
 
     def _finish(self) -> None:

@@ -1,11 +1,12 @@
 """`fishmotion live`: a window (moderngl-window, pyglet) that simulates a tank and renders it as it runs.
 
 Each displayed frame advances the simulation by the wall time since the last one times the speed factor (at most
-0.1 s, so a slow frame does not snowball), poses the fish and draws them with the same `Renderer` as the videos,
-then blits the picture to the window and draws a text overlay (fps, fish, speed, motions in progress).
-Controls: drag to orbit, scroll to zoom, space pauses, + and - change the simulation speed, C cycles the camera
-(orbit, front, top, follow), Esc quits. With ``frames`` the run is deterministic (1/30 s of simulation per frame)
-and closes itself, for tests.
+0.1 s, so a slow frame does not snowball) in whole steps, carrying the remainder to the next frame (so a frame may
+take no step, and speed ×0.125 really runs at an eighth), poses the fish and draws them with the same `Renderer`
+as the videos, then blits the picture to the window and draws a text overlay (fps, fish, speed, motions in
+progress). Controls: drag to orbit, scroll to zoom, space pauses, + and - change the simulation speed, C cycles
+the camera (orbit, front, top, follow: the videos' smoothed `camera_rig` behind fish 0), Esc quits. With
+``frames`` the run is deterministic (1/30 s of simulation per frame) and closes itself, for tests.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import numpy as np
 from ..errors import FishmotionError
 from ..recording import RecordingInfo
 from ..simulation import step_size
-from .camera import Camera, front_camera, top_camera
+from .camera import Camera, camera_rig, front_camera, top_camera
 from .renderer import Renderer
 
 OVERLAY_VERT = """#version 330
@@ -46,7 +47,9 @@ class LiveView:
         self.ctx = wnd.ctx
         self.deterministic = deterministic
         self.dt, _ = step_size(60.0)
-        info = RecordingInfo(sim.table, sim.library, sim.state.species.copy(), 60.0, self.dt, 0, sim.scene,
+        self.carry = 0.0  # simulated seconds owed but not yet stepped (less than one step)
+        self.follow = None  # (aspect, rig) of the follow camera, made on entering the mode
+        self.info = info = RecordingInfo(sim.table, sim.library, sim.state.species.copy(), 60.0, self.dt, 0, sim.scene,
                              "fishmotion live")
         w, h = wnd.buffer_size
         self.renderer = Renderer(info, w, h, samples=0, camera=self._camera, ctx=self.ctx)
@@ -102,12 +105,10 @@ class LiveView:
         if mode == "top":
             return top_camera(size, aspect)
         if mode == "follow":
-            i = 0
-            length = float(self.sim.table.length_m[self.sim.state.species[i]])
-            fwd = frame.rotation[i, :, 0]
-            target = frame.points[i, 8]
-            return Camera(tuple(target - 5 * length * fwd + [0, 2 * length, 0]), tuple(target), fov_deg=50.0,
-                          near=length * 0.05, far=length * 300)
+            if self.follow is None or self.follow[0] != aspect:  # new on entering the mode or a resize
+                self.follow = aspect, camera_rig("follow", self.info, aspect)
+            return self.follow[1](frame)
+        self.follow = None
         c, s = np.cos(self.yaw), np.sin(self.yaw)
         offset = self.radius * np.array([s * np.cos(self.pitch), np.sin(self.pitch), c * np.cos(self.pitch)])
         return Camera(tuple(self.centre + offset), tuple(self.centre), fov_deg=44.0, near=0.01 * self.radius,
@@ -118,8 +119,10 @@ class LiveView:
         wall, self.last = now - self.last, now
         if self.paused:
             return
-        seconds = 1 / 30 if self.deterministic else min(wall, 0.1) * self.speed
-        for _ in range(max(1, int(round(seconds / self.dt)))):
+        owed = self.carry + (1 / 30 if self.deterministic else min(wall, 0.1) * self.speed)
+        steps = int(owed / self.dt + 1e-9)
+        self.carry = max(owed - steps * self.dt, 0.0)
+        for _ in range(steps):
             self.sim.step(self.dt)
 
     def _overlay(self) -> None:
@@ -169,8 +172,31 @@ class LiveView:
         return np.frombuffer(data, np.uint8).reshape(h, w, 3)[::-1]
 
 
+def _display_errors() -> tuple[type[Exception], ...]:
+    """What pyglet raises when there is no display, or none that gives an OpenGL 3.3 window.
+
+    pyglet.window cannot even be imported without a display, so its exceptions are looked up only if it was."""
+    import sys
+
+    errors = []
+    try:
+        from pyglet.display.xlib import NoSuchDisplayException  # X11's own, not a WindowException
+
+        errors.append(NoSuchDisplayException)
+    except ImportError:  # not an X11 platform
+        pass
+    if (window := sys.modules.get("pyglet.window")) is not None:
+        errors.append(window.WindowException)  # no such display or config (no OpenGL 3.3)
+    if (gl := sys.modules.get("pyglet.gl")) is not None:
+        errors.append(gl.ContextException)
+    return tuple(errors)
+
+
 def run_live(scenario="paper-fig13", fish=None, size=(1280, 720), seed=None, frames=None, screenshot=None) -> int:
     """Open the window and run until it is closed (or ``frames`` are shown); returns the frames shown."""
+    from ..exporters.video import _check_size
+
+    size = _check_size(size)  # before the window: a bad size is not a missing display
     try:
         import moderngl_window as mglw
         from moderngl_window.conf import settings
@@ -188,7 +214,9 @@ def run_live(scenario="paper-fig13", fish=None, size=(1280, 720), seed=None, fra
                             "resizable": True, "gl_version": (3, 3), "samples": 0})
     try:
         wnd = mglw.create_window_from_settings()
-    except Exception as exc:  # pyglet raises several kinds when there is no display
+    except Exception as exc:
+        if not isinstance(exc, _display_errors()):
+            raise
         if shot:
             shot.discard()
         raise FishmotionError(f"cannot open a window ({type(exc).__name__}: {exc}); no display? "

@@ -86,7 +86,8 @@ class Renderer:
         self.static_refresh = static_refresh
         self.width, self.height = int(width), int(height)
         self.ctx = ctx if ctx is not None else offscreen_context()
-        software = "llvmpipe" in self.ctx.info.get("GL_RENDERER", "") or "softpipe" in self.ctx.info["GL_RENDERER"]
+        gl_renderer = self.ctx.info.get("GL_RENDERER", "")
+        software = "llvmpipe" in gl_renderer or "softpipe" in gl_renderer
         self.samples = min(int((0 if software else 4) if samples is None else samples), self.ctx.max_samples)
         self.rig = camera if callable(camera) else camera_rig(camera, info, self.width / self.height)
         self.camera: Camera | None = None  # the camera of the last frame drawn
@@ -104,6 +105,7 @@ class Renderer:
         # one mesh per species present; inverse bind matrices gathered per fish row once
         self.draws = []  # (vao, first row, count)
         allowance = TRIANGLE_BUDGET / max(len(species), 1)
+        self.triangles = 0  # fish triangles per frame, all species
         ibind = np.tile(np.eye(4), (len(table.species), 18, 1, 1))
         for s in np.unique(species):
             mesh, ib = mesh_for(table.species[s])
@@ -114,7 +116,7 @@ class Renderer:
                     m = simplified(mesh, table.length_m[s] / div)
                     if len(m["indices"]) <= allowance:
                         break
-            self.triangles = getattr(self, "triangles", 0) + len(m["indices"]) * int(np.sum(species == s))
+            self.triangles += len(m["indices"]) * int(np.sum(species == s))
             attributes = ("positions", "normals", "colors", "joints", "weights")
             vbo = ctx.buffer(np.concatenate([np.asarray(m[k], np.float32) for k in attributes], axis=1).tobytes())
             ibo = ctx.buffer(np.asarray(m["indices"], np.uint32).tobytes())
