@@ -289,14 +289,17 @@ class GlbWriter:
         try:
             if not self.times:
                 raise FishmotionError(f"cannot write {str(self.path)!r}: the recording has no frames")
-            data = self.build()
-            self.file.tmp.write_bytes(data)
+            self.save(self.file.tmp)
             self.file.commit()
         except BaseException:
             self.file.discard()
             raise
         finally:
             self.file = None
+
+    def save(self, tmp: Path) -> None:
+        """Write the file's bytes to ``tmp`` (subclasses write other formats from the same frames)."""
+        tmp.write_bytes(self.build())
 
     def build(self) -> bytes:
         info = self.info

@@ -99,21 +99,10 @@ class UsdWriter(GlbWriter):
                                   "install it with: pip install 'fishmotion[usd]'")
         super().__init__(path)
 
-    def close(self) -> None:
-        if self.file is None:
-            return
-        try:
-            if not self.times:
-                raise FishmotionError(f"cannot write {str(self.path)!r}: the recording has no frames")
-            stage = self.build()
-            if not stage.GetRootLayer().Export(str(self.file.tmp)):
-                raise OSError(f"usd-core could not write {str(self.path)!r}")
-            self.file.commit()
-        except BaseException:
-            self.file.discard()
-            raise
-        finally:
-            self.file = None
+    def save(self, tmp: Path) -> None:
+        stage = self.build()
+        if not stage.GetRootLayer().Export(str(tmp)):
+            raise OSError(f"usd-core could not write {str(self.path)!r}")
 
     def build(self) -> Usd.Stage:
         """The recording as an in-memory stage (see the module docstring)."""
