@@ -222,24 +222,22 @@ def test_sigterm_to_the_process_group_leaves_no_file_and_no_process(tmp_path):
 
 
 KILLED_PARENT = """
-import sys, time
-from fishmotion.api import motion_setup
+import dataclasses, sys
 from fishmotion.exporters import exporter_for
-
-
-class Slow:
-    def open(self, info): pass
-    def write(self, frame):
-        if frame.index == 2:
-            print(video.worker.pid, flush=True)  # frames 0-2 are on their way to the child
-        time.sleep(0.2)
-    def close(self): pass
-    def abort(self): pass
-
+from fishmotion.recording import RecordingInfo
+from fishmotion.tank import load_scenario, tank_simulation
 
 if __name__ == "__main__":
+    sim = tank_simulation(load_scenario("paper-fig13", fish=100))
+    frame = sim.frame(0)  # 80 kB pickled: more than a pipe holds, so the kill lands mid-frame
+    n = 100_000
+    info = RecordingInfo(sim.table, sim.library, sim.state.species.copy(), 30.0, 1 / 30, n, sim.scene, "")
     video = exporter_for(sys.argv[1], size=(160, 90), background=True)
-    motion_setup("cruise").run(120.0, 10.0, [video, Slow()])
+    video.open(info)
+    for i in range(n):  # far faster than the child renders: the queue stays full, a frame always half sent
+        video.write(dataclasses.replace(frame, index=i, time=i / 30))
+        if i == 20:
+            print(video.worker.pid, flush=True)
 """
 
 
@@ -257,7 +255,7 @@ def test_child_of_a_killed_parent_exits_and_leaves_no_file(tmp_path):
         assert line.strip().isdigit(), proc.stderr.read()[-2000:] if proc.poll() is not None else line
         child = int(line)
         assert alive(child) and list(folder.glob("*.part.mp4"))
-        time.sleep(0.5)
+        time.sleep(1.0)
         proc.kill()
         proc.wait(timeout=10)
         assert wait_for(lambda: not alive(child), 8), "the render child outlived its killed parent"

@@ -214,6 +214,10 @@ def _worker(cls, path, options, info, inbox, outbox) -> None:
 
     signal.signal(signal.SIGTERM, _terminated)
     parent, parent_pid = multiprocessing.parent_process(), os.getppid()
+    # The queue came with both ends of its pipe. A frame (80 kB for 100 fish) is more than a pipe holds, so a parent
+    # killed while sending one leaves half a message; with this process's write end closed, the read of the rest
+    # ends in EOF instead of waiting forever.
+    inbox._writer.close()
     writer = None
     try:
         writer = cls(path, **options)
@@ -223,7 +227,7 @@ def _worker(cls, path, options, info, inbox, outbox) -> None:
         while True:
             try:
                 kind, value = inbox.get(timeout=1.0)
-            except queue.Empty:  # a parent killed outright sends nothing more: look for it once a second
+            except (queue.Empty, EOFError, OSError):  # a parent killed outright sends nothing more, or half a frame
                 if not parent.is_alive() or os.getppid() != parent_pid:
                     raise _ParentDied from None
                 continue
