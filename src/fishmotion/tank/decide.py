@@ -23,8 +23,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..api import start_motion
+from ..play import enter
 from ..turns import plan_paths
-from .sense import Neighbours, build_grid, grid_cell_size, straight_paths, sweep
+from .sense import TAIL_SWING, Neighbours, build_grid, grid_cell_size, straight_paths, sweep, watch
 
 
 @dataclass(frozen=True)
@@ -60,6 +61,20 @@ NEIGHBOUR_CELL_M = 0.25  # grid cell for neighbour queries; a path's query cover
 JITTER = 0.4  # random spread added to costs: fish of one kind in one place do not all choose alike
 BED_BONUS = 1.0  # climbing is cheaper when it is the sea bed that blocks (and diving when it is the surface)
 WALL_BONUS = 0.8  # L-turns are cheaper at a wall
+# The guard rail, every step: each fish's next HOLD_S of motion (at up to HOLD_SPEEDUP × its speed, for a
+# burst starting) is swept; a fish whose body would come within HOLD_WORLD_M of the world or HOLD_FISH_M of a
+# neighbour's body is held still (speed 0, the brake's rest stage) where it is — the pose it holds was inside
+# the window checked the step before, so it is clear. Holding is the last resort that always exists.
+HOLD_S = 0.1
+HOLD_SPEEDUP = 1.5
+HOLD_M = 0.005  # m added to the window: a fish at rest checks the water it lies in
+HOLD_WORLD_M = 0.003
+HOLD_FISH_M = 0.003
+# The gestures bend the body (an L- or C-turn's first stage swings the tail well out of the path's line): for a
+# fish on a path the guard rail asks this many body lengths more at the tail than at the head, in place of the
+# sweep's TAIL_SWING (which it keeps for fish off a path: their body only beats).
+HOLD_SWING = 0.4
+RESTING_ROOM = 0.2  # a fish at rest asks this fraction of fish_clearance_lengths of other fish
 
 
 @dataclass
@@ -73,6 +88,8 @@ class Brain:
     rng: np.random.Generator = None
     chosen: Counter = field(default_factory=Counter)  # motions started, by kind
     stuck: int = 0  # decisions where no candidate was free (the fish braked or stayed)
+    held: int = 0  # fish held still by the guard rail (counted when the hold begins)
+    held_for: Counter = field(default_factory=Counter)  # what the held fish would have come too near
     slot: np.ndarray = None
     every: int = 0
     altitude: np.ndarray = None
@@ -92,15 +109,13 @@ class Brain:
         lib = sim.library
         self.ids = {name: lib.id(name) for name in lib.names}
         self.candidates = tuple(c for c in CANDIDATES if c.motion in self.ids)
+        brake = lib.motions[self.ids["brake"]]
+        self.rest_stage = next(i for i, stage in enumerate(brake.stages) if stage.end == "never")
 
     def __call__(self, sim, dt) -> None:
         if self.rng is None:
             self.setup(sim, dt)
         st = sim.state
-        due = self.slot == sim.steps % self.every
-        idx = np.flatnonzero(due)
-        if len(idx) == 0:
-            return
         table, p = sim.table, self.params
         length = table.length_m[st.species]
         width = self.width[st.species]
@@ -108,6 +123,14 @@ class Brain:
         nb = Neighbours(build_grid(st.position, self.world.size, cell), st.position,
                         np.ascontiguousarray(st.forward), st.speed, length, width, p.neighbour_horizon_s,
                         st.path, st.path_arc, st.path_s, st.on_path)
+        due = self.slot == sim.steps % self.every
+        idx = np.flatnonzero(due)
+        if len(idx):
+            self._decide(sim, nb, idx, length, p)
+        self._guard_rail(sim, nb, length, width)
+
+    def _decide(self, sim, nb, idx, length, p):
+        st, table = sim.state, sim.table
         L = length[idx]
         speed = st.speed[idx]
         need_w = p.clearance_lengths * L + p.clearance_m
@@ -120,8 +143,18 @@ class Brain:
         ahead_w, ahead_f = sweep(self.world, paths, np.where(on, 0.6 * look, 0.0), L, speed, idx, nb, t0)
         resting = (st.motion[idx] == self.ids.get("brake", -1)) & (st.speed[idx] <= 0.05 * table.cruise_speed_mps[
             st.species[idx]])
+        # a fish at rest (held still among others, or braked) asks less room of other fish for its way out:
+        # whatever it takes, the guard rail keeps its body clear of theirs
+        need_f = np.where(resting, RESTING_ROOM * need_f, need_f)
         # a path was swept against the (fixed) world when it was chosen; on it only other fish can get in the way
-        blocked = ((ahead_w < need_w) & ~on) | (ahead_f < need_f) | resting
+        clear = ((ahead_w >= need_w) | on) & (ahead_f >= need_f)
+        resume = resting & ~on & (ahead_w >= need_w) & (ahead_f >= need_f)  # at rest, the way ahead free: swim on
+        if resume.any():
+            which = np.zeros(st.n, bool)
+            which[idx[resume]] = True
+            start_motion(sim.library, table, st, which, self.ids["cruise"])
+            self.chosen["cruise"] += int(resume.sum())
+        blocked = ~clear | (resting & ~resume)
         u = self.rng.random((len(idx), 4))  # drawn for every due fish, so the stream does not depend on outcomes
         jitter = self.rng.random((len(idx), len(self.candidates))) * JITTER
         free = ~blocked & ~on
@@ -131,6 +164,61 @@ class Brain:
                         resting[blocked], keep[blocked], ahead_f[blocked])
         if free.any():
             self._cruise(sim, nb, idx[free], look[free], need_w[free], need_f[free], u[free])
+
+    def _guard_rail(self, sim, nb, length, width):
+        """Hold still every fish whose next HOLD_S of motion would bring its body too near the world or a
+        neighbour (see HOLD_S). Fish already held stay held until a decision starts them again."""
+        st = sim.state
+        rest = self.rest_stage
+        held = (st.motion == self.ids["brake"]) & (st.stage == rest) & (st.speed == 0.0)
+        go = HOLD_SPEEDUP * st.speed * HOLD_S + HOLD_M
+        # only fish with something within reach can fail the sweep: body points lie within a length of the head
+        # (plus the tail's swing), the window reaches go, a neighbour moves at most its speed over the
+        # window's time (at most HOLD_SPEEDUP·HOLD_S, see sweep's timing)
+        reach = (1.0 + HOLD_SWING) * length + go + width + max(HOLD_WORLD_M, HOLD_FISH_M) + 0.01 + \
+            st.speed.max(initial=0.0) * HOLD_SPEEDUP * HOLD_S
+        ids = np.flatnonzero(~held & watch(self.world, st.position, reach))
+        if len(ids) == 0:
+            return
+        on = st.on_path[ids]
+        # the window ahead, and the water the fish lies in now: a fish already nearer than the margins (held
+        # among others, or starting out of a corner) may move so long as it comes no nearer
+        both = np.concatenate([ids, ids])
+        paths, extension = self._window(st, both, np.concatenate([go[ids], np.full(len(ids), HOLD_M)]))
+        swing = np.tile(np.where(on, HOLD_SWING, TAIL_SWING) * length[ids], 2)  # off a path the body only beats
+        w, f = sweep(self.world, paths, extension, length[both], np.maximum(st.speed[both], 1e-3), both, nb,
+                     swing=swing)
+        k = len(ids)
+        w, w_now, f, f_now = w[:k], w[k:], f[:k] - width[ids], f[k:] - width[ids]
+        near_world = (w < HOLD_WORLD_M) & (w < w_now)
+        near_fish = (f < HOLD_FISH_M) & (f < f_now)
+        hold = near_world | near_fish
+        self.held_for["world"] += int(near_world.sum())
+        self.held_for["fish"] += int((near_fish & ~near_world).sum())
+        if hold.any():
+            which = np.zeros(st.n, bool)
+            which[ids[hold]] = True
+            enter(sim.library, st, which, self.ids["brake"], rest)
+            st.speed[which] = 0.0
+            st.on_path[which] = False
+            self.held += int(hold.sum())
+
+    @staticmethod
+    def _window(st, ids, go):
+        """(K, 4, 3) paths and (K,) straight extensions of the next ``go`` (K,) m of fish ``ids``' motion: the part
+        of the path they are on that they will swim (then straight on past its end), or the straight run ahead."""
+        on = st.on_path[ids]
+        paths = straight_paths(st.position[ids], st.forward[ids], go)
+        extension = np.zeros(len(ids))
+        if on.any():
+            o = ids[on]
+            total = st.path_arc[o, -1]
+            t0 = _path_t(st.path_arc[o], st.path_s[o])
+            end = st.path_s[o] + go[on]
+            t1 = _path_t(st.path_arc[o], np.minimum(end, total))
+            paths[on] = _sub_bezier(st.path[o], t0, np.maximum(t1, t0))
+            extension[on] = np.maximum(end - total, 0.0)
+        return paths, extension
 
     @staticmethod
     def _params(cand, L):
@@ -218,15 +306,10 @@ class Brain:
                 self._start(sim, ids[pick], cand, kw)
         stuck = ~found
         self.stuck += int(stuck.sum())
-        # brake only where the straight run to a stop is free; elsewhere take the roomiest candidate
-        stop = STOP_LENGTHS * L + STOP_S * st.speed[ids]
-        stop_w, stop_f = sweep(self.world, straight_paths(st.position[ids], st.forward[ids], stop),
-                               np.zeros(len(ids)), L, st.speed[ids], ids, nb)
         # last resorts, the world first (it cannot move out of the way; other fish can): the world-free candidate
         # that leaves other fish most room, if it leaves more than the path the fish is on; else a fish on a path
-        # keeps it (it is clear of the world, and the other fish replans too); else brake where the run to a stop
-        # is clear of the world; else the candidate with most room from the world
-        can_stop = stop_w >= need_w
+        # keeps it (it is clear of the world, and the other fish replans too); else brake — and should the brake
+        # not stop it in time, the guard rail holds it still before it touches anything
         hemmed = stuck & ~(room_w >= 0).any(axis=1)
         if hemmed.any():  # nothing leaves a long free run after it: accept one body length, then decide again
             sub = np.flatnonzero(hemmed)
@@ -240,9 +323,11 @@ class Brain:
         best_ok = np.where(world_ok, room_f, -np.inf)
         switch = stuck & world_ok.any(axis=1) & (~keep | (best_ok.max(axis=1) > current_f - need_f + 0.005))
         braking = st.motion[ids] == self.ids.get("brake", -1)  # already braking: let the brake go on
-        brake = stuck & ~switch & ~keep & ~braking & can_stop
-        last = stuck & ~switch & ~keep & ~can_stop & ~resting
-        pick_of = np.where(switch, best_ok.argmax(axis=1), room_w.argmax(axis=1))
+        brake = stuck & ~switch & ~keep & ~braking
+        # a fish at rest hemmed in by the world tries the roomiest candidate (a different one now and then, by the
+        # jitter): the guard rail holds it again before that path comes too near anything
+        last = stuck & ~switch & ~keep & resting
+        pick_of = np.where(switch, best_ok.argmax(axis=1), (room_w + 0.05 * L[:, None] * jitter).argmax(axis=1))
         for c, cand in enumerate(self.candidates):
             pick = (switch | last) & (pick_of == c)
             if pick.any():
@@ -326,11 +411,24 @@ def _path_t(arc, s):
     return (i + w) / (n - 1)
 
 
+def _sub_bezier(p, t0, t1):
+    """(K, 4, 3) control points of the part t0..t1 (K,) of cubic Beziers p (K, 4, 3) (de Casteljau, twice)."""
+    def split(q, t):  # the two halves of q at t
+        t = t[:, None]
+        a, b, c = (q[:, i] + (q[:, i + 1] - q[:, i]) * t for i in range(3))
+        d, e = a + (b - a) * t, b + (c - b) * t
+        m = d + (e - d) * t
+        return np.stack([q[:, 0], a, d, m], 1), np.stack([m, e, c, q[:, 3]], 1)
+
+    right = split(p, t0)[1]
+    u = np.divide(t1 - t0, 1.0 - t0, out=np.ones_like(t0), where=t0 < 1.0)
+    return split(right, u)[0]
+
+
 def _skip_lead_in(lib, state, which, motion_id) -> None:
     """Motions made for single clips open with half a second of cruising (so a clip shows the change); a fish in
     the tank that has decided acts at once."""
     from ..motions import END
-    from ..play import enter
 
     first = lib.motions[motion_id].stages[0]
     if lib.n_stages[motion_id] > 1 and first.name == "cruise" and not first.path and first.end == "seconds" \

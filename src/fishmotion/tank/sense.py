@@ -87,6 +87,39 @@ def _fill_grid(points, cell, dims, start, order):
         fill[ids[f]] += 1
 
 
+@numba.njit(cache=True, parallel=True)
+def _watch_kernel(heads, reach, size, heights, dx, dz, kind, center, half, g_start, g_order, g_cell, g_dims, out):
+    for f in numba.prange(heads.shape[0]):
+        x, y, z = heads[f, 0], heads[f, 1], heads[f, 2]
+        c, _ = clearance_at(x, y, z, size, heights, dx, dz, kind, center, half)
+        hit = c < reach[f]
+        if not hit:
+            ci, cj, ck = cell_of(x, y, z, g_cell, g_dims)
+            for i in range(max(ci - 1, 0), min(ci + 2, g_dims[0])):
+                for j in range(max(cj - 1, 0), min(cj + 2, g_dims[1])):
+                    for k in range(max(ck - 1, 0), min(ck + 2, g_dims[2])):
+                        cell = (i * g_dims[1] + j) * g_dims[2] + k
+                        for q in range(g_start[cell], g_start[cell + 1]):
+                            o = g_order[q]
+                            r = reach[f] + reach[o]
+                            d2 = (heads[o, 0] - x) ** 2 + (heads[o, 1] - y) ** 2 + (heads[o, 2] - z) ** 2
+                            if o != f and d2 < r * r:
+                                hit = True
+        out[f] = hit
+
+
+def watch(world, heads, reach) -> np.ndarray:
+    """(N,) bool: heads (N, 3) m within reach (N,) m of the world, or within reach[f] + reach[o] of another head.
+
+    One pass over the fish (clearance to the world and the 27 grid cells around each head), parallel."""
+    heads = np.ascontiguousarray(heads)
+    grid = build_grid(heads, world.size, grid_cell_size(world.size, 2.0 * float(reach.max(initial=0.0))))
+    out = np.empty(len(heads), bool)
+    _watch_kernel(heads, np.ascontiguousarray(reach, dtype=float), *world.arrays, grid.start, grid.order, grid.cell,
+                  grid.dims, out)
+    return out
+
+
 @numba.njit(cache=True, inline="always")
 def point_segment(px, py, pz, ax, ay, az, bx, by, bz):
     """Distance from point p to segment a-b."""
@@ -144,10 +177,11 @@ def _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, out
 
 
 @numba.njit(cache=True, inline="always")
-def _sweep_one(k, paths, t_start, extension, body, speed, self_id, size, heights, dx, dz, kind, center, half,
-               g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width,
+def _sweep_one(k, paths, t_start, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
+               half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width,
                nb_path, nb_arc, nb_s, nb_on, limits, out_world, out_fish):
     n_samples = PATH_SAMPLES + EXTENSION_SAMPLES
+    bl, sw = bodies[k, 0], bodies[k, 1]  # m body length, m of extra clearance asked at the tail
     horizon, nb_reach = limits[0], limits[1]  # s of neighbour prediction, m a neighbour can reach (see sweep)
     p = paths[k]
     r = np.empty(3)
@@ -175,8 +209,8 @@ def _sweep_one(k, paths, t_start, extension, body, speed, self_id, size, heights
         for c in range(4):
             low = min(low, p[c, a])
             high = max(high, p[c, a])
-        lo[a] = low - nb_reach - body[k]
-        hi[a] = high + nb_reach + body[k]
+        lo[a] = low - nb_reach - bl
+        hi[a] = high + nb_reach + bl
     i0, j0, k0 = cell_of(lo[0], lo[1], lo[2], g_cell, g_dims)
     i1, j1, k1 = cell_of(hi[0], hi[1], hi[2], g_cell, g_dims)
     # the obstacles near the path: the others are farther than OBSTACLE_MARGIN from every body point, and the
@@ -233,11 +267,11 @@ def _sweep_one(k, paths, t_start, extension, body, speed, self_id, size, heights
         s += np.sqrt((r[0] - prev[0]) ** 2 + (r[1] - prev[1]) ** 2 + (r[2] - prev[2]) ** 2)
         prev[0], prev[1], prev[2] = r[0], r[1], r[2]
         for b in range(BODY_SAMPLES):
-            back = body[k] * b / (BODY_SAMPLES - 1)
+            back = bl * b / (BODY_SAMPLES - 1)
             c, _ = clearance_at(r[0] - tx * back, r[1] - ty * back, r[2] - tz * back,
                                 size, heights, dx, dz, o_kind[:n_obs], o_center[:n_obs], o_half[:n_obs])
             c = min(c, OBSTACLE_MARGIN)
-            c -= TAIL_SWING * body[k] * b / (BODY_SAMPLES - 1)
+            c -= sw * b / (BODY_SAMPLES - 1)
             if c < best_w:
                 best_w = c
         tau = s / v
@@ -247,7 +281,7 @@ def _sweep_one(k, paths, t_start, extension, body, speed, self_id, size, heights
         for q in range(n_near):
             f = near[q]
             # too far to reach this sample in time: skip the prediction
-            reach = nb_speed[f] * tau + nb_len[f] + body[k] + nb_width[f] + 0.05
+            reach = nb_speed[f] * tau + nb_len[f] + bl + nb_width[f] + sw + 0.05
             if (nb_pos[f, 0] - r[0]) ** 2 + (nb_pos[f, 1] - r[1]) ** 2 + (nb_pos[f, 2] - r[2]) ** 2 > reach * reach:
                 continue
             _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, pred)
@@ -255,10 +289,10 @@ def _sweep_one(k, paths, t_start, extension, body, speed, self_id, size, heights
             hx, hy, hz = pred[0], pred[1], pred[2]
             ex, ey, ez = hx - pred[3] * ln, hy - pred[4] * ln, hz - pred[5] * ln
             for b in range(BODY_SAMPLES):
-                back = body[k] * b / (BODY_SAMPLES - 1)
+                back = bl * b / (BODY_SAMPLES - 1)
                 d = point_segment(r[0] - tx * back, r[1] - ty * back, r[2] - tz * back,
                                   hx, hy, hz, ex, ey, ez) - nb_width[f]
-                d -= TAIL_SWING * body[k] * b / (BODY_SAMPLES - 1)
+                d -= sw * b / (BODY_SAMPLES - 1)
                 if d < best_f:
                     best_f = d
     out_world[k] = best_w
@@ -266,23 +300,23 @@ def _sweep_one(k, paths, t_start, extension, body, speed, self_id, size, heights
 
 
 @numba.njit(cache=True, parallel=True)
-def _sweep_parallel(paths, t_start, extension, body, speed, self_id, size, heights, dx, dz, kind, center, half,
+def _sweep_parallel(paths, t_start, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center, half,
         g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path, nb_arc, nb_s, nb_on,
         limits, out_world, out_fish):
     for k in numba.prange(paths.shape[0]):
-        _sweep_one(k, paths, t_start, extension, body, speed, self_id, size, heights, dx, dz, kind, center, half,
-                g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path, nb_arc, nb_s,
-                nb_on, limits, out_world, out_fish)
+        _sweep_one(k, paths, t_start, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
+                   half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path,
+                   nb_arc, nb_s, nb_on, limits, out_world, out_fish)
 
 
 @numba.njit(cache=True)
-def _sweep_serial(paths, t_start, extension, body, speed, self_id, size, heights, dx, dz, kind, center, half, g_start,
-        g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path, nb_arc, nb_s, nb_on,
+def _sweep_serial(paths, t_start, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center, half,
+        g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path, nb_arc, nb_s, nb_on,
         limits, out_world, out_fish):
     for k in range(paths.shape[0]):
-        _sweep_one(k, paths, t_start, extension, body, speed, self_id, size, heights, dx, dz, kind, center, half,
-                g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path, nb_arc, nb_s,
-                nb_on, limits, out_world, out_fish)
+        _sweep_one(k, paths, t_start, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
+                   half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path,
+                   nb_arc, nb_s, nb_on, limits, out_world, out_fish)
 
 
 @dataclass
@@ -309,12 +343,14 @@ class Neighbours:
         return float(self.speed.max() * self.horizon + self.length.max() + self.width.max() + 0.05)
 
 
-def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start=None) -> tuple[np.ndarray, np.ndarray]:
+def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start=None,
+          swing=None) -> tuple[np.ndarray, np.ndarray]:
     """Smallest clearance of each path's swept body: (to the world (K,), to other fish (K,)), metres.
 
     paths (K, 4, 3) m, swept from Bezier parameter t_start (K,) (default 0) to the end; extension (K,) m of
     straight run after the end; body (K,) m body length laid behind the head; speed (K,) m/s (when neighbours
-    are where); self_id (K,) the sweeping fish (skipped among the neighbours).
+    are where); self_id (K,) the sweeping fish (skipped among the neighbours); swing (K,) m asked in addition
+    at the tail, growing linearly from none at the head (default TAIL_SWING × body: the beat and a turn's bend).
     """
     k = len(paths)
     out_w = np.empty(k)
@@ -322,8 +358,10 @@ def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start
     g = nb.grid
     t_start = np.zeros(k) if t_start is None else np.ascontiguousarray(t_start, dtype=float)
     kernel = _sweep_parallel if k >= PARALLEL_FROM else _sweep_serial
+    body = np.ascontiguousarray(body, dtype=float)
+    swing = TAIL_SWING * body if swing is None else np.ascontiguousarray(swing, dtype=float)
     kernel(np.ascontiguousarray(paths), t_start, np.ascontiguousarray(extension, dtype=float),
-           np.ascontiguousarray(body, dtype=float), np.ascontiguousarray(speed, dtype=float),
+           np.ascontiguousarray(np.stack([body, swing], axis=1)), np.ascontiguousarray(speed, dtype=float),
            np.ascontiguousarray(self_id, dtype=np.int64), *world.arrays, g.start, g.order, g.cell, g.dims,
            nb.position, nb.forward, nb.speed, nb.length, nb.width, nb.path, nb.arc, nb.path_s, nb.on_path,
            np.array([nb.horizon, nb.reach]), out_w, out_f)
