@@ -53,15 +53,14 @@ def _speed(p, t):
 
 
 @numba.njit(cache=True, inline="always")
-def arc_to_t(arc, s, p):
-    """Bezier parameter at arc length s: bisection in the arc table, linear interpolation, then one Newton step
-    on the arc length (Simpson's rule for the piece from the sample below), so speed along the curve is exact to
-    ~1e-4 even where |r'(t)| changes fast (the short first edge of a C-turn)."""
+def arc_lookup(arc, s):
+    """(Bezier parameter at arc length s by bisection in the arc table and linear interpolation, index of the
+    sample below it)."""
     n = arc.shape[0]
     if s <= 0.0:
-        return 0.0
+        return 0.0, 0
     if s >= arc[n - 1]:
-        return 1.0
+        return 1.0, n - 1
     lo, hi = 0, n - 1
     while hi - lo > 1:
         mid = (lo + hi) // 2
@@ -69,9 +68,19 @@ def arc_to_t(arc, s, p):
             lo = mid
         else:
             hi = mid
-    w = (s - arc[lo]) / (arc[hi] - arc[lo])
+    return (lo + (s - arc[lo]) / (arc[hi] - arc[lo])) / (n - 1), lo
+
+
+@numba.njit(cache=True, inline="always")
+def arc_to_t(arc, s, p):
+    """Bezier parameter at arc length s: `arc_lookup`, then one Newton step on the arc length (Simpson's rule for
+    the piece from the sample below), so speed along the curve is exact to ~1e-4 even where |r'(t)| changes fast
+    (the short first edge of a C-turn)."""
+    n = arc.shape[0]
+    t, lo = arc_lookup(arc, s)
+    if s <= 0.0 or s >= arc[n - 1]:
+        return t
     t_lo = lo / (n - 1)
-    t = (lo + w) / (n - 1)
     piece = (t - t_lo) / 6.0 * (_speed(p, t_lo) + 4.0 * _speed(p, 0.5 * (t_lo + t)) + _speed(p, t))
     speed = _speed(p, t)
     if speed > 0.0:

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from ..propel import bezier_point, bezier_tangent
+from ..propel import arc_lookup, bezier_point, bezier_tangent
 from .world import clearance_at
 
 PATH_SAMPLES = 14  # along the Bezier, uniform in t
@@ -132,24 +132,6 @@ def point_segment(px, py, pz, ax, ay, az, bx, by, bz):
 
 
 @numba.njit(cache=True, inline="always")
-def _arc_to_t(arc, s):
-    """Bezier parameter at arc length s, linear in the arc table (a prediction needs no more)."""
-    n = arc.shape[0]
-    if s <= 0.0:
-        return 0.0
-    if s >= arc[n - 1]:
-        return 1.0
-    lo, hi = 0, n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if arc[mid] <= s:
-            lo = mid
-        else:
-            hi = mid
-    return (lo + (s - arc[lo]) / (arc[hi] - arc[lo])) / (n - 1)
-
-
-@numba.njit(cache=True, inline="always")
 def _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, out):
     """Head (out[0:3]) and forward (out[3:6]) of fish f in tau seconds: along its path if it is on one, else
     coasting along its heading."""
@@ -157,7 +139,7 @@ def _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, out
     if nb_on[f]:
         s = nb_s[f] + go
         total = nb_arc[f, nb_arc.shape[1] - 1]
-        t = _arc_to_t(nb_arc[f], s)
+        t = arc_lookup(nb_arc[f], s)[0]  # linear in the arc table: a prediction needs no more
         p = nb_path[f]
         head = out[0:3]
         bezier_point(p, t, head)
