@@ -21,7 +21,7 @@ import numpy as np
 
 from ..play import current_gesture
 from ..skeleton import pose_points
-from .sense import build_grid, grid_cell_size
+from .sense import build_grid, cell_of, grid_cell_size
 from .world import CONSTRAINT_NAMES, _clearance_many
 
 
@@ -29,9 +29,7 @@ from .world import CONSTRAINT_NAMES, _clearance_many
 def _has_neighbour(heads, length, g_start, g_order, g_cell, g_dims, out):
     for f in numba.prange(heads.shape[0]):
         out[f] = False
-        ci = min(max(int(heads[f, 0] / g_cell), 0), g_dims[0] - 1)
-        cj = min(max(int(heads[f, 1] / g_cell), 0), g_dims[1] - 1)
-        ck = min(max(int(heads[f, 2] / g_cell), 0), g_dims[2] - 1)
+        ci, cj, ck = cell_of(heads[f, 0], heads[f, 1], heads[f, 2], g_cell, g_dims)
         for i in range(max(ci - 1, 0), min(ci + 2, g_dims[0])):
             for j in range(max(cj - 1, 0), min(cj + 2, g_dims[1])):
                 for k in range(max(ck - 1, 0), min(ck + 2, g_dims[2])):
@@ -53,9 +51,7 @@ def _body_gaps(ids, points, radius, length, heads, row, g_start, g_order, g_cell
     for a in numba.prange(ids.shape[0]):
         f = ids[a]
         best = 1e9
-        ci = min(max(int(heads[f, 0] / g_cell), 0), g_dims[0] - 1)
-        cj = min(max(int(heads[f, 1] / g_cell), 0), g_dims[1] - 1)
-        ck = min(max(int(heads[f, 2] / g_cell), 0), g_dims[2] - 1)
+        ci, cj, ck = cell_of(heads[f, 0], heads[f, 1], heads[f, 2], g_cell, g_dims)
         for i in range(max(ci - 1, 0), min(ci + 2, g_dims[0])):
             for j in range(max(cj - 1, 0), min(cj + 2, g_dims[1])):
                 for k in range(max(ck - 1, 0), min(ck + 2, g_dims[2])):

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..errors import FishmotionError
 from ..species import get_species
-from .sense import build_grid, grid_cell_size, point_segment
+from .sense import build_grid, cell_of, grid_cell_size, point_segment
 
 BODY_POINTS = 5  # head tip to tail tip, for placement checks
 AHEAD_LENGTHS = 5.0  # and the straight run ahead of a randomly placed fish is free this far (room to turn)
@@ -34,9 +34,7 @@ def _crowded(heads, tails, length, earlier, g_start, g_order, g_cell, g_dims, ga
     n = heads.shape[0]
     for f in numba.prange(n):
         out[f] = False
-        ci = min(max(int(heads[f, 0] / g_cell), 0), g_dims[0] - 1)
-        cj = min(max(int(heads[f, 1] / g_cell), 0), g_dims[1] - 1)
-        ck = min(max(int(heads[f, 2] / g_cell), 0), g_dims[2] - 1)
+        ci, cj, ck = cell_of(heads[f, 0], heads[f, 1], heads[f, 2], g_cell, g_dims)
         for i in range(max(ci - 1, 0), min(ci + 2, g_dims[0])):
             for j in range(max(cj - 1, 0), min(cj + 2, g_dims[1])):
                 for k in range(max(ck - 1, 0), min(ck + 2, g_dims[2])):
