@@ -102,30 +102,58 @@ def set_frame(rotation, f, fx, fy, fz):
     rotation[f, 0, 2], rotation[f, 1, 2], rotation[f, 2, 2] = rx, 0.0, rz
 
 
-def _propel_kernel(
-    dt, species, position, rotation, heading, speed, phase, intensity, path, path_arc, path_s, on_path,
-    target, drag, fin_brake, follow, length, omega, cruise,
-):
+@numba.njit(cache=True, inline="always")
+def _edge(level, target, omega, dt):
+    """The square wave's level after dt: toward the stage's target, rising over EDGE_BEATS of a tail beat."""
+    step = dt * omega / (TWO_PI * EDGE_BEATS)
+    return level + min(max(target - level, -step), step)
+
+
+@numba.njit(cache=True, inline="always")
+def _speed_after(speed, level, drag, fin_brake, length, cruise, dt):
+    """Speed (m/s) after dt: Euler on du/dt = b·((I·u_c)² − u·|u|) − a_fin in body lengths per second."""
+    u = speed / length
+    uc = cruise / length
+    accel = drag * (level * level * uc * uc - u * abs(u)) - fin_brake
+    u += dt * accel
+    if fin_brake > 0.0 and u < 0.0:
+        u = 0.0
+    return u * length
+
+
+def _advance_kernel(dt, one_species, species, position, rotation, speed, phase, intensity, target, drag, fin_brake,
+                    follow, length, omega, cruise):
+    """Every fish: wave phase, the square wave's edge, speed, and coasting when off a path.
+
+    Three short loops without calls or branches, each over few arrays, so that each vectorises (one long loop
+    needs more run-time overlap checks than the compiler will make); for ``one_species`` ≥ 0 (every fish of that
+    species, the usual case) the species' constants are hoisted, as gathering them per fish keeps a loop scalar.
+    """
     n = position.shape[0]
+    if one_species >= 0:
+        om, ln, cr = omega[one_species], length[one_species], cruise[one_species]
+        for f in numba.prange(n):
+            phase[f] += om * dt
+            intensity[f] = _edge(intensity[f], target[f], om, dt)
+        for f in numba.prange(n):
+            speed[f] = _speed_after(speed[f], intensity[f], drag[f], fin_brake[f], ln, cr, dt)
+    else:
+        for f in numba.prange(n):
+            s = species[f]
+            phase[f] += omega[s] * dt
+            intensity[f] = _edge(intensity[f], target[f], omega[s], dt)
+            speed[f] = _speed_after(speed[f], intensity[f], drag[f], fin_brake[f], length[s], cruise[s], dt)
     for f in numba.prange(n):
-        s = species[f]
-        # wave phase, and the square wave's edge toward the stage's level
-        phase[f] += omega[s] * dt
-        step = dt * omega[s] / (TWO_PI * EDGE_BEATS)
-        gap = target[f] - intensity[f]
-        intensity[f] += min(max(gap, -step), step)
-        # speed, in body lengths per second (b is per body length)
-        u = speed[f] / length[s]
-        uc = cruise[s] / length[s]
-        i = intensity[f]
-        accel = drag[f] * (i * i * uc * uc - u * abs(u)) - fin_brake[f]
-        u += dt * accel
-        if fin_brake[f] > 0.0 and u < 0.0:
-            u = 0.0
-        speed[f] = u * length[s]
-        ds = speed[f] * dt
+        ds = 0.0 if follow[f] else speed[f] * dt
+        for a in range(3):
+            position[f, a] += rotation[f, a, 0] * ds
+
+
+def _path_kernel(dt, position, rotation, heading, speed, path, path_arc, path_s, on_path, follow):
+    """The fish on a path (few, and branchy): the head tip advances by arc length along its Bezier."""
+    for f in numba.prange(position.shape[0]):
         if follow[f]:
-            path_s[f] += ds
+            path_s[f] += speed[f] * dt
             total = path_arc[f, ARC_SAMPLES - 1]
             p = path[f]
             t = arc_to_t(path_arc[f], path_s[f], p)
@@ -139,23 +167,24 @@ def _propel_kernel(
             # the body frame turns only here, on a path; heading stays continuous step by step
             h = np.arctan2(-rotation[f, 2, 0], rotation[f, 0, 0])
             heading[f] += (h - heading[f] + np.pi) % TWO_PI - np.pi
-        else:
-            for a in range(3):
-                position[f, a] += rotation[f, a, 0] * ds
 
 
-_propel_serial = numba.njit(cache=True)(_propel_kernel)
-_propel_parallel = numba.njit(cache=True, parallel=True)(_propel_kernel)
+_advance_serial = numba.njit(cache=True, error_model="numpy")(_advance_kernel)
+_advance_parallel = numba.njit(cache=True, parallel=True, error_model="numpy")(_advance_kernel)
+_path_serial = numba.njit(cache=True, error_model="numpy")(_path_kernel)
+_path_parallel = numba.njit(cache=True, parallel=True, error_model="numpy")(_path_kernel)
 
 
 def propel(table: SpeciesTable, state: FishState, controls: Controls, dt: float) -> None:
     """Integrate every fish by ``dt`` seconds in place."""
-    kernel = _propel_parallel if state.n >= PARALLEL_MIN_FISH else _propel_serial
-    kernel(
-        dt, state.species, state.position, state.rotation, state.heading, state.speed, state.phase,
-        state.intensity, state.path, state.path_arc, state.path_s, state.on_path,
-        controls.intensity, controls.drag, controls.fin_brake, controls.on_path,
-        table.length_m, table.angular_frequency, table.cruise_speed_mps,
-    )
+    parallel = state.n >= PARALLEL_MIN_FISH
+    advance = _advance_parallel if parallel else _advance_serial
+    one_species = 0 if len(table.length_m) == 1 else -1
+    advance(dt, one_species, state.species, state.position, state.rotation, state.speed, state.phase,
+            state.intensity, controls.intensity, controls.drag, controls.fin_brake, controls.on_path,
+            table.length_m, table.angular_frequency, table.cruise_speed_mps)
+    on_path = _path_parallel if parallel else _path_serial
+    on_path(dt, state.position, state.rotation, state.heading, state.speed, state.path, state.path_arc,
+            state.path_s, state.on_path, controls.on_path)
     state.stage_time += dt
     state.time += dt

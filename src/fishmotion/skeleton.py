@@ -26,52 +26,97 @@ from .species import N_CENTERLINE_JOINTS, N_POINTS, SpeciesTable
 N_SEGMENTS = N_POINTS - 1
 
 
-def _pose_kernel(position, rotation, phase, intensity, gesture, species, sin_ks, cos_ks, amp, seg, points):
+# Eq. 1 needs sin and cos of each fish's wave phase. libm's are scalar calls (about 20 ns a pair here, a fifth of
+# the pose); this fdlibm-style pair (Cody-Waite reduction by π/2, fdlibm's minimax polynomials on [−π/4, π/4]) has
+# no calls and no branches, so LLVM vectorises it over a chunk of fish. It agrees with libm to ~2e-16 for
+# |x| ≤ SINCOS_LIMIT (q·π/2 stays exact: a 33-bit first constant and q < 2^20); larger phases, after some 11 hours
+# of trout tail beats, fall back to libm.
+_S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
+_S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
+_C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
+_C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
+_PIO2_1, _PIO2_2, _PIO2_3 = 1.57079632673412561417e00, 6.07710050630396597660e-11, 2.02226624871116645580e-21
+_INV_PIO2 = 6.36619772367581382433e-01
+SINCOS_LIMIT = 1e6  # rad
+
+# fastmath without `reassoc`: reassociation would fold the three-part reduction back into one rounded π/2
+_FAST = {"nnan", "ninf", "nsz", "arcp", "contract", "afn"}
+_CHUNK = 256  # fish per chunk: their sin/cos in one vectorised pass, scratch that stays in L1
+
+
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
+def _sincos_scaled(x, scale, sin_out, cos_out):
+    """sin_out, cos_out[k] = sin, cos(x[k]) · scale[k] for k < len(x)."""
+    for k in range(x.shape[0]):
+        q = np.round(x[k] * _INV_PIO2)
+        r = ((x[k] - q * _PIO2_1) - q * _PIO2_2) - q * _PIO2_3
+        z = r * r
+        sn = r + r * z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
+        cs = 1.0 - 0.5 * z + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6)))))
+        quadrant = np.int64(q) & 3  # sin(r + q π/2): swap for odd q, negate per quadrant
+        a = cs if quadrant & 1 else sn
+        b = sn if quadrant & 1 else cs
+        sin_out[k] = (-a if quadrant & 2 else a) * scale[k]
+        cos_out[k] = (-b if (quadrant + 1) & 2 else b) * scale[k]
+    for k in range(x.shape[0]):
+        if abs(x[k]) > SINCOS_LIMIT:
+            sin_out[k] = np.sin(x[k]) * scale[k]
+            cos_out[k] = np.cos(x[k]) * scale[k]
+
+
+def _pose_kernel(position, rotation, phase, intensity, gesture, species, dsin, dcos, seg, points):
     n = position.shape[0]
-    for f in numba.prange(n):
-        s = species[f]
-        # Eq. 1, Z_b = A(x) sin(k x − ω t) with sin(a − b) expanded: one sin/cos per fish, not per point
-        cphi = np.cos(phase[f]) * intensity[f]
-        sphi = np.sin(phase[f]) * intensity[f]
-        has_gesture = False
-        for j in range(N_CENTERLINE_JOINTS):
-            if gesture[f, j] != 0.0:
-                has_gesture = True
-        # the fish's frame in locals: the compiler cannot know `points` does not alias it
-        px, py, pz = position[f, 0], position[f, 1], position[f, 2]
-        fx, fy, fz = rotation[f, 0, 0], rotation[f, 1, 0], rotation[f, 2, 0]
-        rx, ry, rz = rotation[f, 0, 2], rotation[f, 1, 2], rotation[f, 2, 2]
-        points[f, 0, 0], points[f, 0, 1], points[f, 0, 2] = px, py, pz
-        b_fwd = 0.0  # body-frame point: along X_b, and along −Z_b (the fish's right)
-        b_right = 0.0
-        z_prev = amp[s, 0] * (sin_ks[s, 0] * cphi - cos_ks[s, 0] * sphi)
-        bend = 0.0
-        for p in range(1, N_POINTS):
-            i = p - 1
-            z = amp[s, p] * (sin_ks[s, p] * cphi - cos_ks[s, p] * sphi)
-            ds = seg[s, i]
-            dz = z - z_prev
-            z_prev = z
-            inv = 1.0 / np.sqrt(ds * ds + dz * dz)
-            # segment direction (cos ψ, sin ψ) toward the head, ψ positive to the left: going toward the tail
-            # the lateral offset grows by dz (to the left), so sin ψ = −dz / |segment|
-            c = ds * inv
-            sn = -dz * inv
-            if has_gesture:
-                if i >= 1:
+    for c in numba.prange((n + _CHUNK - 1) // _CHUNK):
+        lo = c * _CHUNK
+        hi = min(n, lo + _CHUNK)
+        sphi = np.empty(_CHUNK)
+        cphi = np.empty(_CHUNK)
+        along = np.empty(N_SEGMENTS)  # per segment, length × (cos ψ, sin ψ): its direction toward the head
+        right = np.empty(N_SEGMENTS)
+        _sincos_scaled(phase[lo:hi], intensity[lo:hi], sphi, cphi)
+        for f in range(lo, hi):
+            s = species[f]
+            # Eq. 1, Z_b = A(x) sin(k x − ω t) with sin(a − b) expanded, differenced between consecutive points:
+            # dz = Δ(A sin kx)·cos ωt − Δ(A cos kx)·sin ωt. No loop-carried value, so this loop vectorises
+            # (the sqrt and the division most of all).
+            cp, sp = cphi[f - lo], sphi[f - lo]
+            ds_row, dc_row, seg_row = dsin[s], dcos[s], seg[s]
+            for i in range(N_SEGMENTS):
+                dz = ds_row[i] * cp - dc_row[i] * sp
+                ds = seg_row[i]
+                q = ds / np.sqrt(ds * ds + dz * dz)
+                # direction (cos ψ, sin ψ) toward the head, ψ positive to the left: going toward the tail the
+                # lateral offset grows by dz (to the left), so sin ψ = −dz / |segment|
+                along[i] = ds * q
+                right[i] = -dz * q
+            has_gesture = False
+            for j in range(N_CENTERLINE_JOINTS):
+                if gesture[f, j] != 0.0:
+                    has_gesture = True
+            if has_gesture:  # rotate segment i by −Σ_{j<i} θ_j (gestures add to the wave; rare, so scalar)
+                bend = 0.0
+                for i in range(1, N_SEGMENTS):
                     bend += gesture[f, i - 1]
-                cb = np.cos(bend)
-                sb = np.sin(bend)
-                c, sn = c * cb + sn * sb, sn * cb - c * sb  # rotate by −bend
-            b_fwd -= ds * c
-            b_right += ds * sn
-            points[f, p, 0] = px + fx * b_fwd + rx * b_right
-            points[f, p, 1] = py + fy * b_fwd + ry * b_right
-            points[f, p, 2] = pz + fz * b_fwd + rz * b_right
+                    cb, sb = np.cos(bend), np.sin(bend)
+                    a, r = along[i], right[i]
+                    along[i], right[i] = a * cb + r * sb, r * cb - a * sb
+            # the fish's frame in locals: the compiler cannot know `points` does not alias it
+            px, py, pz = position[f, 0], position[f, 1], position[f, 2]
+            fx, fy, fz = rotation[f, 0, 0], rotation[f, 1, 0], rotation[f, 2, 0]
+            rx, ry, rz = rotation[f, 0, 2], rotation[f, 1, 2], rotation[f, 2, 2]
+            points[f, 0, 0], points[f, 0, 1], points[f, 0, 2] = px, py, pz
+            b_fwd = 0.0  # body-frame point: along X_b, and along −Z_b (the fish's right)
+            b_right = 0.0
+            for p in range(1, N_POINTS):
+                b_fwd -= along[p - 1]
+                b_right += right[p - 1]
+                points[f, p, 0] = px + fx * b_fwd + rx * b_right
+                points[f, p, 1] = py + fy * b_fwd + ry * b_right
+                points[f, p, 2] = pz + fz * b_fwd + rz * b_right
 
 
-_pose_serial = numba.njit(cache=True, fastmath=True)(_pose_kernel)
-_pose_parallel = numba.njit(cache=True, parallel=True, fastmath=True)(_pose_kernel)
+_pose_serial = numba.njit(cache=True, fastmath=_FAST, error_model="numpy")(_pose_kernel)
+_pose_parallel = numba.njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")(_pose_kernel)
 PARALLEL_MIN_FISH = 20_000  # below this, thread start-up costs more than it saves (2 cores, shared machine)
 
 
@@ -91,11 +136,12 @@ def pose_points(table: SpeciesTable, species, position, rotation, phase, intensi
 
 
 def _wave_tables(table: SpeciesTable):
-    cached = getattr(table, "_wave_cache", None)
+    cached = getattr(table, "_pose_tables", None)
     if cached is None:
         ks = table.wavenumber[:, None] * table.points_m
-        cached = (np.sin(ks), np.cos(ks), table.amplitude_m, table.segment_m)
-        object.__setattr__(table, "_wave_cache", cached)
+        amp = table.amplitude_m
+        cached = (np.diff(amp * np.sin(ks), axis=1), np.diff(amp * np.cos(ks), axis=1), table.segment_m)
+        object.__setattr__(table, "_pose_tables", cached)
     return cached
 
 
