@@ -6,17 +6,19 @@
 
 Each row renders frames of a real tank run (the fish posed by the simulation; paper-fig13 for 100 fish,
 large-10k's tank for 1k and 10k) offscreen on this machine's OpenGL (Mesa llvmpipe on a CPU) and reads the
-picture back, as the video writer does. "instanced" is the renderer as shipped: skin matrices in NumPy, one
-texture upload, one instanced draw per species, the static scene cached per camera, the mesh detail chosen
-for the fish count. "per-fish loop" is the baseline measured in the same run: the same meshes and shaders,
-one draw call per fish from a Python loop. "full mesh" draws every fish with the full ~2500-triangle mesh;
-"scene each frame" redraws the static scene every frame (what a moving camera costs) instead of copying it.
+picture back, as the video writer does; milliseconds per frame, the median of ``--repeats``. "ms" is the renderer
+as shipped: fish binned by size on screen into detail levels, skin matrices in NumPy, one texture upload, one
+instanced draw per species and level, the static scene cached per camera with its caustics moved on 10 times a
+second. Baselines measured in the same run: "per-fish loop", the same but one draw call per fish from a Python
+loop; "full mesh", every fish with the full ~2500-triangle mesh; "caustics each frame", the caustic pass on
+every frame; "scene each frame", the whole static scene redrawn every frame (what a moving camera costs).
 Targets (issue 6): 100 fish ≥ 30 fps, 1k ≥ 15 fps; the demo made in no more than twice its running time.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import sys
 import time
@@ -50,22 +52,29 @@ def time_per_frame(render, frames, repeats):
 
 
 def per_fish_loop(renderer):
-    """The baseline: one draw call per fish, first_fish set from Python (same shaders, meshes, skin texture)."""
+    """The baseline: one draw call per fish, first_fish set from Python (same shaders, meshes, bins, texture)."""
     import numpy as np
 
     def render(frame):
         fbo = renderer.draw(frame, fish=False)
-        renderer.ctx.enable(renderer.ctx.DEPTH_TEST)
-        renderer._uniforms(renderer.fish_prog, renderer.camera, W / H, frame.time)
-        renderer.skin_rows[: renderer.n_fish] = renderer.skin_matrices(frame)
+        ctx, cam = renderer.ctx, renderer.camera
+        ctx.enable(ctx.DEPTH_TEST)
+        rows, counts = renderer.bins(frame, cam, W / H)
+        renderer._uniforms(renderer.fish_prog, cam, W / H, frame.time)
+        renderer.skin_rows[: len(rows)] = renderer.skin_matrices(frame, rows)
         renderer.skin.write(renderer.skin_rows.tobytes())
         renderer.skin.use(0)
-        for vao, first, count in renderer.draws:
+        first = 0
+        for (slot, level), count in zip(np.ndindex(*renderer.level_tris.shape), counts.tolist()):
+            vao, n_solid, n_all = renderer.levels[slot][level]
             for i in range(first, first + count):  # the loop the renderer avoids
                 renderer.fish_prog["first_fish"] = i
-                vao.render(instances=1)
-        renderer.ctx.copy_framebuffer(renderer.resolve, fbo) if renderer.resolve is not fbo else None
-        return np.frombuffer(renderer.resolve.read(components=3, alignment=1), np.uint8)
+                ctx.enable(ctx.CULL_FACE)
+                vao.render(vertices=n_solid, instances=1)
+                ctx.disable(ctx.CULL_FACE)
+                vao.render(vertices=n_all - n_solid, first=n_solid, instances=1)
+            first += count
+        return np.frombuffer(fbo.read(components=3, alignment=1), np.uint8)
 
     return render
 
@@ -82,26 +91,30 @@ def main() -> None:
 
     ctx = offscreen_context()
     print(f"OpenGL: {ctx.info['GL_RENDERER']} ({ctx.info['GL_VERSION']}), {W}x{H}, no MSAA (llvmpipe default)")
-    print(f"{'fish':>6} {'triangles':>10} {'instanced ms':>13} {'fps':>6} {'per-fish loop ms':>17} {'speed-up':>9} "
-          f"{'full mesh ms':>13} {'scene each frame ms':>20} {'target':>8}")
+    print(f"{'fish':>6} {'triangles':>10} {'ms':>6} {'fps':>5} {'per-fish loop':>13} {'full mesh':>10} "
+          f"{'caustics each frame':>20} {'scene each frame':>17} {'target':>10}")
     for n, scenario, target in ROWS:
         rec = frames_of(n, scenario)
         r = Renderer(rec.info, W, H)
         ms = time_per_frame(r.render, rec.frames, args.repeats)
+        triangles = r.triangles
         loop_ms = time_per_frame(per_fish_loop(r), rec.frames, max(2, args.repeats // 4))
         r.release()
         if n <= 1000:
             full = Renderer(rec.info, W, H, detail="full")
-            full_ms = f"{time_per_frame(full.render, rec.frames, max(2, args.repeats // 4)):13.1f}"
+            full_ms = f"{time_per_frame(full.render, rec.frames, max(2, args.repeats // 4)):10.1f}"
             full.release()
         else:
-            full_ms = f"{'—':>13}"
+            full_ms = f"{'—':>10}"
+        caustic = Renderer(rec.info, W, H, caustic_fps=math.inf)  # the caustics of a still camera every frame
+        caustic_ms = time_per_frame(caustic.render, rec.frames, args.repeats)
+        caustic.release()
         moving = Renderer(rec.info, W, H, static_refresh=1e-6)  # every frame's time differs: redrawn each frame
         scene_ms = time_per_frame(moving.render, rec.frames, args.repeats)
         moving.release()
         verdict = "—" if target is None else ("met" if 1000 / ms >= target else "missed") + f" {target:g}"
-        print(f"{n:6d} {r.triangles:10d} {ms:13.1f} {1000 / ms:6.1f} {loop_ms:17.1f} {loop_ms / ms:8.1f}x "
-              f"{full_ms} {scene_ms:20.1f} {verdict:>8}", flush=True)
+        print(f"{n:6d} {triangles:10d} {ms:6.1f} {1000 / ms:5.1f} {loop_ms:13.1f} {full_ms} {caustic_ms:20.1f} "
+              f"{scene_ms:17.1f} {verdict:>10}", flush=True)
 
     if args.no_demo:
         return
