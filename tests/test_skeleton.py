@@ -4,8 +4,17 @@ import numpy as np
 import pytest
 
 from engine_helpers import segment_lengths
-from fishmotion import get_species, simulate_motion
-from fishmotion.skeleton import joint_frames
+from fishmotion import (
+    FishState,
+    Simulation,
+    default_library,
+    get_species,
+    heading_rotation,
+    simulate_motion,
+    start_motion,
+)
+from fishmotion.play import current_gesture
+from fishmotion.skeleton import joint_frames, pose_now, pose_points
 from fishmotion.species import N_POINTS, SpeciesTable
 
 
@@ -87,3 +96,31 @@ def test_species_table(species_name):
     table = SpeciesTable.of((sp,))
     assert table.cruise_speed_mps[0] == pytest.approx(sp.speed_ratio * sp.wave_speed_mps)
     assert table.segment_m.sum() == pytest.approx(sp.length_m)
+
+
+def test_pose_now_equals_pose_points_of_current_gesture(trout_table):
+    """The fused pose (gestures computed in the kernel, chunk by chunk) is bit for bit the two-pass one, for fish
+    in every motion at different stages, straight and bent."""
+    lib = default_library()
+    n = 700  # several chunks, the last one partial
+    rng = np.random.default_rng(3)
+    state = FishState(species=np.zeros(n, int), position=rng.uniform(0, 5, (n, 3)),
+                      rotation=heading_rotation(rng.uniform(-np.pi, np.pi, n)),
+                      speed=np.full(n, trout_table.cruise_speed_mps[0]), phase=rng.uniform(0, 2 * np.pi, n))
+    sim = Simulation(trout_table, lib, state)
+    motion = np.arange(n) % len(lib.names)
+    for wave in range(3):
+        for m in range(len(lib.names)):
+            start_motion(lib, trout_table, state, (motion == m) & (np.arange(n) % 3 == wave), m)
+        for _ in range(15):
+            sim.step(1 / 200)
+    bent = 0
+    for _ in range(4):
+        for _ in range(10):
+            sim.step(1 / 200)
+        gesture = current_gesture(lib, state)
+        bent += np.count_nonzero(np.any(gesture[:, :15] != 0, axis=1))
+        two_pass = pose_points(trout_table, state.species, state.position, state.rotation, state.phase,
+                               state.intensity, gesture)
+        np.testing.assert_array_equal(pose_now(trout_table, lib, state), two_pass)
+    assert bent > 0

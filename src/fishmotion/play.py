@@ -38,34 +38,49 @@ SECONDS, BEATS, SPEED_BELOW, GLIDE_THRESHOLD, AT_REST, PATH = (
     END[k] for k in ("seconds", "beats", "speed_below", "glide_threshold", "at_rest", "path"))
 
 
-@numba.njit(cache=True)
-def _gesture_kernel(motion, stage, key, blend, on_path, gain, start, stage_time, fraction, stage_path, out):
+@numba.njit(cache=True, inline="always")
+def _fraction(path_s, path_arc, f):
+    """`path_fraction` of fish f."""
+    total = path_arc[f, path_arc.shape[1] - 1]
+    return path_s[f] / total if total > 0 else 0.0
+
+
+@numba.njit(cache=True, error_model="numpy")
+def gesture_kernel(motion, stage, key, blend, on_path, gain, start, stage_time, path_s, path_arc, stage_path, out,
+                   lo=0):
+    """Joint angles of fish lo … lo + len(out) − 1 into out (rows from 0)."""
     n, j = out.shape
-    for f in range(n):
+    for k in range(n):
+        f = lo + k
         m, s = motion[f], stage[f]
         # linear over the stage's blend, but never quicker than MIN_BLEND_S, so no pose snaps
         w = min(stage_time[f] / MIN_BLEND_S, 1.0)
         if blend[m, s] > 0.0:
-            elapsed = fraction[f] - stage_path[f] if on_path[m, s] else stage_time[f]
+            elapsed = _fraction(path_s, path_arc, f) - stage_path[f] if on_path[m, s] else stage_time[f]
             w = min(max(elapsed / blend[m, s], 0.0), w)
-        for i in range(j):
-            target = key[m, s, i] * (gain[f] if i < N_CENTERLINE_JOINTS else 1.0)
-            out[f, i] = start[f, i] + (target - start[f, i]) * w
+        g = gain[f]
+        for i in range(N_CENTERLINE_JOINTS):
+            out[k, i] = start[f, i] + (key[m, s, i] * g - start[f, i]) * w
+        for i in range(N_CENTERLINE_JOINTS, j):
+            out[k, i] = start[f, i] + (key[m, s, i] - start[f, i]) * w
 
 
-def current_gesture(lib: MotionLibrary, state: FishState) -> np.ndarray:
+def current_gesture(lib: MotionLibrary, state: FishState, out: np.ndarray | None = None) -> np.ndarray:
     """(N, 17) joint angles of the motions' gestures now, radians: linear from the pose at stage entry to the
-    stage's key frame over the stage's blend (seconds, or path fraction on path stages), then held (Sec. III)."""
-    out = np.empty_like(state.gesture_from)
-    _gesture_kernel(state.motion, state.stage, lib.gesture, lib.blend, lib.on_path, state.gesture_gain,
-                    state.gesture_from, state.stage_time, path_fraction(state), state.stage_path, out)
+    stage's key frame over the stage's blend (seconds, or path fraction on path stages), then held (Sec. III).
+    ``out``, if given, is filled and returned instead of a new array."""
+    if out is None:
+        out = np.empty_like(state.gesture_from)
+    gesture_kernel(state.motion, state.stage, lib.gesture, lib.blend, lib.on_path, state.gesture_gain,
+                    state.gesture_from, state.stage_time, state.path_s, state.path_arc, state.stage_path, out)
     return out
 
 
-@numba.njit(cache=True)
-def _stage_kernel(motion, stage, species, speed, phase, stage_time, stage_phase, fraction, on_path_now,
+@numba.njit(cache=True, error_model="numpy")
+def _stage_kernel(motion, stage, species, speed, phase, stage_time, stage_phase, path_s, path_arc, on_path_now,
                   end_kind, end_value, intensity, brake, fin_brake, on_path, cruise, threshold, burst, glide_drag,
                   brake_drag, fin, done, target, drag, fin_out, follow):
+    n_done = 0
     for f in range(motion.shape[0]):
         m, s, sp = motion[f], stage[f], species[f]
         kind, value = end_kind[m, s], end_value[m, s]
@@ -80,28 +95,30 @@ def _stage_kernel(motion, stage, species, speed, phase, stage_time, stage_phase,
         elif kind == AT_REST:
             d = speed[f] <= 0.0
         elif kind == PATH:  # fraction of the path travelled
-            d = fraction[f] >= value
+            d = _fraction(path_s, path_arc, f) >= value
         else:  # never
             d = False
         done[f] = d
+        n_done += d
         level = intensity[m, s]
         target[f] = burst[sp] if np.isnan(level) else level
         drag[f] = brake_drag[sp] if brake[m, s] else glide_drag[sp]
         fin_out[f] = fin[sp] if fin_brake[m, s] else 0.0
         follow[f] = on_path[m, s] and on_path_now[f]
+    return n_done
 
 
 def _stage_controls(lib: MotionLibrary, table: SpeciesTable, state: FishState):
-    """(done (N,) bool, Controls) for the fish's current stages."""
+    """(done (N,) bool, how many are done, Controls) for the fish's current stages."""
     n = state.n
     done, follow = np.empty(n, bool), np.empty(n, bool)
     target, drag, fin = np.empty(n), np.empty(n), np.empty(n)
-    _stage_kernel(state.motion, state.stage, state.species, state.speed, state.phase, state.stage_time,
-                  state.stage_phase, path_fraction(state), state.on_path, lib.end_kind, lib.end_value,
-                  lib.intensity, lib.brake, lib.fin_brake, lib.on_path, table.cruise_speed_mps,
-                  table.glide_threshold, table.burst_intensity, table.glide_drag, table.brake_drag,
-                  table.fin_brake, done, target, drag, fin, follow)
-    return done, Controls(intensity=target, drag=drag, fin_brake=fin, on_path=follow)
+    n_done = _stage_kernel(state.motion, state.stage, state.species, state.speed, state.phase, state.stage_time,
+                           state.stage_phase, state.path_s, state.path_arc, state.on_path, lib.end_kind,
+                           lib.end_value, lib.intensity, lib.brake, lib.fin_brake, lib.on_path,
+                           table.cruise_speed_mps, table.glide_threshold, table.burst_intensity, table.glide_drag,
+                           table.brake_drag, table.fin_brake, done, target, drag, fin, follow)
+    return done, n_done, Controls(intensity=target, drag=drag, fin_brake=fin, on_path=follow)
 
 
 def enter(lib: MotionLibrary, state: FishState, which: np.ndarray, motion, stage) -> None:
@@ -116,11 +133,11 @@ def enter(lib: MotionLibrary, state: FishState, which: np.ndarray, motion, stage
 
 def play(lib: MotionLibrary, table: SpeciesTable, state: FishState, cruise_id: int = 0) -> Controls:
     """Advance stage programs by one stage change where due; return the controls for this step."""
-    done, controls = _stage_controls(lib, table, state)
-    if done.any():
+    done, n_done, controls = _stage_controls(lib, table, state)
+    if n_done:
         nxt = lib.next_stage[state.motion, state.stage]
         finished = done & (nxt < 0)
         state.on_path[finished] = False  # a finished motion cruises on in its new direction
         enter(lib, state, done, np.where(finished, cruise_id, state.motion)[done], np.where(finished, 0, nxt)[done])
-        controls = _stage_controls(lib, table, state)[1]
+        controls = _stage_controls(lib, table, state)[2]
     return controls

@@ -21,6 +21,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from .play import gesture_kernel
 from .species import N_CENTERLINE_JOINTS, N_POINTS, SpeciesTable
 
 N_SEGMENTS = N_POINTS - 1
@@ -64,59 +65,98 @@ def _sincos_scaled(x, scale, sin_out, cos_out):
             cos_out[k] = np.cos(x[k]) * scale[k]
 
 
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
+def _pose_chunk(lo, hi, position, rotation, phase, intensity, gesture, g0, bent, species, dsin, dcos, seg, points):
+    """Points of fish lo … hi − 1; gesture[f − g0] the joint angles of fish f, read only where bent[f − lo]."""
+    sphi = np.empty(hi - lo)
+    cphi = np.empty(hi - lo)
+    along = np.empty(N_SEGMENTS)  # per segment, length × (cos ψ, sin ψ): its direction toward the head
+    right = np.empty(N_SEGMENTS)
+    _sincos_scaled(phase[lo:hi], intensity[lo:hi], sphi, cphi)
+    for f in range(lo, hi):
+        k = f - lo
+        s = species[f]
+        # Eq. 1, Z_b = A(x) sin(k x − ω t) with sin(a − b) expanded, differenced between consecutive points:
+        # dz = Δ(A sin kx)·cos ωt − Δ(A cos kx)·sin ωt. No loop-carried value, so this loop vectorises
+        # (the sqrt and the division most of all).
+        cp, sp = cphi[k], sphi[k]
+        ds_row, dc_row, seg_row = dsin[s], dcos[s], seg[s]
+        for i in range(N_SEGMENTS):
+            dz = ds_row[i] * cp - dc_row[i] * sp
+            ds = seg_row[i]
+            q = ds / np.sqrt(ds * ds + dz * dz)
+            # direction (cos ψ, sin ψ) toward the head, ψ positive to the left: going toward the tail the
+            # lateral offset grows by dz (to the left), so sin ψ = −dz / |segment|
+            along[i] = ds * q
+            right[i] = -dz * q
+        if bent[k]:  # rotate segment i by −Σ_{j<i} θ_j (gestures add to the wave; few fish, so scalar)
+            bend = 0.0
+            for i in range(1, N_SEGMENTS):
+                bend += gesture[f - g0, i - 1]
+                if bend != 0.0:
+                    cb, sb = np.cos(bend), np.sin(bend)
+                    a, r = along[i], right[i]
+                    along[i], right[i] = a * cb + r * sb, r * cb - a * sb
+        # the fish's frame in locals: the compiler cannot know `points` does not alias it
+        px, py, pz = position[f, 0], position[f, 1], position[f, 2]
+        fx, fy, fz = rotation[f, 0, 0], rotation[f, 1, 0], rotation[f, 2, 0]
+        rx, ry, rz = rotation[f, 0, 2], rotation[f, 1, 2], rotation[f, 2, 2]
+        points[f, 0, 0], points[f, 0, 1], points[f, 0, 2] = px, py, pz
+        b_fwd = 0.0  # body-frame point: along X_b, and along −Z_b (the fish's right)
+        b_right = 0.0
+        for p in range(1, N_POINTS):
+            b_fwd -= along[p - 1]
+            b_right += right[p - 1]
+            points[f, p, 0] = px + fx * b_fwd + rx * b_right
+            points[f, p, 1] = py + fy * b_fwd + ry * b_right
+            points[f, p, 2] = pz + fz * b_fwd + rz * b_right
+
+
 def _pose_kernel(position, rotation, phase, intensity, gesture, species, dsin, dcos, seg, points):
     n = position.shape[0]
     for c in numba.prange((n + _CHUNK - 1) // _CHUNK):
         lo = c * _CHUNK
         hi = min(n, lo + _CHUNK)
-        sphi = np.empty(_CHUNK)
-        cphi = np.empty(_CHUNK)
-        along = np.empty(N_SEGMENTS)  # per segment, length × (cos ψ, sin ψ): its direction toward the head
-        right = np.empty(N_SEGMENTS)
-        _sincos_scaled(phase[lo:hi], intensity[lo:hi], sphi, cphi)
+        bent = np.zeros(hi - lo, np.bool_)
         for f in range(lo, hi):
-            s = species[f]
-            # Eq. 1, Z_b = A(x) sin(k x − ω t) with sin(a − b) expanded, differenced between consecutive points:
-            # dz = Δ(A sin kx)·cos ωt − Δ(A cos kx)·sin ωt. No loop-carried value, so this loop vectorises
-            # (the sqrt and the division most of all).
-            cp, sp = cphi[f - lo], sphi[f - lo]
-            ds_row, dc_row, seg_row = dsin[s], dcos[s], seg[s]
-            for i in range(N_SEGMENTS):
-                dz = ds_row[i] * cp - dc_row[i] * sp
-                ds = seg_row[i]
-                q = ds / np.sqrt(ds * ds + dz * dz)
-                # direction (cos ψ, sin ψ) toward the head, ψ positive to the left: going toward the tail the
-                # lateral offset grows by dz (to the left), so sin ψ = −dz / |segment|
-                along[i] = ds * q
-                right[i] = -dz * q
-            has_gesture = False
             for j in range(N_CENTERLINE_JOINTS):
-                if gesture[f, j] != 0.0:
-                    has_gesture = True
-            if has_gesture:  # rotate segment i by −Σ_{j<i} θ_j (gestures add to the wave; rare, so scalar)
-                bend = 0.0
-                for i in range(1, N_SEGMENTS):
-                    bend += gesture[f, i - 1]
-                    cb, sb = np.cos(bend), np.sin(bend)
-                    a, r = along[i], right[i]
-                    along[i], right[i] = a * cb + r * sb, r * cb - a * sb
-            # the fish's frame in locals: the compiler cannot know `points` does not alias it
-            px, py, pz = position[f, 0], position[f, 1], position[f, 2]
-            fx, fy, fz = rotation[f, 0, 0], rotation[f, 1, 0], rotation[f, 2, 0]
-            rx, ry, rz = rotation[f, 0, 2], rotation[f, 1, 2], rotation[f, 2, 2]
-            points[f, 0, 0], points[f, 0, 1], points[f, 0, 2] = px, py, pz
-            b_fwd = 0.0  # body-frame point: along X_b, and along −Z_b (the fish's right)
-            b_right = 0.0
-            for p in range(1, N_POINTS):
-                b_fwd -= along[p - 1]
-                b_right += right[p - 1]
-                points[f, p, 0] = px + fx * b_fwd + rx * b_right
-                points[f, p, 1] = py + fy * b_fwd + ry * b_right
-                points[f, p, 2] = pz + fz * b_fwd + rz * b_right
+                bent[f - lo] |= gesture[f, j] != 0.0
+        _pose_chunk(lo, hi, position, rotation, phase, intensity, gesture, 0, bent, species, dsin, dcos, seg,
+                    points)
+
+
+def _pose_program_kernel(position, rotation, phase, intensity, species, dsin, dcos, seg, motion, stage, key, blend,
+                         on_path, gain, start, stage_time, path_s, path_arc, stage_path, points):
+    n = position.shape[0]
+    # a fish whose key frame and pose at stage entry are both straight has no gesture (most fish, cruising)
+    keyed = np.zeros(key.shape[:2], np.bool_)
+    for m in range(key.shape[0]):
+        for s in range(key.shape[1]):
+            for j in range(N_CENTERLINE_JOINTS):
+                keyed[m, s] |= key[m, s, j] != 0.0
+    for c in numba.prange((n + _CHUNK - 1) // _CHUNK):
+        lo = c * _CHUNK
+        hi = min(n, lo + _CHUNK)
+        bent = np.empty(hi - lo, np.bool_)
+        for f in range(lo, hi):
+            b = keyed[motion[f], stage[f]]
+            for j in range(N_CENTERLINE_JOINTS):
+                b |= start[f, j] != 0.0
+            bent[f - lo] = b
+        # the gestures of those that have one, into a buffer that stays in L1, not an (N, 17) array
+        gesture = np.empty((hi - lo, start.shape[1]))
+        for f in range(lo, hi):
+            if bent[f - lo]:
+                gesture_kernel(motion, stage, key, blend, on_path, gain, start, stage_time, path_s, path_arc,
+                               stage_path, gesture[f - lo:f - lo + 1], f)
+        _pose_chunk(lo, hi, position, rotation, phase, intensity, gesture, lo, bent, species, dsin, dcos, seg,
+                    points)
 
 
 _pose_serial = numba.njit(cache=True, fastmath=_FAST, error_model="numpy")(_pose_kernel)
 _pose_parallel = numba.njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")(_pose_kernel)
+_pose_program_serial = numba.njit(cache=True, error_model="numpy")(_pose_program_kernel)
+_pose_program_parallel = numba.njit(cache=True, parallel=True, error_model="numpy")(_pose_program_kernel)
 PARALLEL_MIN_FISH = 20_000  # below this, thread start-up costs more than it saves (2 cores, shared machine)
 
 
@@ -132,6 +172,20 @@ def pose_points(table: SpeciesTable, species, position, rotation, phase, intensi
         out = np.empty((n, N_POINTS, 3))
     kernel = _pose_parallel if n >= PARALLEL_MIN_FISH else _pose_serial
     kernel(position, rotation, phase, intensity, gesture, species, *_wave_tables(table), out)
+    return out
+
+
+def pose_now(table: SpeciesTable, library, state, out=None):
+    """`pose_points` of every fish in ``state`` (a `FishState`) with its motion's gesture now
+    (`fishmotion.play.current_gesture` of ``library``, a `MotionLibrary`), in one pass that never makes the
+    (N, 17) gesture array. Returns (N, 17, 3) metres, world frame, into ``out`` if given."""
+    n = state.n
+    if out is None:
+        out = np.empty((n, N_POINTS, 3))
+    kernel = _pose_program_parallel if n >= PARALLEL_MIN_FISH else _pose_program_serial
+    kernel(state.position, state.rotation, state.phase, state.intensity, state.species, *_wave_tables(table),
+           state.motion, state.stage, library.gesture, library.blend, library.on_path, state.gesture_gain,
+           state.gesture_from, state.stage_time, state.path_s, state.path_arc, state.stage_path, out)
     return out
 
 
