@@ -64,8 +64,8 @@ def summary(sim: Simulation, wall_s: float | None = None) -> str:
         f"fish {sim.state.n}, steps {sim.steps}, simulated {sim.state.time:.2f} s, {rate:.0f} steps/s",
         f"violations {g.total}: " + ", ".join(f"{k} {v}" for k, v in g.violations.items()),
         "motions chosen: " + (", ".join(f"{k} {v}" for k, v in sorted(b.chosen.items())) or "none")
-        + f"; no free candidate {b.stuck} times; held still {b.held} times ("
-        + ", ".join(f"{k} {v}" for k, v in sorted(b.held_for.items())) + ")",
+        + f"; no free candidate {b.stuck} times; held still {b.rail.held} times ("
+        + ", ".join(f"{k} {v}" for k, v in sorted(b.rail.held_for.items())) + ")",
         f"smallest clearance to the world {g.smallest_clearance * 1000:.1f} mm, "
         f"between bodies {g.smallest_gap * 1000:.1f} mm",
         "time per stage: " + ", ".join(f"{k} {v:.2f} s" for k, v in sim.timings.items()),

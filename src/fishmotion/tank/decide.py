@@ -25,7 +25,8 @@ import numpy as np
 from ..api import start_motion
 from ..play import enter
 from ..turns import plan_paths
-from .sense import TAIL_SWING, Neighbours, build_grid, grid_cell_size, straight_paths, sweep, watch
+from .rail import Rail
+from .sense import Neighbours, build_grid, grid_cell_size, straight_paths, sweep
 
 
 @dataclass(frozen=True)
@@ -61,19 +62,6 @@ NEIGHBOUR_CELL_M = 0.25  # grid cell for neighbour queries; a path's query cover
 JITTER = 0.4  # random spread added to costs: fish of one kind in one place do not all choose alike
 BED_BONUS = 1.0  # climbing is cheaper when it is the sea bed that blocks (and diving when it is the surface)
 WALL_BONUS = 0.8  # L-turns are cheaper at a wall
-# The guard rail, every step: each fish's next HOLD_S of motion (at up to HOLD_SPEEDUP × its speed, for a
-# burst starting) is swept; a fish whose body would come within HOLD_WORLD_M of the world or HOLD_FISH_M of a
-# neighbour's body is held still (speed 0, the brake's rest stage) where it is — the pose it holds was inside
-# the window checked the step before, so it is clear. Holding is the last resort that always exists.
-HOLD_S = 0.1
-HOLD_SPEEDUP = 1.5
-HOLD_M = 0.005  # m added to the window: a fish at rest checks the water it lies in
-HOLD_WORLD_M = 0.003
-HOLD_FISH_M = 0.003
-# The gestures bend the body (an L- or C-turn's first stage swings the tail well out of the path's line): for a
-# fish on a path the guard rail asks this many body lengths more at the tail than at the head, in place of the
-# sweep's TAIL_SWING (which it keeps for fish off a path: their body only beats).
-HOLD_SWING = 0.4
 RESTING_ROOM = 0.2  # a fish at rest asks this fraction of fish_clearance_lengths of other fish
 
 
@@ -88,8 +76,7 @@ class Brain:
     rng: np.random.Generator = None
     chosen: Counter = field(default_factory=Counter)  # motions started, by kind
     stuck: int = 0  # decisions where no candidate was free (the fish braked or stayed)
-    held: int = 0  # fish held still by the guard rail (counted when the hold begins)
-    held_for: Counter = field(default_factory=Counter)  # what the held fish would have come too near
+    rail: Rail = None  # holds a fish still before it comes too near anything (`rail.Rail`)
     slot: np.ndarray = None
     every: int = 0
     altitude: np.ndarray = None
@@ -111,6 +98,7 @@ class Brain:
         self.candidates = tuple(c for c in CANDIDATES if c.motion in self.ids)
         brake = lib.motions[self.ids["brake"]]
         self.rest_stage = next(i for i, stage in enumerate(brake.stages) if stage.end == "never")
+        self.rail = Rail(self.world, self.ids["brake"], self.rest_stage)
 
     def __call__(self, sim, dt) -> None:
         if self.rng is None:
@@ -122,12 +110,12 @@ class Brain:
         cell = grid_cell_size(self.world.size, NEIGHBOUR_CELL_M)
         nb = Neighbours(build_grid(st.position, self.world.size, cell), st.position,
                         np.ascontiguousarray(st.forward), st.speed, length, width, p.neighbour_horizon_s,
-                        st.path, st.path_arc, st.path_s, st.on_path)
+                        st.path, st.path_arc, st.path_s, st.on_path, max(1.0, p.fish_clearance_lengths))
         due = self.slot == sim.steps % self.every
         idx = np.flatnonzero(due)
         if len(idx):
             self._decide(sim, nb, idx, length, p)
-        self._guard_rail(sim, nb, length, width)
+        self.rail(sim, nb, length, width, dt)
 
     def _decide(self, sim, nb, idx, length, p):
         st, table = sim.state, sim.table
@@ -164,61 +152,6 @@ class Brain:
                         resting[blocked], keep[blocked], ahead_f[blocked])
         if free.any():
             self._cruise(sim, nb, idx[free], look[free], need_w[free], need_f[free], u[free])
-
-    def _guard_rail(self, sim, nb, length, width):
-        """Hold still every fish whose next HOLD_S of motion would bring its body too near the world or a
-        neighbour (see HOLD_S). Fish already held stay held until a decision starts them again."""
-        st = sim.state
-        rest = self.rest_stage
-        held = (st.motion == self.ids["brake"]) & (st.stage == rest) & (st.speed == 0.0)
-        go = HOLD_SPEEDUP * st.speed * HOLD_S + HOLD_M
-        # only fish with something within reach can fail the sweep: body points lie within a length of the head
-        # (plus the tail's swing), the window reaches go, a neighbour moves at most its speed over the
-        # window's time (at most HOLD_SPEEDUP·HOLD_S, see sweep's timing)
-        reach = (1.0 + HOLD_SWING) * length + go + width + max(HOLD_WORLD_M, HOLD_FISH_M) + 0.01 + \
-            st.speed.max(initial=0.0) * HOLD_SPEEDUP * HOLD_S
-        ids = np.flatnonzero(~held & watch(self.world, st.position, reach))
-        if len(ids) == 0:
-            return
-        on = st.on_path[ids]
-        # the window ahead, and the water the fish lies in now: a fish already nearer than the margins (held
-        # among others, or starting out of a corner) may move so long as it comes no nearer
-        both = np.concatenate([ids, ids])
-        paths, extension = self._window(st, both, np.concatenate([go[ids], np.full(len(ids), HOLD_M)]))
-        swing = np.tile(np.where(on, HOLD_SWING, TAIL_SWING) * length[ids], 2)  # off a path the body only beats
-        w, f = sweep(self.world, paths, extension, length[both], np.maximum(st.speed[both], 1e-3), both, nb,
-                     swing=swing)
-        k = len(ids)
-        w, w_now, f, f_now = w[:k], w[k:], f[:k] - width[ids], f[k:] - width[ids]
-        near_world = (w < HOLD_WORLD_M) & (w < w_now)
-        near_fish = (f < HOLD_FISH_M) & (f < f_now)
-        hold = near_world | near_fish
-        self.held_for["world"] += int(near_world.sum())
-        self.held_for["fish"] += int((near_fish & ~near_world).sum())
-        if hold.any():
-            which = np.zeros(st.n, bool)
-            which[ids[hold]] = True
-            enter(sim.library, st, which, self.ids["brake"], rest)
-            st.speed[which] = 0.0
-            st.on_path[which] = False
-            self.held += int(hold.sum())
-
-    @staticmethod
-    def _window(st, ids, go):
-        """(K, 4, 3) paths and (K,) straight extensions of the next ``go`` (K,) m of fish ``ids``' motion: the part
-        of the path they are on that they will swim (then straight on past its end), or the straight run ahead."""
-        on = st.on_path[ids]
-        paths = straight_paths(st.position[ids], st.forward[ids], go)
-        extension = np.zeros(len(ids))
-        if on.any():
-            o = ids[on]
-            total = st.path_arc[o, -1]
-            t0 = _path_t(st.path_arc[o], st.path_s[o])
-            end = st.path_s[o] + go[on]
-            t1 = _path_t(st.path_arc[o], np.minimum(end, total))
-            paths[on] = _sub_bezier(st.path[o], t0, np.maximum(t1, t0))
-            extension[on] = np.maximum(end - total, 0.0)
-        return paths, extension
 
     @staticmethod
     def _params(cand, L):
@@ -409,20 +342,6 @@ def _path_t(arc, s):
     lo, hi = arc[rows, i], arc[rows, i + 1]
     w = np.clip(np.divide(s - lo, hi - lo, out=np.zeros_like(s), where=hi > lo), 0.0, 1.0)
     return (i + w) / (n - 1)
-
-
-def _sub_bezier(p, t0, t1):
-    """(K, 4, 3) control points of the part t0..t1 (K,) of cubic Beziers p (K, 4, 3) (de Casteljau, twice)."""
-    def split(q, t):  # the two halves of q at t
-        t = t[:, None]
-        a, b, c = (q[:, i] + (q[:, i + 1] - q[:, i]) * t for i in range(3))
-        d, e = a + (b - a) * t, b + (c - b) * t
-        m = d + (e - d) * t
-        return np.stack([q[:, 0], a, d, m], 1), np.stack([m, e, c, q[:, 3]], 1)
-
-    right = split(p, t0)[1]
-    u = np.divide(t1 - t0, 1.0 - t0, out=np.ones_like(t0), where=t0 < 1.0)
-    return split(right, u)[0]
 
 
 def _skip_lead_in(lib, state, which, motion_id) -> None:

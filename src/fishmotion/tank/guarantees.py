@@ -24,6 +24,8 @@ from ..skeleton import pose_points
 from .sense import build_grid, cell_of, grid_cell_size
 from .world import CONSTRAINT_NAMES, _clearance_many
 
+MID = 8  # the middle of the 17 midline points
+
 
 @numba.njit(cache=True, parallel=True)
 def _has_neighbour(heads, length, g_start, g_order, g_cell, g_dims, out):
@@ -46,11 +48,14 @@ def _has_neighbour(heads, length, g_start, g_order, g_cell, g_dims, out):
 
 
 @numba.njit(cache=True, parallel=True)
-def _body_gaps(ids, points, radius, length, heads, row, g_start, g_order, g_cell, g_dims, out):
-    """out[a] = smallest surface gap between fish ids[a] (points[a], radius[a]) and any other posed fish."""
+def _body_gaps(ids, points, radius, length, mid_reach, heads, row, g_start, g_order, g_cell, g_dims, out):
+    """out[a] = smallest surface gap between fish ids[a] (points[a], radius[a]) and any other posed fish.
+
+    mid_reach[a]: no body surface point of fish ids[a] lies farther than this from its middle point (MID)."""
     for a in numba.prange(ids.shape[0]):
         f = ids[a]
         best = 1e9
+        ma = points[a, MID]
         ci, cj, ck = cell_of(heads[f, 0], heads[f, 1], heads[f, 2], g_cell, g_dims)
         for i in range(max(ci - 1, 0), min(ci + 2, g_dims[0])):
             for j in range(max(cj - 1, 0), min(cj + 2, g_dims[1])):
@@ -65,6 +70,10 @@ def _body_gaps(ids, points, radius, length, heads, row, g_start, g_order, g_cell
                             (heads[f, 2] - heads[o, 2]) ** 2
                         reach = length[f] + length[o]
                         if d2 >= reach * reach:
+                            continue
+                        mb = points[b, MID]
+                        mid = np.sqrt((ma[0] - mb[0]) ** 2 + (ma[1] - mb[1]) ** 2 + (ma[2] - mb[2]) ** 2)
+                        if mid - mid_reach[a] - mid_reach[b] >= best:  # no point pair can come nearer
                             continue
                         for p in range(points.shape[1]):
                             for r in range(points.shape[1]):
@@ -85,18 +94,30 @@ class Guard:
     table: object
     library: object
     radius: np.ndarray  # (S, 17) m, body radius at each midline point per species
+    mid_reach: np.ndarray  # (S,) m, arc length from the middle point to the farther end, plus the widest radius
     tolerance: float
     violations: dict = field(default_factory=lambda: {k: 0 for k in (*CONSTRAINT_NAMES, "overlap")})
     smallest_clearance: float = np.inf  # m, midline point to the world
     smallest_gap: float = np.inf  # m, body surface to body surface
     first: list = field(default_factory=list)  # (time, fish, kind) of the first few violations, for reports
     checked_steps: int = 0
+    # per fish after the last step (what the guard rail senses of its own body): smallest clearance of its
+    # midline points to the world and smallest gap between its body and another's; inf where the fish was not
+    # posed (it was more than a body length from the world, or from any other head)
+    body_clearance: np.ndarray = None
+    body_gap: np.ndarray = None
 
     @classmethod
     def of(cls, world, table, library, tolerance):
         radius = np.array([np.maximum(s.half_width, s.half_height) for s in table.species]) * \
             table.length_m[:, None]
-        return cls(world, table, library, radius, tolerance)
+        n_s = len(table.species)
+        rest = pose_points(table, np.arange(n_s), np.zeros((n_s, 3)), np.tile(np.eye(3), (n_s, 1, 1)),
+                           np.zeros(n_s), np.zeros(n_s), np.zeros((n_s, 17)))
+        arc = np.concatenate([np.zeros((n_s, 1)), np.linalg.norm(np.diff(rest, axis=1), axis=2).cumsum(1)], 1)
+        # the spine is inextensible: every point lies within its arc length of the middle point
+        mid_reach = np.maximum(arc[:, MID], arc[:, -1] - arc[:, MID]) + radius.max(axis=1)
+        return cls(world, table, library, radius, mid_reach, tolerance)
 
     @property
     def total(self) -> int:
@@ -108,13 +129,15 @@ class Guard:
         length = self.table.length_m[st.species]
         head_clear = np.empty(st.n)
         what = np.empty(st.n, np.int64)
-        _clearance_many(st.position, *world.arrays, head_clear, what)
+        _clearance_many(st.position, world, head_clear, what)
         grid = build_grid(st.position, world.size, grid_cell_size(world.size, 2.0 * self.table.length_m.max()))
         near = np.empty(st.n, bool)
         _has_neighbour(st.position, length, grid.start, grid.order, grid.cell, grid.dims, near)
         close = head_clear < length * 1.001
         ids = np.flatnonzero(close | near)
         self.checked_steps += 1
+        self.body_clearance = np.full(st.n, np.inf)
+        self.body_gap = np.full(st.n, np.inf)
         if len(ids) == 0:
             self.smallest_clearance = min(self.smallest_clearance, float((head_clear - length).min()))
             return
@@ -126,10 +149,11 @@ class Guard:
         flat = points.reshape(-1, 3)
         c = np.empty(len(flat))
         w = np.empty(len(flat), np.int64)
-        _clearance_many(flat, *world.arrays, c, w)
+        _clearance_many(flat, world, c, w)
         c, w = c.reshape(len(ids), -1), w.reshape(len(ids), -1)
         worst = c.argmin(axis=1)
         worst_c = c[np.arange(len(ids)), worst]
+        self.body_clearance[ids] = worst_c
         self.smallest_clearance = min(self.smallest_clearance, float(worst_c.min()))
         bad = worst_c < 0
         if bad.any():
@@ -142,9 +166,11 @@ class Guard:
             row = np.full(st.n, -1, np.int64)
             row[ids] = np.arange(len(ids))
             gaps = np.empty(len(ids))
-            _body_gaps(ids, points, self.radius[st.species[ids]], length, st.position, row,
+            _body_gaps(ids, points, self.radius[st.species[ids]], length, self.mid_reach[st.species[ids]],
+                       st.position, row,
                        grid.start, grid.order, grid.cell, grid.dims, gaps)
             self.smallest_gap = min(self.smallest_gap, float(gaps.min()))
+            self.body_gap[ids] = gaps
             overlap = gaps < -self.tolerance
             if overlap.any():  # each overlapping pair is seen from both fish: count pairs
                 self.violations["overlap"] += int(overlap.sum()) // 2 or 1

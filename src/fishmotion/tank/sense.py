@@ -22,10 +22,11 @@ import numba
 import numpy as np
 
 from ..propel import arc_lookup, bezier_point, bezier_tangent
-from .world import clearance_at
+from .world import clearance_at, clearance_near
 
-PATH_SAMPLES = 14  # along the Bezier, uniform in t
-EXTENSION_SAMPLES = 4  # along the straight run after the path
+PATH_SAMPLES = 14  # at most, along the Bezier, uniform in t
+EXTENSION_SAMPLES = 4  # at most, along the straight run after the path
+SAMPLE_SPACING = 0.25  # body lengths between samples at least: a short window needs only a few
 BODY_SAMPLES = 4  # head tip, then L/3, 2L/3, L back along the tangent
 MAX_CELLS = 4_000_000
 # The real body is not the straight line behind the head: the tail beats (±0.1 L) and bends into the turn's
@@ -87,36 +88,55 @@ def _fill_grid(points, cell, dims, start, order):
         fill[ids[f]] += 1
 
 
+@numba.njit(cache=True, inline="always")
+def cells_around(x, y, z, cell, dims, out):
+    """Fill out (27,) with the ids of the grid cells around point (x, y, z) (fewer at the tank's edges); count."""
+    ci, cj, ck = cell_of(x, y, z, cell, dims)
+    n = 0
+    for i in range(max(ci - 1, 0), min(ci + 2, dims[0])):
+        for j in range(max(cj - 1, 0), min(cj + 2, dims[1])):
+            for k in range(max(ck - 1, 0), min(ck + 2, dims[2])):
+                out[n] = (i * dims[1] + j) * dims[2] + k
+                n += 1
+    return n
+
+
 @numba.njit(cache=True, parallel=True)
-def _watch_kernel(heads, reach, size, heights, dx, dz, kind, center, half, g_start, g_order, g_cell, g_dims, out):
-    for f in numba.prange(heads.shape[0]):
+def _watch_kernel(ids, heads, reach, size, heights, dx, dz, kind, center, half, n_cell, n_dims, n_start, n_items,
+                  g_start, g_order, g_cell, g_dims, out):
+    for a in numba.prange(ids.shape[0]):
+        f = ids[a]
         x, y, z = heads[f, 0], heads[f, 1], heads[f, 2]
-        c, _ = clearance_at(x, y, z, size, heights, dx, dz, kind, center, half)
+        c, _ = clearance_near(x, y, z, size, heights, dx, dz, kind, center, half, n_cell, n_dims, n_start, n_items)
         hit = c < reach[f]
-        if not hit:
-            ci, cj, ck = cell_of(x, y, z, g_cell, g_dims)
-            for i in range(max(ci - 1, 0), min(ci + 2, g_dims[0])):
-                for j in range(max(cj - 1, 0), min(cj + 2, g_dims[1])):
-                    for k in range(max(ck - 1, 0), min(ck + 2, g_dims[2])):
-                        cell = (i * g_dims[1] + j) * g_dims[2] + k
-                        for q in range(g_start[cell], g_start[cell + 1]):
-                            o = g_order[q]
-                            r = reach[f] + reach[o]
-                            d2 = (heads[o, 0] - x) ** 2 + (heads[o, 1] - y) ** 2 + (heads[o, 2] - z) ** 2
-                            if o != f and d2 < r * r:
-                                hit = True
-        out[f] = hit
+        cells = np.empty(27, np.int64)
+        n_cells = 0 if hit else cells_around(x, y, z, g_cell, g_dims, cells)
+        for m in range(n_cells):
+            for q in range(g_start[cells[m]], g_start[cells[m] + 1]):
+                o = g_order[q]
+                r = reach[f] + reach[o]
+                d2 = (heads[o, 0] - x) ** 2 + (heads[o, 1] - y) ** 2 + (heads[o, 2] - z) ** 2
+                if o != f and d2 < r * r:
+                    hit = True
+        out[a] = hit
 
 
-def watch(world, heads, reach) -> np.ndarray:
-    """(N,) bool: heads (N, 3) m within reach (N,) m of the world, or within reach[f] + reach[o] of another head.
+def reach_grid(world, heads, reach) -> Grid:
+    """A grid of heads (N, 3) whose cells are large enough for `watch` with reach (N,) m."""
+    return build_grid(heads, world.size, grid_cell_size(world.size, 2.0 * float(reach.max(initial=0.0))))
+
+
+def watch(world, heads, reach, ids=None, grid=None) -> np.ndarray:
+    """(K,) bool: is head ids[k] (default: every head of heads (N, 3)) within reach[f] (N,) m of the world, or
+    within reach[f] + reach[o] of another head? ``grid``: `reach_grid` of the same heads and reach, if made already.
 
     One pass over the fish (clearance to the world and the 27 grid cells around each head), parallel."""
     heads = np.ascontiguousarray(heads)
-    grid = build_grid(heads, world.size, grid_cell_size(world.size, 2.0 * float(reach.max(initial=0.0))))
-    out = np.empty(len(heads), bool)
-    _watch_kernel(heads, np.ascontiguousarray(reach, dtype=float), *world.arrays, grid.start, grid.order, grid.cell,
-                  grid.dims, out)
+    reach = np.ascontiguousarray(reach, dtype=float)
+    ids = np.arange(len(heads)) if ids is None else np.ascontiguousarray(ids, dtype=np.int64)
+    grid = reach_grid(world, heads, reach) if grid is None else grid
+    out = np.empty(len(ids), bool)
+    _watch_kernel(ids, heads, reach, *world.arrays, *world.near, grid.start, grid.order, grid.cell, grid.dims, out)
     return out
 
 
@@ -159,29 +179,37 @@ def _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, out
 
 
 @numba.njit(cache=True, inline="always")
-def _sweep_one(k, paths, t_start, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
+def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
                half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width,
                nb_path, nb_arc, nb_s, nb_on, limits, out_world, out_fish):
-    n_samples = PATH_SAMPLES + EXTENSION_SAMPLES
     bl, sw = bodies[k, 0], bodies[k, 1]  # m body length, m of extra clearance asked at the tail
-    horizon, nb_reach = limits[0], limits[1]  # s of neighbour prediction, m a neighbour can reach (see sweep)
     p = paths[k]
+    v = max(speed[k], 0.05)
+    # neighbours are predicted up to the horizon, or to when this fish has swum the whole path and its
+    # extension (no longer than its control polygon): a short window asks only of near neighbours
+    polygon = extension[k]
+    for c in range(3):
+        polygon += np.sqrt((p[c + 1, 0] - p[c, 0]) ** 2 + (p[c + 1, 1] - p[c, 1]) ** 2 + (p[c + 1, 2] - p[c, 2]) ** 2)
+    horizon = min(limits[0], polygon / v)  # s of neighbour prediction
+    t0, t1 = span[k, 0], span[k, 1]
+    spacing = SAMPLE_SPACING * bl
+    n_path = min(PATH_SAMPLES, max(2, int(np.ceil((t1 - t0) * (polygon - extension[k]) / spacing))))
+    n_ext = 0 if extension[k] <= 0.0 else min(EXTENSION_SAMPLES, max(1, int(np.ceil(extension[k] / spacing))))
+    nb_reach = limits[1] * horizon + limits[2]  # m a neighbour head can be from the path and still matter
     r = np.empty(3)
     end = np.empty(3)
     pred = np.empty(6)
-    bezier_point(p, 1.0, end)
+    bezier_point(p, t1, end)  # where the straight run starts
     prev = np.empty(3)
-    t0 = t_start[k]
     bezier_point(p, t0, prev)
     s = 0.0
     best_w = 1e9
     best_f = 1e9
-    v = max(speed[k], 0.05)
     # the neighbours that could reach the path at all: heads within nb_reach of its bounding box (a Bezier
     # lies in the box of its control points), gathered once from the grid cells the box covers
     lo = np.empty(3)
     hi = np.empty(3)
-    tx, ty, tz = bezier_tangent(p, 1.0, 0), bezier_tangent(p, 1.0, 1), bezier_tangent(p, 1.0, 2)
+    tx, ty, tz = bezier_tangent(p, t1, 0), bezier_tangent(p, t1, 1), bezier_tangent(p, t1, 2)
     tn = max(np.sqrt(tx * tx + ty * ty + tz * tz), 1e-12)
     tip = np.empty(3)
     tip[0], tip[1], tip[2] = tx / tn, ty / tn, tz / tn
@@ -191,8 +219,8 @@ def _sweep_one(k, paths, t_start, extension, bodies, speed, self_id, size, heigh
         for c in range(4):
             low = min(low, p[c, a])
             high = max(high, p[c, a])
-        lo[a] = low - nb_reach - bl
-        hi[a] = high + nb_reach + bl
+        lo[a] = low - nb_reach - (1.0 + limits[3]) * bl - sw
+        hi[a] = high + nb_reach + (1.0 + limits[3]) * bl + sw
     i0, j0, k0 = cell_of(lo[0], lo[1], lo[2], g_cell, g_dims)
     i1, j1, k1 = cell_of(hi[0], hi[1], hi[2], g_cell, g_dims)
     # the obstacles near the path: the others are farther than OBSTACLE_MARGIN from every body point, and the
@@ -232,19 +260,19 @@ def _sweep_one(k, paths, t_start, extension, bodies, speed, self_id, size, heigh
                         if inside:
                             near[n_near] = f
                             n_near += 1
-    for m in range(n_samples):
-        if m < PATH_SAMPLES:
-            t = t0 + (1.0 - t0) * (m + 1.0) / PATH_SAMPLES
+    for m in range(n_path + n_ext):
+        if m < n_path:
+            t = t0 + (t1 - t0) * (m + 1.0) / n_path
             bezier_point(p, t, r)
             tx, ty, tz = bezier_tangent(p, t, 0), bezier_tangent(p, t, 1), bezier_tangent(p, t, 2)
         else:
-            tx, ty, tz = bezier_tangent(p, 1.0, 0), bezier_tangent(p, 1.0, 1), bezier_tangent(p, 1.0, 2)
+            tx, ty, tz = tip[0], tip[1], tip[2]
         tn = np.sqrt(tx * tx + ty * ty + tz * tz)
         if tn <= 0.0:
             continue
         tx, ty, tz = tx / tn, ty / tn, tz / tn
-        if m >= PATH_SAMPLES:
-            e = extension[k] * (m - PATH_SAMPLES + 1.0) / EXTENSION_SAMPLES
+        if m >= n_path:
+            e = extension[k] * (m - n_path + 1.0) / n_ext
             r[0], r[1], r[2] = end[0] + tx * e, end[1] + ty * e, end[2] + tz * e
         s += np.sqrt((r[0] - prev[0]) ** 2 + (r[1] - prev[1]) ** 2 + (r[2] - prev[2]) ** 2)
         prev[0], prev[1], prev[2] = r[0], r[1], r[2]
@@ -263,7 +291,7 @@ def _sweep_one(k, paths, t_start, extension, bodies, speed, self_id, size, heigh
         for q in range(n_near):
             f = near[q]
             # too far to reach this sample in time: skip the prediction
-            reach = nb_speed[f] * tau + nb_len[f] + bl + nb_width[f] + sw + 0.05
+            reach = nb_speed[f] * tau + nb_len[f] + (1.0 + limits[3]) * bl + nb_width[f] + sw
             if (nb_pos[f, 0] - r[0]) ** 2 + (nb_pos[f, 1] - r[1]) ** 2 + (nb_pos[f, 2] - r[2]) ** 2 > reach * reach:
                 continue
             _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, pred)
@@ -282,21 +310,21 @@ def _sweep_one(k, paths, t_start, extension, bodies, speed, self_id, size, heigh
 
 
 @numba.njit(cache=True, parallel=True)
-def _sweep_parallel(paths, t_start, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center, half,
+def _sweep_parallel(paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center, half,
         g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path, nb_arc, nb_s, nb_on,
         limits, out_world, out_fish):
     for k in numba.prange(paths.shape[0]):
-        _sweep_one(k, paths, t_start, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
+        _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
                    half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path,
                    nb_arc, nb_s, nb_on, limits, out_world, out_fish)
 
 
 @numba.njit(cache=True)
-def _sweep_serial(paths, t_start, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center, half,
+def _sweep_serial(paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center, half,
         g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path, nb_arc, nb_s, nb_on,
         limits, out_world, out_fish):
     for k in range(paths.shape[0]):
-        _sweep_one(k, paths, t_start, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
+        _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
                    half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path,
                    nb_arc, nb_s, nb_on, limits, out_world, out_fish)
 
@@ -316,37 +344,42 @@ class Neighbours:
     arc: np.ndarray  # (N, 65)
     path_s: np.ndarray  # (N,)
     on_path: np.ndarray  # (N,) bool
+    margin_lengths: float = 1.0  # clearances to fish are exact up to this many of the sweeping fish's lengths
 
     @property
-    def reach(self) -> float:
-        """m: no neighbour head farther than this from a path can touch the sweeping body within the horizon."""
+    def limits(self) -> np.ndarray:
+        """(horizon s, fastest neighbour m/s, m of neighbour body, margin in body lengths): no neighbour head
+        farther than fastest·τ + body from a path's body (grown by the margin) can matter within τ ≤ horizon."""
         if len(self.speed) == 0:
-            return 0.0
-        return float(self.speed.max() * self.horizon + self.length.max() + self.width.max() + 0.05)
+            return np.array([self.horizon, 0.0, 0.0, self.margin_lengths])
+        return np.array([self.horizon, self.speed.max(), self.length.max() + self.width.max(), self.margin_lengths])
 
 
-def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start=None,
+def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start=None, t_end=None,
           swing=None) -> tuple[np.ndarray, np.ndarray]:
     """Smallest clearance of each path's swept body: (to the world (K,), to other fish (K,)), metres.
 
-    paths (K, 4, 3) m, swept from Bezier parameter t_start (K,) (default 0) to the end; extension (K,) m of
-    straight run after the end; body (K,) m body length laid behind the head; speed (K,) m/s (when neighbours
-    are where); self_id (K,) the sweeping fish (skipped among the neighbours); swing (K,) m asked in addition
-    at the tail, growing linearly from none at the head (default TAIL_SWING × body: the beat and a turn's bend).
+    paths (K, 4, 3) m, swept from Bezier parameter t_start (K,) (default 0) to t_end (K,) (default 1, the end);
+    extension (K,) m of straight run on from there; body (K,) m body length laid behind the head; speed (K,)
+    m/s (when neighbours are where); self_id (K,) the sweeping fish (skipped among the neighbours); swing (K,) m
+    asked in addition at the tail, growing linearly from none at the head (default TAIL_SWING × body: the beat
+    and a turn's bend).
     """
     k = len(paths)
     out_w = np.empty(k)
     out_f = np.empty(k)
     g = nb.grid
-    t_start = np.zeros(k) if t_start is None else np.ascontiguousarray(t_start, dtype=float)
+    span = np.empty((k, 2))
+    span[:, 0] = 0.0 if t_start is None else t_start
+    span[:, 1] = 1.0 if t_end is None else t_end
     kernel = _sweep_parallel if k >= PARALLEL_FROM else _sweep_serial
     body = np.ascontiguousarray(body, dtype=float)
     swing = TAIL_SWING * body if swing is None else np.ascontiguousarray(swing, dtype=float)
-    kernel(np.ascontiguousarray(paths), t_start, np.ascontiguousarray(extension, dtype=float),
+    kernel(np.ascontiguousarray(paths), span, np.ascontiguousarray(extension, dtype=float),
            np.ascontiguousarray(np.stack([body, swing], axis=1)), np.ascontiguousarray(speed, dtype=float),
            np.ascontiguousarray(self_id, dtype=np.int64), *world.arrays, g.start, g.order, g.cell, g.dims,
            nb.position, nb.forward, nb.speed, nb.length, nb.width, nb.path, nb.arc, nb.path_s, nb.on_path,
-           np.array([nb.horizon, nb.reach]), out_w, out_f)
+           nb.limits, out_w, out_f)
     return out_w, out_f
 
 

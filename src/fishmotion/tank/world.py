@@ -22,6 +22,11 @@ SHAPES = {"box": BOX, "sphere": SPHERE, "cylinder": CYLINDER}
 WALL, SURFACE, SEABED, OBSTACLE = 0, 1, 2, 3
 CONSTRAINT_NAMES = ("wall", "surface", "seabed", "obstacle")
 PARALLEL_FROM = 4096  # points; fewer are faster on one thread than waking the pool
+# Clearance to many points visits only the obstacles listed for each point's cell of a coarse grid: those that
+# come within NEAR_RANGE of the cell. Clearances are exact below NEAR_RANGE (more than any margin the tank asks).
+NEAR_RANGE = 1.0  # m
+NEAR_CELL = 0.5  # m
+NEAR_MAX_CELLS = 200_000
 
 
 @dataclass(frozen=True)
@@ -94,18 +99,17 @@ class World:
     kind: np.ndarray  # (K,) int shape codes, for the kernels
     center: np.ndarray  # (K, 3)
     half: np.ndarray  # (K, 3)
+    near: tuple  # `near_grid`: the obstacles near each cell of a coarse grid
 
     @classmethod
     def build(cls, size, obstacles, seabed: Seabed) -> World:
         obstacles = tuple(obstacles)
-        return cls(
-            size=np.asarray(size, float),
-            obstacles=obstacles,
-            seabed=seabed,
-            kind=np.array([SHAPES[o.shape] for o in obstacles], np.int64),
-            center=np.array([o.center for o in obstacles], float).reshape(-1, 3),
-            half=np.array([o.half for o in obstacles], float).reshape(-1, 3),
-        )
+        size = np.asarray(size, float)
+        kind = np.array([SHAPES[o.shape] for o in obstacles], np.int64)
+        center = np.array([o.center for o in obstacles], float).reshape(-1, 3)
+        half = np.array([o.half for o in obstacles], float).reshape(-1, 3)
+        return cls(size=size, obstacles=obstacles, seabed=seabed, kind=kind, center=center, half=half,
+                   near=near_grid(size, kind, center, half))
 
     @property
     def arrays(self) -> tuple:
@@ -117,7 +121,7 @@ class World:
         p = np.ascontiguousarray(np.asarray(points, float).reshape(-1, 3))
         out = np.empty(len(p))
         what = np.empty(len(p), np.int64)
-        _clearance_many(p, *self.arrays, out, what)
+        _clearance_many(p, self, out, what)
         return out.reshape(np.shape(points)[:-1])
 
     def nearest(self, points) -> tuple[np.ndarray, np.ndarray]:
@@ -125,7 +129,7 @@ class World:
         p = np.ascontiguousarray(np.asarray(points, float).reshape(-1, 3))
         out = np.empty(len(p))
         what = np.empty(len(p), np.int64)
-        _clearance_many(p, *self.arrays, out, what)
+        _clearance_many(p, self, out, what)
         return out, what
 
     def inside_obstacle(self, points) -> np.ndarray:
@@ -166,8 +170,8 @@ def bed_height(heights, dx, dz, x, z):
 
 
 @numba.njit(cache=True, inline="always")
-def clearance_at(x, y, z, size, heights, dx, dz, kind, center, half):
-    """(clearance, what) of one point: signed distance to the nearest non-water, and its CONSTRAINT kind."""
+def bounds_clearance(x, y, z, size, heights, dx, dz):
+    """(clearance, what) of one point to the walls, the surface and the sea bed."""
     best, what = x, WALL
     for d in (size[0] - x, z, size[2] - z):
         if d < best:
@@ -179,41 +183,88 @@ def clearance_at(x, y, z, size, heights, dx, dz, kind, center, half):
     bed = (y - h) / np.sqrt(1.0 + gx * gx + gz * gz)
     if bed < best:
         best, what = bed, SEABED
+    return best, what
+
+
+@numba.njit(cache=True, inline="always")
+def obstacle_distance(x, y, z, kind, center, half, k):
+    """Signed distance of one point to obstacle k."""
+    qx, qy, qz = x - center[k, 0], y - center[k, 1], z - center[k, 2]
+    if kind[k] == BOX:
+        ax, ay, az = abs(qx) - half[k, 0], abs(qy) - half[k, 1], abs(qz) - half[k, 2]
+        out = np.sqrt(max(ax, 0.0) ** 2 + max(ay, 0.0) ** 2 + max(az, 0.0) ** 2)
+        return out + min(max(ax, max(ay, az)), 0.0)
+    if kind[k] == SPHERE:
+        return np.sqrt(qx * qx + qy * qy + qz * qz) - half[k, 0]
+    radial = np.sqrt(qx * qx + qz * qz) - half[k, 0]
+    vertical = abs(qy) - half[k, 1]
+    return np.sqrt(max(radial, 0.0) ** 2 + max(vertical, 0.0) ** 2) + min(max(radial, vertical), 0.0)
+
+
+@numba.njit(cache=True, inline="always")
+def clearance_at(x, y, z, size, heights, dx, dz, kind, center, half):
+    """(clearance, what) of one point: signed distance to the nearest non-water (every obstacle given), and its
+    CONSTRAINT kind."""
+    best, what = bounds_clearance(x, y, z, size, heights, dx, dz)
     for k in range(kind.shape[0]):
-        qx, qy, qz = x - center[k, 0], y - center[k, 1], z - center[k, 2]
-        if kind[k] == BOX:
-            ax, ay, az = abs(qx) - half[k, 0], abs(qy) - half[k, 1], abs(qz) - half[k, 2]
-            out = np.sqrt(max(ax, 0.0) ** 2 + max(ay, 0.0) ** 2 + max(az, 0.0) ** 2)
-            d = out + min(max(ax, max(ay, az)), 0.0)
-        elif kind[k] == SPHERE:
-            d = np.sqrt(qx * qx + qy * qy + qz * qz) - half[k, 0]
-        else:
-            radial = np.sqrt(qx * qx + qz * qz) - half[k, 0]
-            vertical = abs(qy) - half[k, 1]
-            d = np.sqrt(max(radial, 0.0) ** 2 + max(vertical, 0.0) ** 2) + min(max(radial, vertical), 0.0)
+        d = obstacle_distance(x, y, z, kind, center, half, k)
         if d < best:
             best, what = d, OBSTACLE
     return best, what
 
 
+@numba.njit(cache=True, inline="always")
+def clearance_near(x, y, z, size, heights, dx, dz, kind, center, half, n_cell, n_dims, n_start, n_items):
+    """`clearance_at` with only the obstacles listed for the point's cell of the world's near grid: exact below
+    NEAR_RANGE, at least NEAR_RANGE otherwise (an unlisted obstacle is farther)."""
+    best, what = bounds_clearance(x, y, z, size, heights, dx, dz)
+    i = min(max(int(x / n_cell), 0), n_dims[0] - 1)
+    j = min(max(int(y / n_cell), 0), n_dims[1] - 1)
+    k = min(max(int(z / n_cell), 0), n_dims[2] - 1)
+    c = (i * n_dims[1] + j) * n_dims[2] + k
+    near = NEAR_RANGE
+    for q in range(n_start[c], n_start[c + 1]):
+        near = min(near, obstacle_distance(x, y, z, kind, center, half, n_items[q]))
+    if near < best:
+        best, what = near, OBSTACLE
+    return best, what
+
+
 @numba.njit(cache=True, parallel=True)
-def _clearance_parallel(points, size, heights, dx, dz, kind, center, half, out, what):
+def _clearance_parallel(points, size, heights, dx, dz, kind, center, half, n_cell, n_dims, n_start, n_items, out,
+                        what):
     for m in numba.prange(points.shape[0]):
-        out[m], what[m] = clearance_at(points[m, 0], points[m, 1], points[m, 2], size, heights, dx, dz,
-                                       kind, center, half)
+        out[m], what[m] = clearance_near(points[m, 0], points[m, 1], points[m, 2], size, heights, dx, dz,
+                                         kind, center, half, n_cell, n_dims, n_start, n_items)
 
 
 @numba.njit(cache=True)
-def _clearance_serial(points, size, heights, dx, dz, kind, center, half, out, what):
+def _clearance_serial(points, size, heights, dx, dz, kind, center, half, n_cell, n_dims, n_start, n_items, out,
+                      what):
     for m in range(points.shape[0]):
-        out[m], what[m] = clearance_at(points[m, 0], points[m, 1], points[m, 2], size, heights, dx, dz,
-                                       kind, center, half)
+        out[m], what[m] = clearance_near(points[m, 0], points[m, 1], points[m, 2], size, heights, dx, dz,
+                                         kind, center, half, n_cell, n_dims, n_start, n_items)
 
 
-def _clearance_many(points, size, heights, dx, dz, kind, center, half, out, what):
-    """Clearance and constraint kind of every point (M, 3) into out, what (M,); threads only for many points."""
+def _clearance_many(points, world, out, what):
+    """Clearance (exact below NEAR_RANGE) and constraint kind of every point (M, 3) into out, what (M,); threads
+    only for many points."""
     kernel = _clearance_parallel if len(points) >= PARALLEL_FROM else _clearance_serial
-    kernel(points, size, heights, dx, dz, kind, center, half, out, what)
+    kernel(points, *world.arrays, *world.near, out, what)
+
+
+def near_grid(size, kind, center, half, cell=NEAR_CELL):
+    """(cell m, dims (3,), start (C + 1,), items): for each cell of a grid over the tank, the obstacles that come
+    within NEAR_RANGE of any point of it (bounding spheres against the cell's circumscribed sphere)."""
+    cell = max(cell, (float(np.prod(size)) / NEAR_MAX_CELLS) ** (1 / 3))
+    dims = np.maximum(1, np.ceil(np.asarray(size) / cell).astype(np.int64))
+    axes = [(np.arange(d) + 0.5) * cell for d in dims]
+    centres = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+    radius = np.linalg.norm(half, axis=1)  # encloses a box, a sphere (half = r, r, r) and a cylinder
+    gap = np.linalg.norm(centres[:, None, :] - center[None, :, :], axis=2) - radius[None, :]
+    listed = gap <= NEAR_RANGE + cell * np.sqrt(3) / 2
+    start = np.concatenate([[0], np.cumsum(listed.sum(axis=1))]).astype(np.int64)
+    return float(cell), dims, start, np.nonzero(listed)[1].astype(np.int64)
 
 
 @numba.njit(cache=True)

@@ -1,0 +1,178 @@
+"""The guard rail: a fish whose next HOLD_S of motion would bring its body too near the world or another fish is
+held still where it is (speed 0, the brake's rest stage) — the last resort that always exists. Choosing motions
+that need no rail is `decide.Brain`'s work; the rail only makes sure nothing goes wrong in between.
+
+A check sweeps the window ahead (the part of its path the fish will swim in HOLD_S at up to HOLD_SPEEDUP × its
+speed, then straight on; or the straight run ahead) and the water the fish lies in now, with `sense.sweep`, against
+the world and the neighbours' predicted bodies. The pose a held fish keeps was inside the window checked before,
+so it is clear.
+
+A window reaches HOLD_S ahead, so a fish need not be checked every step: it is checked RECHECK_S after its last
+check (so at least HOLD_S − RECHECK_S of checked motion always lies ahead of it) or once it has swum half the
+window checked (a fish speeding up from rest), and at once when its motion, stage or path changes or when a fish
+within reach of it changes (its check assumed that neighbour's old motion).
+
+The sweep lays a straight body behind the head with an allowance for the tail's swing; a bent body (a brake,
+a turn) can come nearer than that. So the rail also senses, every step, each fish's real body as the guarantee
+check (`guarantees.Guard`) measured it after each of the last two steps — its smallest clearance to the world
+and its smallest gap to another body — and holds a fish whose clearance or gap, shrinking as fast as it did over
+the last step, would fall below the margins within SENSE_STEPS steps.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+
+from ..play import enter
+from ..propel import arc_lookup
+from .sense import TAIL_SWING, cells_around, reach_grid, sweep, watch
+
+HOLD_S = 0.1
+RECHECK_S = 0.03  # s between checks of a fish whose motion and neighbours stay as they were
+HOLD_SPEEDUP = 1.5  # the window is swept at up to this × the fish's speed (a burst starting)
+HOLD_M = 0.005  # m added to the window: a fish at rest checks the water it lies in
+HOLD_WORLD_M = 0.003  # m of clearance kept from the world
+HOLD_FISH_M = 0.003  # and from other fish's bodies
+# The gestures bend the body (an L- or C-turn's first stage swings the tail well out of the path's line): for a
+# fish on a path the rail asks this many body lengths more at the tail than at the head, in place of the
+# sweep's TAIL_SWING (which it keeps for fish off a path: their body only beats).
+HOLD_SWING = 0.4
+SENSE_STEPS = 3  # steps ahead the body's measured approach is extrapolated
+
+
+@numba.njit(cache=True)
+def _windows(ids, go, position, forward, on_path, path, arc, path_s, paths, span, extension):
+    """Control points (K, 4, 3), Bezier span (K, 2) and straight extension (K,) of the next go (K,) m of fish ids."""
+    for a in range(ids.shape[0]):
+        f = ids[a]
+        if on_path[f]:
+            total = arc[f, arc.shape[1] - 1]
+            s1 = path_s[f] + go[a]
+            paths[a] = path[f]
+            span[a, 0] = arc_lookup(arc[f], path_s[f])[0]
+            span[a, 1] = max(arc_lookup(arc[f], min(s1, total))[0], span[a, 0])
+            extension[a] = max(s1 - total, 0.0)
+        else:
+            for c in range(4):
+                for d in range(3):
+                    paths[a, c, d] = position[f, d] + forward[f, d] * go[a] * c / 3.0
+            span[a, 0], span[a, 1] = 0.0, 1.0
+            extension[a] = 0.0
+
+
+@numba.njit(cache=True)
+def _mark_near(changed, heads, reach, g_start, g_order, g_cell, g_dims, due):
+    """due[o] = True for every fish o whose head is within reach[c] + reach[o] of a changed fish c's head."""
+    cells = np.empty(27, np.int64)
+    for c in changed:
+        x, y, z = heads[c, 0], heads[c, 1], heads[c, 2]
+        for m in range(cells_around(x, y, z, g_cell, g_dims, cells)):
+            for q in range(g_start[cells[m]], g_start[cells[m] + 1]):
+                o = g_order[q]
+                r = reach[c] + reach[o]
+                if (heads[o, 0] - x) ** 2 + (heads[o, 1] - y) ** 2 + (heads[o, 2] - z) ** 2 < r * r:
+                    due[o] = True
+
+
+@dataclass
+class Rail:
+    """Checks the fish that are due and holds those whose window is not clear; counts holds by cause."""
+
+    world: object
+    brake: int  # motion id of the brake, whose rest stage holds a fish
+    rest: int
+    every: int = 1  # steps between checks of an unchanged fish
+    held: int = 0  # holds begun
+    held_for: Counter = field(default_factory=Counter)  # what the held fish would have come too near
+    checked: int = 0  # fish windows swept
+    next_check: np.ndarray = None  # (N,) step at which each fish is next due
+    anchor: np.ndarray = None  # (N, 3) head at the last check
+    window: np.ndarray = None  # (N,) m of motion ahead checked then
+    seen: tuple = ()  # (motion, stage, on_path) at the last call: what changed since
+    sensed: tuple = ()  # (body clearance, body gap) (N,) of the guard's check before last
+
+    def __call__(self, sim, nb, length, width, dt) -> None:
+        st = sim.state
+        if self.next_check is None:
+            self.every = max(1, int(RECHECK_S / dt))
+            self.next_check = np.zeros(st.n, np.int64)
+            self.anchor, self.window = st.position.copy(), np.zeros(st.n)
+        motion_now = (st.motion.copy(), st.stage.copy(), st.on_path.copy())
+        due = (self.next_check <= sim.steps) | \
+            (((st.position - self.anchor) ** 2).sum(axis=1) > (0.5 * self.window) ** 2)
+        go = HOLD_SPEEDUP * st.speed * HOLD_S + HOLD_M
+        # body points lie within a length of the head (plus the tail's swing), the window reaches go, a neighbour
+        # moves at most its speed over the window's time (at most HOLD_SPEEDUP·HOLD_S, see sweep's timing)
+        reach = (1.0 + HOLD_SWING) * length + go + width + max(HOLD_WORLD_M, HOLD_FISH_M) + 0.01 + \
+            st.speed.max(initial=0.0) * HOLD_SPEEDUP * HOLD_S
+        grid = reach_grid(self.world, st.position, reach)
+        if self.seen:
+            changed = np.flatnonzero((st.motion != self.seen[0]) | (st.stage != self.seen[1]) |
+                                     (st.on_path != self.seen[2]))
+            if len(changed):
+                due[changed] = True
+                _mark_near(changed, st.position, reach, grid.start, grid.order, grid.cell, grid.dims, due)
+        held = (st.motion == self.brake) & (st.stage == self.rest) & (st.speed == 0.0)
+        self._sense(sim, held)
+        held = (st.motion == self.brake) & (st.stage == self.rest) & (st.speed == 0.0)
+        ids = np.flatnonzero(due & ~held)
+        self.next_check[ids] = sim.steps + self.every
+        self.anchor[ids], self.window[ids] = st.position[ids], go[ids]
+        if len(ids):
+            ids = ids[watch(self.world, st.position, reach, ids, grid)]
+        if len(ids):
+            self._check(sim, nb, ids, go, length, width)
+        self.seen = motion_now  # before this call's holds: a hold is a change its neighbours see next step
+
+    def _sense(self, sim, held):
+        """Hold the fish whose measured clearance or body gap would fall below the margins in SENSE_STEPS."""
+        guard = getattr(sim, "guard", None)
+        if guard is None or guard.body_clearance is None:
+            return
+        now = (guard.body_clearance, guard.body_gap)
+        if self.sensed:
+            (c0, g0), (c1, g1) = self.sensed, now
+            with np.errstate(invalid="ignore"):  # inf − inf where the fish was not measured
+                near_world = np.isfinite(c0) & (c1 < c0) & (c1 - SENSE_STEPS * (c0 - c1) < HOLD_WORLD_M)
+                near_fish = np.isfinite(g0) & (g1 < g0) & (g1 - SENSE_STEPS * (g0 - g1) < HOLD_FISH_M)
+            ids = np.flatnonzero((near_world | near_fish) & ~held)
+            self._hold(sim, ids, near_world[ids], near_fish[ids])
+        self.sensed = tuple(a.copy() for a in now)
+
+    def _hold(self, sim, ids, near_world, near_fish):
+        """Hold fish ids (K,) still where they are; count why (near_world, near_fish: (K,) bool)."""
+        if len(ids) == 0:
+            return
+        st = sim.state
+        self.held_for["world"] += int(near_world.sum())
+        self.held_for["fish"] += int((near_fish & ~near_world).sum())
+        which = np.zeros(st.n, bool)
+        which[ids] = True
+        enter(sim.library, st, which, self.brake, self.rest)
+        st.speed[which] = 0.0
+        st.on_path[which] = False
+        self.held += len(ids)
+
+    def _check(self, sim, nb, ids, go, length, width):
+        st = sim.state
+        k = len(ids)
+        # the window ahead, and the water the fish lies in now: a fish already nearer than the margins (held
+        # among others, or starting out of a corner) may move so long as it comes no nearer
+        both = np.concatenate([ids, ids])
+        paths, span, extension = np.empty((2 * k, 4, 3)), np.empty((2 * k, 2)), np.empty(2 * k)
+        _windows(both, np.concatenate([go[ids], np.full(k, HOLD_M)]), st.position, np.ascontiguousarray(st.forward),
+                 st.on_path, st.path, st.path_arc, st.path_s, paths, span, extension)
+        on = st.on_path[ids]
+        swing = np.tile(np.where(on, HOLD_SWING, TAIL_SWING) * length[ids], 2)  # off a path the body only beats
+        w, f = sweep(self.world, paths, extension, length[both], np.maximum(st.speed[both], 1e-3), both, nb,
+                     t_start=span[:, 0], t_end=span[:, 1], swing=swing)
+        self.checked += k
+        w, w_now, f, f_now = w[:k], w[k:], f[:k] - width[ids], f[k:] - width[ids]
+        near_world = (w < HOLD_WORLD_M) & (w < w_now)
+        near_fish = (f < HOLD_FISH_M) & (f < f_now)
+        hold = near_world | near_fish
+        self._hold(sim, ids[hold], near_world[hold], near_fish[hold])
