@@ -61,6 +61,8 @@ def _arrays(mesh) -> dict:
     get = mesh.get if isinstance(mesh, dict) else (lambda k, d=None: getattr(mesh, k, d))
     out = {k: np.asarray(get(k)) for k in ATTRIBUTES}
     out["indices"] = np.asarray(get("indices")).reshape(-1, 3)
+    if get("solid") is not None:
+        out["solid"] = np.asarray(get("solid"), bool)
     return out
 
 
@@ -111,22 +113,34 @@ def simplified(mesh, cell: float) -> dict:
     """A coarser copy of ``mesh`` by vertex clustering on a grid of ``cell`` m in the rest pose.
 
     llvmpipe sets up triangles on one thread, so a crowd of full meshes (~2500 triangles each) costs more than
-    the pixels; a fish 40 pixels long looks nearly the same with a fifth of the triangles. Each cluster keeps
-    its first vertex's normal, colour and skin (fins are two-sided sheets, so averaging their normals would
-    cancel), at the cluster's mean position.
+    the pixels; a fish 40 pixels long looks nearly the same with a fifth of the triangles. Vertices of the closed
+    parts (body, eyes; see `solid_parts`) and of the fins cluster apart. A body cluster takes the mean position,
+    colour and normal of its vertices, so a coarse fish keeps the shading and the mean colouring of the full
+    one; a fin cluster keeps its first vertex's normal (the fins are two-sided sheets of different directions,
+    whose normals would cancel) and skin. A mesh without the ``solid`` marks is taken as all fins.
     """
     m = _arrays(mesh)
     pos = np.asarray(m["positions"], float)
-    keys = np.floor(pos / cell).astype(np.int64)
+    solid_vertex = np.zeros(len(pos), bool)
+    if "solid" in m:
+        solid_vertex[m["indices"][m["solid"]].ravel()] = True
+    keys = np.column_stack([np.floor(pos / cell).astype(np.int64), solid_vertex])
     _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
     inverse = inverse.ravel()
     counts = np.bincount(inverse)
-    mean = np.stack([np.bincount(inverse, pos[:, a]) / counts for a in range(3)], axis=1)
+
+    def mean(values):
+        values = np.asarray(values, float)
+        return np.stack([np.bincount(inverse, values[:, a]) / counts for a in range(values.shape[1])], axis=1)
+
+    normals = np.asarray(m["normals"], float)[first]
+    body = solid_vertex[first]
+    averaged = mean(m["normals"])[body]
+    normals[body] = averaged / np.maximum(np.linalg.norm(averaged, axis=1, keepdims=True), 1e-12)
     tris = inverse[m["indices"]]
     keep = (tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2])
-    out = {"positions": mean, "normals": m["normals"][first], "colors": m["colors"][first],
-           "joints": m["joints"][first], "weights": m["weights"][first], "indices": tris[keep]}
-    return out
+    return {"positions": mean(pos), "normals": normals, "colors": mean(m["colors"]), "joints": m["joints"][first],
+            "weights": m["weights"][first], "indices": tris[keep]}
 
 
 def lod_levels(distance_px: np.ndarray, divisions, pixel_error: float) -> np.ndarray:
