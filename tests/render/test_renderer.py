@@ -116,3 +116,118 @@ def test_follow_camera_keeps_its_fish_in_the_middle(school):
             assert changed(img, empty, mid[None])[0]
     finally:
         r.release()
+
+
+def test_lod_levels_pick_the_fine_mesh_near_and_the_coarse_far():
+    from fishmotion.render.renderer import LOD_DIVISIONS, lod_levels
+
+    # a fish 200 px long needs cells under 1.5 px: only the full mesh; 10 px long: the coarsest (L/6) will do
+    levels = lod_levels(np.array([200.0, 30.0, 10.0, 1.0]), LOD_DIVISIONS, 1.5)
+    assert levels[0] == 0 and levels[-1] == len(LOD_DIVISIONS) - 1
+    assert np.all(np.diff(levels) >= 0)  # smaller on screen, never finer
+    assert LOD_DIVISIONS[levels[1]] >= 30 / 1.5 or LOD_DIVISIONS[levels[1]] == 0
+
+
+def test_bins_give_near_fish_finer_meshes_and_drop_fish_out_of_view(school):
+    frame = school.frames[-1]
+    r = Renderer(school.info, W, H, camera="front", samples=0)
+    try:
+        r.triangle_budget = 10**9  # detail by distance alone
+        cam = r.rig(frame)
+        rows, counts = r.bins(frame, cam, W / H)
+        assert counts.sum() == len(rows) == school.info.n_fish  # all six in view
+        depth = (frame.points[:, 8] - np.asarray(cam.eye)) @ (np.subtract(cam.target, cam.eye))
+        near, far = np.argmin(depth), np.argmax(depth)
+        assert r.fish_level[near] <= r.fish_level[far]
+        # the same school seen from twice as far: every fish as coarse or coarser
+        eye = np.asarray(cam.target) + 2.5 * (np.asarray(cam.eye) - np.asarray(cam.target))
+        r.bins(frame, Camera(tuple(eye), cam.target, fov_deg=cam.fov_deg), W / H)
+        far_levels = r.fish_level.copy()
+        r.bins(frame, cam, W / H)
+        assert np.all(far_levels >= r.fish_level) and np.any(far_levels > r.fish_level)
+        # rows are sorted by (species, level): each draw is one contiguous range
+        key = r.row_slot[rows] * len(r.divisions) + r.fish_level[r.order[rows]]
+        assert np.all(np.diff(key) >= 0)
+        # a camera looking away from the tank sees no fish, and none is drawn
+        away = Camera(cam.eye, tuple(2 * np.asarray(cam.eye) - np.asarray(cam.target)), fov_deg=cam.fov_deg)
+        rows, counts = r.bins(frame, away, W / H)
+        assert len(rows) == 0 and np.all(r.fish_level == -1)
+        # a tight budget pushes every fish to coarser levels
+        r.triangle_budget = 1
+        r.bins(frame, cam, W / H)
+        assert np.all(r.fish_level == len(r.divisions) - 1)
+    finally:
+        r.release()
+
+
+def test_budget_limited_crowd_still_finds_every_fish(school):
+    frame = school.frames[-1]
+    r = Renderer(school.info, W, H, camera="front", samples=0)
+    try:
+        r.triangle_budget = 1  # every fish at the coarsest level
+        img = r.render(frame).copy()
+        empty = r.render(frame, fish=False).copy()
+        px = r.camera.project(frame.points[:, [4, 6, 8]], W, H)
+        assert changed(img, empty, px.reshape(-1, 2)).reshape(px.shape[:2]).any(axis=1).all()
+    finally:
+        r.release()
+
+
+def test_culled_full_mesh_matches_two_sided_drawing(school):
+    from fishmotion import mesh
+    from fishmotion.render.renderer import solid_parts
+
+    trout = school.info.table.species[0]
+    m = solid_parts(mesh.fish_mesh(trout))
+    assert 0.7 < m["solid"].mean() < 1.0  # the body and eyes are closed; the fins are open sheets
+    assert np.all(np.diff(m["solid"].astype(int)) <= 0)  # solid triangles first
+    frame = school.frames[-1]
+    r = Renderer(school.info, W, H, camera="front", samples=0, detail="full")
+    try:
+        culled = r.render(frame).astype(int)
+        r.levels = [[(vao, 0, n_all) for vao, _, n_all in level] for level in r.levels]  # nothing culled
+        both = r.render(frame).astype(int)
+    finally:
+        r.release()
+    assert np.abs(culled - both).max() <= 2  # back faces of a closed, outward body are never seen
+
+
+def test_caustics_move_under_a_still_camera(school):
+    import dataclasses
+
+    frame = school.frames[-1]
+    r = Renderer(school.info, W, H, camera="front", samples=0, caustic_fps=10)
+    try:
+        a = r.render(frame, fish=False).astype(int)
+        same_tick = r.render(dataclasses.replace(frame, time=frame.time + 0.01), fish=False).astype(int)
+        later = r.render(dataclasses.replace(frame, time=frame.time + 0.5), fish=False).astype(int)
+        box = r._caustic_box
+    finally:
+        r.release()
+    assert np.array_equal(a, same_tick)  # 10 times a second: within one tick nothing moves
+    moved = np.abs(later - a).max(axis=-1) > 3
+    assert moved.mean() > 0.01  # the light on the sea bed moved
+    x, y, w, h = box
+    rows = np.flatnonzero(moved.any(axis=1))
+    # only where caustics fall (the read-back is top row first; the box is in OpenGL's bottom-up rows)
+    assert rows.min() >= H - (y + h) and rows.max() < H - y
+
+
+def test_split_scene_plus_caustic_pass_matches_the_scene_drawn_whole(school):
+    """The cached scene without caustics plus the caustic pass is the picture the one-pass scene shader draws."""
+    import dataclasses
+    import math
+
+    frame = school.frames[-1]
+    still = Renderer(school.info, W, H, camera="front", samples=0, caustic_fps=math.inf)
+    whole = Renderer(school.info, W, H, camera="front", samples=0, static_refresh=1e-6)  # redrawn every frame
+    try:
+        a = still.render(frame, fish=False).astype(int)
+        whole.render(dataclasses.replace(frame, time=frame.time - 0.1), fish=False)  # the first redraw is split
+        b = whole.render(frame, fish=False).astype(int)  # the scene changed twice running: one pass
+    finally:
+        still.release()
+        whole.release()
+    diff = np.abs(a - b).max(axis=-1)
+    # the colour is rounded to 8 bits before the caustics are added, and their weight is 8 bits too
+    assert diff.mean() < 0.5 and np.percentile(diff, 99) <= 2 and diff.max() <= 12

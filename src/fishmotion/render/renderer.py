@@ -440,7 +440,7 @@ class Renderer:
             self.split = samples <= 1
             if self.split:
                 self._weight = keep(ctx.texture(size, 4))
-                self._ground = keep(ctx.texture(size, 2, dtype="f2"))
+                self._ground = keep(ctx.texture(size, 2, dtype="f4"))
                 self._static, self._static_colour = target(self._weight, self._ground)
             self._fbo, self._lit = target(), target()
             self._targets = made
