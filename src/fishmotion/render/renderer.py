@@ -20,7 +20,7 @@ from . import geometry
 from .camera import Camera, camera_rig
 from .context import offscreen_context
 
-TRIANGLE_BUDGET = 30_000  # fish triangles per frame on llvmpipe, which sets up ~1M triangles/s on one thread
+TRIANGLE_BUDGET = 20_000  # fish triangles per frame on llvmpipe, which sets up ~1M triangles/s on one thread
 GPU_TRIANGLE_BUDGET = 4_000_000  # on a hardware GPU the budget is only a safety net
 LOD_DIVISIONS = (0, 24, 16, 12, 8, 6)  # level 0 the full mesh, then clustering cells of L/24 … L/6
 PIXEL_ERROR = 1.5  # px: a fish gets the coarsest level whose clustering cell projects to at most this
@@ -316,7 +316,7 @@ class Renderer:
 
         Each fish's length on screen (pixels, from its depth along the view) picks its level (`lod_levels`);
         fish whose bounding sphere lies outside the view are left out. If the levels chosen exceed the triangle
-        budget the allowed error grows by half until they fit (or every fish is at the coarsest level)."""
+        budget the allowed error grows by a fifth until they fit (or every fish is at the coarsest level)."""
         n_levels = len(self.divisions)
         centre = frame.points[self.order, 8]
         radius = BOUND_RADIUS * self.row_length
@@ -333,7 +333,7 @@ class Renderer:
             triangles = int(self.level_tris[self.row_slot[visible], level[visible]].sum())
             if triangles <= self.triangle_budget or (level[visible] == n_levels - 1).all():
                 break
-            error *= 1.5
+            error *= 1.2
         key = np.where(visible, self.row_slot * n_levels + level, len(self.slots) * n_levels)
         rows = np.argsort(key, kind="stable")[: int(visible.sum())]
         counts = np.bincount(key[rows], minlength=len(self.slots) * n_levels)
