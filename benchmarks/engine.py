@@ -4,6 +4,8 @@ per-fish Python loop (the same model written fish by fish) measured in the same 
     python benchmarks/engine.py [--quick]
 
 The baseline is timed on min(N, 200) fish and scaled to N (it is linear in N); the ratio column is engine/baseline.
+The engine's pose is `skeleton.pose_now`: every fish's motion gesture evaluated inside the pose kernel, equal bit for
+bit to `pose_points(..., current_gesture(...))` (tests/test_skeleton.py), without the (N, 17) gesture array.
 """
 
 from __future__ import annotations
@@ -15,8 +17,7 @@ import time
 import numpy as np
 
 from fishmotion import FishState, Simulation, default_library, get_species, heading_rotation
-from fishmotion.play import current_gesture
-from fishmotion.skeleton import pose_points
+from fishmotion.skeleton import pose_now
 from fishmotion.species import SpeciesTable
 
 
@@ -34,8 +35,7 @@ def engine_rate(n, table, lib, seconds):
 
     def one():
         sim.step(dt)
-        pose_points(table, st.species, st.position, st.rotation, st.phase, st.intensity,
-                    current_gesture(lib, st))
+        pose_now(table, lib, st)
 
     one()  # compile / warm caches
     steps, t0 = 0, time.perf_counter()

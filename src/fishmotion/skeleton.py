@@ -117,10 +117,12 @@ def _pose_kernel(position, rotation, phase, intensity, gesture, species, dsin, d
     for c in numba.prange((n + _CHUNK - 1) // _CHUNK):
         lo = c * _CHUNK
         hi = min(n, lo + _CHUNK)
-        bent = np.zeros(hi - lo, np.bool_)
+        bent = np.empty(hi - lo, np.bool_)
         for f in range(lo, hi):
+            b = False  # in a register: or-ing into bent[f − lo] itself costs a store per joint
             for j in range(N_CENTERLINE_JOINTS):
-                bent[f - lo] |= gesture[f, j] != 0.0
+                b |= gesture[f, j] != 0.0
+            bent[f - lo] = b
         _pose_chunk(lo, hi, position, rotation, phase, intensity, gesture, 0, bent, species, dsin, dcos, seg,
                     points)
 
