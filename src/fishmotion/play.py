@@ -45,6 +45,17 @@ def _fraction(path_s, path_arc, f):
     return path_s[f] / total if total > 0 else 0.0
 
 
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def gesture_weight(stage_time, blend, elapsed):
+    """How far a fish has gone from its pose at stage entry toward the stage's key frame, 0 … 1: linear over the
+    stage's ``blend`` (> 0; ``elapsed`` then is path fraction on path stages, else seconds), but never quicker
+    than MIN_BLEND_S, so no pose snaps. Scalars only: array arguments would cost reference counting per call."""
+    w = min(stage_time / MIN_BLEND_S, 1.0)
+    if blend > 0.0:
+        w = min(max(elapsed / blend, 0.0), w)
+    return w
+
+
 @numba.njit(cache=True, error_model="numpy")
 def gesture_kernel(motion, stage, key, blend, on_path, gain, start, stage_time, path_s, path_arc, stage_path, out,
                    lo=0):
@@ -53,11 +64,10 @@ def gesture_kernel(motion, stage, key, blend, on_path, gain, start, stage_time, 
     for k in range(n):
         f = lo + k
         m, s = motion[f], stage[f]
-        # linear over the stage's blend, but never quicker than MIN_BLEND_S, so no pose snaps
-        w = min(stage_time[f] / MIN_BLEND_S, 1.0)
-        if blend[m, s] > 0.0:
-            elapsed = _fraction(path_s, path_arc, f) - stage_path[f] if on_path[m, s] else stage_time[f]
-            w = min(max(elapsed / blend[m, s], 0.0), w)
+        elapsed = stage_time[f]
+        if blend[m, s] > 0.0 and on_path[m, s]:
+            elapsed = _fraction(path_s, path_arc, f) - stage_path[f]
+        w = gesture_weight(stage_time[f], blend[m, s], elapsed)
         g = gain[f]
         for i in range(N_CENTERLINE_JOINTS):
             out[k, i] = start[f, i] + (key[m, s, i] * g - start[f, i]) * w

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .play import gesture_kernel
+from .play import gesture_kernel, gesture_weight
 from .species import N_CENTERLINE_JOINTS, N_POINTS, SpeciesTable
 
 N_SEGMENTS = N_POINTS - 1
@@ -130,7 +130,8 @@ def _pose_kernel(position, rotation, phase, intensity, gesture, species, dsin, d
 def _pose_program_kernel(position, rotation, phase, intensity, species, dsin, dcos, seg, motion, stage, key, blend,
                          on_path, gain, start, stage_time, path_s, path_arc, stage_path, points):
     n = position.shape[0]
-    # a fish whose key frame and pose at stage entry are both straight has no gesture (most fish, cruising)
+    # no gesture (most fish, cruising): a straight key frame, and either a straight pose at stage entry or a blend
+    # that is over (start + (0 − start)·1 is exactly 0), so the entry pose need not be read at all
     keyed = np.zeros(key.shape[:2], np.bool_)
     for m in range(key.shape[0]):
         for s in range(key.shape[1]):
@@ -141,9 +142,14 @@ def _pose_program_kernel(position, rotation, phase, intensity, species, dsin, dc
         hi = min(n, lo + _CHUNK)
         bent = np.empty(hi - lo, np.bool_)
         for f in range(lo, hi):
-            b = keyed[motion[f], stage[f]]
-            for j in range(N_CENTERLINE_JOINTS):
-                b |= start[f, j] != 0.0
+            m, s = motion[f], stage[f]
+            b = keyed[m, s]
+            # the blend is over once MIN_BLEND_S has passed and, where the stage blends along its path, once its
+            # blend is done; here a fish on a path stage is simply assumed still blending
+            if not b and (blend[m, s] > 0.0 and on_path[m, s]
+                          or gesture_weight(stage_time[f], blend[m, s], stage_time[f]) < 1.0):
+                for j in range(N_CENTERLINE_JOINTS):
+                    b |= start[f, j] != 0.0
             bent[f - lo] = b
         # the gestures of those that have one, into a buffer that stays in L1, not an (N, 17) array
         gesture = np.empty((hi - lo, start.shape[1]))
