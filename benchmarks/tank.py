@@ -65,13 +65,16 @@ def run_tank(n, scenario, seconds):
     setup = time.perf_counter() - t0
     sim.run(SETTLE_S, 30.0, [])  # the first decisions of freshly placed fish (all at once) are not steady state
     sim.timings.clear()
+    sim.brain.timings.clear()
     steps0 = sim.steps
     t0 = time.perf_counter()
     sim.run(seconds, 30.0, [])
     wall = time.perf_counter() - t0
     g = sim.guard
     return {"steps_per_s": (sim.steps - steps0) / wall, "steps": sim.steps - steps0, "setup_s": setup,
-            "share": {k: v / wall for k, v in sim.timings.items()}, "violations": g.total,
+            "share": {k: v / wall for k, v in {**sim.timings, **{f"behaviour:{k}": v for k, v in
+                                                             sim.brain.timings.items()}}.items()},
+            "violations": g.total,
             "clearance_mm": g.smallest_clearance * 1000}
 
 

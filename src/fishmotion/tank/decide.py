@@ -17,6 +17,7 @@ over fish); random draws come from one generator seeded by the scenario, so runs
 
 from __future__ import annotations
 
+import time
 from collections import Counter
 from dataclasses import dataclass, field
 
@@ -77,6 +78,7 @@ class Brain:
     chosen: Counter = field(default_factory=Counter)  # motions started, by kind
     stuck: int = 0  # decisions where no candidate was free (the fish braked or stayed)
     rail: Rail = None  # holds a fish still before it comes too near anything (`rail.Rail`)
+    timings: Counter = field(default_factory=Counter)  # s spent deciding and in the rail (within "behaviour")
     slot: np.ndarray = None
     every: int = 0
     altitude: np.ndarray = None
@@ -89,6 +91,7 @@ class Brain:
         self.dt = dt
         self.every = max(1, int(round(self.params.decision_interval_s / dt)))
         self.slot = self.rng.integers(0, self.every, n)
+        self.rank = self.rng.permutation(n).astype(float)  # who goes first of two fish at rest in each other's way
         lo, hi = self.params.altitude_m
         self.altitude = self.rng.uniform(lo, max(lo, hi), n)
         self.width = np.array([max(max(s.half_width), max(s.half_height)) for s in sim.table.species]) * \
@@ -108,14 +111,20 @@ class Brain:
         length = table.length_m[st.species]
         width = self.width[st.species]
         cell = grid_cell_size(self.world.size, NEIGHBOUR_CELL_M)
+        resting = (st.motion == self.ids["brake"]) & (st.speed <= 0.05 * table.cruise_speed_mps[st.species])
         nb = Neighbours(build_grid(st.position, self.world.size, cell), st.position,
                         np.ascontiguousarray(st.forward), st.speed, length, width, p.neighbour_horizon_s,
-                        st.path, st.path_arc, st.path_s, st.on_path, max(1.0, p.fish_clearance_lengths))
+                        st.path, st.path_arc, st.path_s, st.on_path, max(1.0, p.fish_clearance_lengths),
+                        np.where(resting, self.rank, -1.0))
         due = self.slot == sim.steps % self.every
         idx = np.flatnonzero(due)
+        t0 = time.perf_counter()
         if len(idx):
             self._decide(sim, nb, idx, length, p)
+        t1 = time.perf_counter()
         self.rail(sim, nb, length, width, dt)
+        self.timings["decide"] += t1 - t0
+        self.timings["rail"] += time.perf_counter() - t1
 
     def _decide(self, sim, nb, idx, length, p):
         st, table = sim.state, sim.table
@@ -128,9 +137,9 @@ class Brain:
         # off a path: the straight run ahead; on a path: the rest of the path (neighbours may have moved in)
         paths = np.where(on[:, None, None], st.path[idx], straight_paths(st.position[idx], st.forward[idx], look))
         t0 = np.where(on, _path_t(st.path_arc[idx], st.path_s[idx]), 0.0)
-        ahead_w, ahead_f = sweep(self.world, paths, np.where(on, 0.6 * look, 0.0), L, speed, idx, nb, t0)
-        resting = (st.motion[idx] == self.ids.get("brake", -1)) & (st.speed[idx] <= 0.05 * table.cruise_speed_mps[
-            st.species[idx]])
+        ahead_w, ahead_f = sweep(self.world, paths, np.where(on, 0.6 * look, 0.0), L, speed, idx, nb, t0,
+                                 rank=nb.yield_rank[idx])
+        resting = nb.yield_rank[idx] >= 0
         # a fish at rest (held still among others, or braked) asks less room of other fish for its way out:
         # whatever it takes, the guard rail keeps its body clear of theirs
         need_f = np.where(resting, RESTING_ROOM * need_f, need_f)
@@ -222,7 +231,8 @@ class Brain:
                                    **kw).reshape(len(cs), k, 4, 3)
         rep = np.tile(ids, n_c)
         w, f = sweep(self.world, paths.reshape(-1, 4, 3), np.tile(extension, n_c), np.tile(L, n_c),
-                     np.tile(np.maximum(st.speed[ids], 0.5 * table.cruise_speed_mps[st.species[ids]]), n_c), rep, nb)
+                     np.tile(np.maximum(st.speed[ids], 0.5 * table.cruise_speed_mps[st.species[ids]]), n_c), rep, nb,
+                     rank=np.tile(nb.yield_rank[ids], n_c))
         w, f = w.reshape(n_c, k).T, f.reshape(n_c, k).T
         room_w[:], room_f[:] = w - need_w[:, None], f - need_f[:, None]
         ok = (room_w >= 0) & (room_f >= 0)
@@ -249,7 +259,7 @@ class Brain:
             short = STOP_LENGTHS * L[sub]
             w2, f2 = sweep(self.world, paths[:, sub].reshape(-1, 4, 3), np.tile(short, n_c), np.tile(L[sub], n_c),
                            np.tile(np.maximum(st.speed[ids[sub]], 0.5 * table.cruise_speed_mps[st.species[ids[sub]]]),
-                                   n_c), np.tile(ids[sub], n_c), nb)
+                                   n_c), np.tile(ids[sub], n_c), nb, rank=np.tile(nb.yield_rank[ids[sub]], n_c))
             room_w[sub] = w2.reshape(n_c, -1).T - need_w[sub, None]
             room_f[sub] = f2.reshape(n_c, -1).T - need_f[sub, None]
         world_ok = room_w >= 0

@@ -9,8 +9,9 @@ so it is clear.
 
 A window reaches HOLD_S ahead, so a fish need not be checked every step: it is checked RECHECK_S after its last
 check (so at least HOLD_S − RECHECK_S of checked motion always lies ahead of it) or once it has swum half the
-window checked (a fish speeding up from rest), and at once when its motion, stage or path changes or when a fish
-within reach of it changes (its check assumed that neighbour's old motion).
+window checked (a fish speeding up from rest), and at once when its motion, stage or path changes (checked
+against its neighbours' predicted motion, which has not changed) or when a fish within reach of it has been held
+(its check assumed that neighbour would swim on).
 
 The sweep lays a straight body behind the head with an allowance for the tail's swing; a bent body (a brake,
 a turn) can come nearer than that. So the rail also senses, every step, each fish's real body as the guarantee
@@ -41,6 +42,7 @@ HOLD_FISH_M = 0.003  # and from other fish's bodies
 # fish on a path the rail asks this many body lengths more at the tail than at the head, in place of the
 # sweep's TAIL_SWING (which it keeps for fish off a path: their body only beats).
 HOLD_SWING = 0.4
+MARGIN_LENGTHS = 0.2  # fish clearances are exact this many body lengths out: more than widths + margins
 SENSE_STEPS = 3  # steps ahead the body's measured approach is extrapolated
 
 
@@ -65,10 +67,10 @@ def _windows(ids, go, position, forward, on_path, path, arc, path_s, paths, span
 
 
 @numba.njit(cache=True)
-def _mark_near(changed, heads, reach, g_start, g_order, g_cell, g_dims, due):
-    """due[o] = True for every fish o whose head is within reach[c] + reach[o] of a changed fish c's head."""
+def _mark_near(fish, heads, reach, g_start, g_order, g_cell, g_dims, due):
+    """due[o] = True for every fish o whose head is within reach[c] + reach[o] of the head of a fish c in fish."""
     cells = np.empty(27, np.int64)
-    for c in changed:
+    for c in fish:
         x, y, z = heads[c, 0], heads[c, 1], heads[c, 2]
         for m in range(cells_around(x, y, z, g_cell, g_dims, cells)):
             for q in range(g_start[cells[m]], g_start[cells[m] + 1]):
@@ -92,7 +94,7 @@ class Rail:
     next_check: np.ndarray = None  # (N,) step at which each fish is next due
     anchor: np.ndarray = None  # (N, 3) head at the last check
     window: np.ndarray = None  # (N,) m of motion ahead checked then
-    seen: tuple = ()  # (motion, stage, on_path) at the last call: what changed since
+    seen: tuple = ()  # (motion, stage, on_path, held) at the last call: what changed since
     sensed: tuple = ()  # (body clearance, body gap) (N,) of the guard's check before last
 
     def __call__(self, sim, nb, length, width, dt) -> None:
@@ -101,7 +103,8 @@ class Rail:
             self.every = max(1, int(RECHECK_S / dt))
             self.next_check = np.zeros(st.n, np.int64)
             self.anchor, self.window = st.position.copy(), np.zeros(st.n)
-        motion_now = (st.motion.copy(), st.stage.copy(), st.on_path.copy())
+        held = (st.motion == self.brake) & (st.stage == self.rest) & (st.speed == 0.0)
+        motion_now = (st.motion.copy(), st.stage.copy(), st.on_path.copy(), held)
         due = (self.next_check <= sim.steps) | \
             (((st.position - self.anchor) ** 2).sum(axis=1) > (0.5 * self.window) ** 2)
         go = HOLD_SPEEDUP * st.speed * HOLD_S + HOLD_M
@@ -111,12 +114,10 @@ class Rail:
             st.speed.max(initial=0.0) * HOLD_SPEEDUP * HOLD_S
         grid = reach_grid(self.world, st.position, reach)
         if self.seen:
-            changed = np.flatnonzero((st.motion != self.seen[0]) | (st.stage != self.seen[1]) |
-                                     (st.on_path != self.seen[2]))
-            if len(changed):
-                due[changed] = True
-                _mark_near(changed, st.position, reach, grid.start, grid.order, grid.cell, grid.dims, due)
-        held = (st.motion == self.brake) & (st.stage == self.rest) & (st.speed == 0.0)
+            due |= (st.motion != self.seen[0]) | (st.stage != self.seen[1]) | (st.on_path != self.seen[2])
+            stopped = np.flatnonzero(held & ~self.seen[3])
+            if len(stopped):
+                _mark_near(stopped, st.position, reach, grid.start, grid.order, grid.cell, grid.dims, due)
         self._sense(sim, held)
         held = (st.motion == self.brake) & (st.stage == self.rest) & (st.speed == 0.0)
         ids = np.flatnonzero(due & ~held)
@@ -169,7 +170,7 @@ class Rail:
         on = st.on_path[ids]
         swing = np.tile(np.where(on, HOLD_SWING, TAIL_SWING) * length[ids], 2)  # off a path the body only beats
         w, f = sweep(self.world, paths, extension, length[both], np.maximum(st.speed[both], 1e-3), both, nb,
-                     t_start=span[:, 0], t_end=span[:, 1], swing=swing)
+                     t_start=span[:, 0], t_end=span[:, 1], swing=swing, margin_lengths=MARGIN_LENGTHS)
         self.checked += k
         w, w_now, f, f_now = w[:k], w[k:], f[:k] - width[ids], f[k:] - width[ids]
         near_world = (w < HOLD_WORLD_M) & (w < w_now)

@@ -178,11 +178,12 @@ def _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, out
             out[3 + a] = nb_fwd[f, a]
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
                half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width,
-               nb_path, nb_arc, nb_s, nb_on, limits, out_world, out_fish):
+               nb_path, nb_arc, nb_s, nb_on, nb_yield, limits, out_world, out_fish):
     bl, sw = bodies[k, 0], bodies[k, 1]  # m body length, m of extra clearance asked at the tail
+    rank = bodies[k, 2]  # a fish at rest looks past the resting neighbours of lower rank (they wait for it)
     p = paths[k]
     v = max(speed[k], 0.05)
     # neighbours are predicted up to the horizon, or to when this fish has swum the whole path and its
@@ -219,8 +220,17 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
         for c in range(4):
             low = min(low, p[c, a])
             high = max(high, p[c, a])
-        lo[a] = low - nb_reach - (1.0 + limits[3]) * bl - sw
-        hi[a] = high + nb_reach + (1.0 + limits[3]) * bl + sw
+        lo[a] = low - (nb_reach + (1.0 + limits[3]) * bl + sw)
+        hi[a] = high + (nb_reach + (1.0 + limits[3]) * bl + sw)
+    # finer than the box: the Bezier lies within dev of its chord (it lies in the convex hull of its control
+    # points), the straight run after it is a segment; a neighbour head farther than `around` from both is out
+    around = nb_reach + (1.0 + limits[3]) * bl + sw
+    dev = 0.0
+    for c in (1, 2):
+        dev = max(dev, point_segment(p[c, 0], p[c, 1], p[c, 2], p[0, 0], p[0, 1], p[0, 2], p[3, 0], p[3, 1], p[3, 2]))
+    run = np.empty(3)
+    for a in range(3):
+        run[a] = end[a] + tip[a] * extension[k]
     i0, j0, k0 = cell_of(lo[0], lo[1], lo[2], g_cell, g_dims)
     i1, j1, k1 = cell_of(hi[0], hi[1], hi[2], g_cell, g_dims)
     # the obstacles near the path: the others are farther than OBSTACLE_MARGIN from every body point, and the
@@ -251,13 +261,12 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
                     c_id = (i * g_dims[1] + j) * g_dims[2] + kk
                     for q in range(g_start[c_id], g_start[c_id + 1]):
                         f = g_order[q]
-                        if f == self_id[k] or n_near >= MAX_NEAR:
+                        if f == self_id[k] or n_near >= MAX_NEAR or (nb_yield[f] >= 0.0 and nb_yield[f] < rank):
                             continue
-                        inside = True
-                        for a in range(3):
-                            if nb_pos[f, a] < lo[a] or nb_pos[f, a] > hi[a]:
-                                inside = False
-                        if inside:
+                        x, y, z = nb_pos[f, 0], nb_pos[f, 1], nb_pos[f, 2]
+                        to_path = point_segment(x, y, z, p[0, 0], p[0, 1], p[0, 2], p[3, 0], p[3, 1], p[3, 2]) - dev
+                        to_run = point_segment(x, y, z, end[0], end[1], end[2], run[0], run[1], run[2])
+                        if min(to_path, to_run) <= around:
                             near[n_near] = f
                             n_near += 1
     for m in range(n_path + n_ext):
@@ -312,21 +321,21 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
 @numba.njit(cache=True, parallel=True)
 def _sweep_parallel(paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center, half,
         g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path, nb_arc, nb_s, nb_on,
-        limits, out_world, out_fish):
+        nb_yield, limits, out_world, out_fish):
     for k in numba.prange(paths.shape[0]):
         _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
                    half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path,
-                   nb_arc, nb_s, nb_on, limits, out_world, out_fish)
+                   nb_arc, nb_s, nb_on, nb_yield, limits, out_world, out_fish)
 
 
 @numba.njit(cache=True)
 def _sweep_serial(paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center, half,
         g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path, nb_arc, nb_s, nb_on,
-        limits, out_world, out_fish):
+        nb_yield, limits, out_world, out_fish):
     for k in range(paths.shape[0]):
         _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
                    half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path,
-                   nb_arc, nb_s, nb_on, limits, out_world, out_fish)
+                   nb_arc, nb_s, nb_on, nb_yield, limits, out_world, out_fish)
 
 
 @dataclass
@@ -345,6 +354,7 @@ class Neighbours:
     path_s: np.ndarray  # (N,)
     on_path: np.ndarray  # (N,) bool
     margin_lengths: float = 1.0  # clearances to fish are exact up to this many of the sweeping fish's lengths
+    yield_rank: np.ndarray = None  # (N,) rank ≥ 0 of a fish at rest (it lets resting fish of higher rank by), −1
 
     @property
     def limits(self) -> np.ndarray:
@@ -356,30 +366,37 @@ class Neighbours:
 
 
 def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start=None, t_end=None,
-          swing=None) -> tuple[np.ndarray, np.ndarray]:
+          swing=None, margin_lengths=None, rank=None) -> tuple[np.ndarray, np.ndarray]:
     """Smallest clearance of each path's swept body: (to the world (K,), to other fish (K,)), metres.
 
     paths (K, 4, 3) m, swept from Bezier parameter t_start (K,) (default 0) to t_end (K,) (default 1, the end);
     extension (K,) m of straight run on from there; body (K,) m body length laid behind the head; speed (K,)
     m/s (when neighbours are where); self_id (K,) the sweeping fish (skipped among the neighbours); swing (K,) m
     asked in addition at the tail, growing linearly from none at the head (default TAIL_SWING × body: the beat
-    and a turn's bend).
+    and a turn's bend); margin_lengths: clearances to fish are exact up to this many body lengths (default
+    nb.margin_lengths; a farther neighbour is not looked at); rank (K,): for a fish at rest its rank, and the
+    resting neighbours of lower rank (nb.yield_rank) are looked past — of two fish at rest in each other's way,
+    one goes first (default −1: no neighbour is looked past).
     """
     k = len(paths)
     out_w = np.empty(k)
     out_f = np.empty(k)
     g = nb.grid
+    limits = nb.limits
+    if margin_lengths is not None:
+        limits[3] = margin_lengths
     span = np.empty((k, 2))
     span[:, 0] = 0.0 if t_start is None else t_start
     span[:, 1] = 1.0 if t_end is None else t_end
     kernel = _sweep_parallel if k >= PARALLEL_FROM else _sweep_serial
     body = np.ascontiguousarray(body, dtype=float)
     swing = TAIL_SWING * body if swing is None else np.ascontiguousarray(swing, dtype=float)
+    rank = np.full(k, -1.0) if rank is None else rank
     kernel(np.ascontiguousarray(paths), span, np.ascontiguousarray(extension, dtype=float),
-           np.ascontiguousarray(np.stack([body, swing], axis=1)), np.ascontiguousarray(speed, dtype=float),
+           np.ascontiguousarray(np.stack([body, swing, rank], axis=1)), np.ascontiguousarray(speed, dtype=float),
            np.ascontiguousarray(self_id, dtype=np.int64), *world.arrays, g.start, g.order, g.cell, g.dims,
            nb.position, nb.forward, nb.speed, nb.length, nb.width, nb.path, nb.arc, nb.path_s, nb.on_path,
-           nb.limits, out_w, out_f)
+           np.full(len(nb.speed), -1.0) if nb.yield_rank is None else nb.yield_rank, limits, out_w, out_f)
     return out_w, out_f
 
 
