@@ -13,7 +13,8 @@ tail beats (glide's "one normal wave" is a one-beat stage), and each edge ramps 
 body does not jump between poses. The level changes when the stage does, so short key steps of a turn get theirs.
 
 Position: on a path the head tip advances by arc length u·Δt along the cubic Bezier (Eq. 5–6) and X_b is laid
-along its tangent (Eq. 7); off a path the fish coasts along X_b. One numba kernel, parallel over fish.
+along its tangent (Eq. 7); off a path the fish coasts along X_b. Two numba kernels, parallel over fish from
+PARALLEL_MIN_FISH: one for every fish (short branch-free loops that vectorise), one for the fish on a path.
 """
 
 from __future__ import annotations

@@ -12,8 +12,11 @@ Conventions (shapes per fish, N fish):
 - joint angle θ_j (gesture data): positive bends the body behind joint j toward the fish's left, so
   yaw[s] = wave_yaw[s] − Σ_{j<s} θ_j.
 
-`pose_points` is the hot path (a numba kernel, no trigonometry per segment); `joint_frames` gives every joint's
-world transform for exporters and the renderer.
+`pose_points` is the hot path (a numba kernel: one sin/cos per fish, branch-free and in SIMD over a chunk of fish,
+the 16 segment normalisations of a fish in SIMD); `pose_now` is the same pose with each motion's gesture evaluated
+inside the kernel (bit for bit `pose_points(..., current_gesture(...))`). At 10k cruising fish on our 2-core machine
+about a third of the pose is the normalisation, a third writing the 17×3 doubles per fish. `joint_frames` gives
+every joint's world transform for exporters and the renderer.
 """
 
 from __future__ import annotations
