@@ -6,7 +6,9 @@
 
 Each row renders frames of a real tank run (the fish posed by the simulation; paper-fig13 for 100 fish,
 large-10k's tank for 1k and 10k) offscreen on this machine's OpenGL (Mesa llvmpipe on a CPU) and reads the
-picture back, as the video writer does; milliseconds per frame, the median of ``--repeats``. "ms" is the renderer
+picture back, as the video writer does; milliseconds per frame, the median of ``--repeats``, all variants of a
+row taking turns frame by frame; "CPU ms" is the process's CPU time per frame (llvmpipe's threads included), which
+a busy machine does not inflate as it does wall time. "ms" is the renderer
 as shipped: fish binned by size on screen into detail levels, skin matrices in NumPy, one texture upload, one
 instanced draw per species and level, the static scene cached per camera with its caustics moved on 10 times a
 second. Baselines measured in the same run: "per-fish loop", the same but one draw call per fish from a Python
@@ -42,13 +44,24 @@ def frames_of(n, scenario, count=4):
 
 
 def time_per_frame(render, frames, repeats):
-    render(frames[0])  # warm: shaders compiled, static scene drawn
-    spent = []
+    """Median wall-clock ms per frame of ``render`` over ``repeats`` frames (after one to warm up)."""
+    return time_variants({"one": render}, frames, repeats)["one"][0]
+
+
+def time_variants(renders, frames, repeats):
+    """{name: (median wall ms, median CPU ms)} per frame, the variants taking turns frame by frame, so a burst of
+    load on this shared machine hits them alike. CPU time is the whole process's (llvmpipe's threads included):
+    what a frame costs, however busy the machine; wall time is what it takes."""
+    for render in renders.values():
+        render(frames[0])  # warm: shaders compiled, static scene drawn
+    spent = {name: ([], []) for name in renders}
     for k in range(repeats):
-        t0 = time.perf_counter()
-        render(frames[k % len(frames)])
-        spent.append(time.perf_counter() - t0)
-    return 1000 * statistics.median(spent)
+        for name, render in renders.items():
+            t0, c0 = time.perf_counter(), time.process_time()
+            render(frames[k % len(frames)])
+            spent[name][0].append(time.perf_counter() - t0)
+            spent[name][1].append(time.process_time() - c0)
+    return {name: (1000 * statistics.median(w), 1000 * statistics.median(c)) for name, (w, c) in spent.items()}
 
 
 def per_fish_loop(renderer):
@@ -79,6 +92,10 @@ def per_fish_loop(renderer):
     return render
 
 
+def _col(times, name, width):
+    return f"{times[name][0]:{width}.1f}" if name in times else f"{'—':>{width}}"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="a 4 s demo instead of 20 s")
@@ -91,30 +108,31 @@ def main() -> None:
 
     ctx = offscreen_context()
     print(f"OpenGL: {ctx.info['GL_RENDERER']} ({ctx.info['GL_VERSION']}), {W}x{H}, no MSAA (llvmpipe default)")
-    print(f"{'fish':>6} {'triangles':>10} {'ms':>6} {'fps':>5} {'per-fish loop':>13} {'full mesh':>10} "
-          f"{'caustics each frame':>20} {'scene each frame':>17} {'target':>10}")
+    print(f"{'fish':>6} {'triangles':>9} {'ms':>6} {'CPU ms':>6} {'fps':>5} {'per-fish loop':>13} {'full mesh':>10} "
+          f"{'caustics each frame':>19} {'scene each frame':>16} {'target':>10}")
     for n, scenario, target in ROWS:
-        rec = frames_of(n, scenario)
-        r = Renderer(rec.info, W, H)
-        ms = time_per_frame(r.render, rec.frames, args.repeats)
-        triangles = r.triangles
-        loop_ms = time_per_frame(per_fish_loop(r), rec.frames, max(2, args.repeats // 4))
-        r.release()
+        rec = frames_of(n, scenario, count=12 if n <= 1000 else 4)  # 0.4 s: the caustics step 4 times
+        shipped = Renderer(rec.info, W, H)
+        variants = {"shipped": shipped.render, "loop": per_fish_loop(shipped)}
+        others = [shipped]
         if n <= 1000:
-            full = Renderer(rec.info, W, H, detail="full")
-            full_ms = f"{time_per_frame(full.render, rec.frames, max(2, args.repeats // 4)):10.1f}"
-            full.release()
-        else:
-            full_ms = f"{'—':>10}"
-        caustic = Renderer(rec.info, W, H, caustic_fps=math.inf)  # the caustics of a still camera every frame
-        caustic_ms = time_per_frame(caustic.render, rec.frames, args.repeats)
-        caustic.release()
-        moving = Renderer(rec.info, W, H, static_refresh=1e-6)  # every frame's time differs: redrawn each frame
-        scene_ms = time_per_frame(moving.render, rec.frames, args.repeats)
-        moving.release()
+            others.append(Renderer(rec.info, W, H, detail="full"))
+            variants["full"] = others[-1].render
+        others.append(Renderer(rec.info, W, H, caustic_fps=math.inf))  # a still camera's caustics every frame
+        variants["caustics"] = others[-1].render
+        others.append(Renderer(rec.info, W, H, static_refresh=1e-6))  # frame times differ: redrawn each frame
+        variants["scene"] = others[-1].render
+        if n > 1000:  # ten thousand fish: a few frames are enough
+            variants.pop("loop")
+        t = time_variants(variants, rec.frames, args.repeats if n <= 1000 else max(2, args.repeats // 3))
+        triangles = shipped.triangles
+        for r in others:
+            r.release()
+        ms, cpu = t["shipped"]
+
         verdict = "—" if target is None else ("met" if 1000 / ms >= target else "missed") + f" {target:g}"
-        print(f"{n:6d} {triangles:10d} {ms:6.1f} {1000 / ms:5.1f} {loop_ms:13.1f} {full_ms} {caustic_ms:20.1f} "
-              f"{scene_ms:17.1f} {verdict:>10}", flush=True)
+        print(f"{n:6d} {triangles:9d} {ms:6.1f} {cpu:6.1f} {1000 / ms:5.1f} {_col(t, 'loop', 13)} "
+              f"{_col(t, 'full', 10)} {_col(t, 'caustics', 19)} {_col(t, 'scene', 16)} {verdict:>10}", flush=True)
 
     if args.no_demo:
         return

@@ -20,7 +20,7 @@ from . import geometry
 from .camera import Camera, camera_rig
 from .context import offscreen_context
 
-TRIANGLE_BUDGET = 20_000  # fish triangles per frame on llvmpipe, which sets up ~1M triangles/s on one thread
+TRIANGLE_BUDGET = 14_000  # fish triangles per frame on llvmpipe, which sets up ~1M triangles/s on one thread
 GPU_TRIANGLE_BUDGET = 4_000_000  # on a hardware GPU the budget is only a safety net
 LOD_DIVISIONS = (0, 24, 16, 12, 8, 6)  # level 0 the full mesh, then clustering cells of L/24 … L/6
 PIXEL_ERROR = 1.5  # px: a fish gets the coarsest level whose clustering cell projects to at most this
