@@ -121,7 +121,7 @@ def test_follow_camera_keeps_its_fish_in_the_middle(school):
 def test_lod_levels_pick_the_fine_mesh_near_and_the_coarse_far():
     from fishmotion.render.renderer import LOD_DIVISIONS, lod_levels
 
-    # a fish 200 px long needs cells under 1.5 px: only the full mesh; 10 px long: the coarsest (L/6) will do
+    # a fish 200 px long needs cells under 1.5 px: only the full mesh; 1 px long: the coarsest will do
     levels = lod_levels(np.array([200.0, 30.0, 10.0, 1.0]), LOD_DIVISIONS, 1.5)
     assert levels[0] == 0 and levels[-1] == len(LOD_DIVISIONS) - 1
     assert np.all(np.diff(levels) >= 0)  # smaller on screen, never finer

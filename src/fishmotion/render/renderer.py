@@ -22,7 +22,7 @@ from .context import offscreen_context
 
 TRIANGLE_BUDGET = 14_000  # fish triangles per frame on llvmpipe, which sets up ~1M triangles/s on one thread
 GPU_TRIANGLE_BUDGET = 4_000_000  # on a hardware GPU the budget is only a safety net
-LOD_DIVISIONS = (0, 24, 16, 12, 8, 6)  # level 0 the full mesh, then clustering cells of L/24 … L/6
+LOD_DIVISIONS = (0, 24, 16, 12, 8, 6, 4)  # level 0 the full mesh, then clustering cells of L/24 … L/4
 PIXEL_ERROR = 1.5  # px: a fish gets the coarsest level whose clustering cell projects to at most this
 FISH_PER_ROW = 64  # fish per line of the skin texture (54 texels each; see fish.vert)
 TEXELS_PER_FISH = 18 * 3
@@ -168,7 +168,7 @@ class Renderer:
     width, height: pixels. samples: MSAA samples (None: 4 on a hardware GPU, none on llvmpipe, where 4× costs
     about 3× the frame). camera: a preset name (see `camera_rig`) or a callable ``frame -> Camera``.
     detail: "full" mesh, an int d (the mesh clustered on cells of L/d, see `simplified`) or "auto": per fish
-    and frame by its size on screen, the coarsest of the full mesh and L/24 … L/6 whose cells project to at
+    and frame by its size on screen, the coarsest of the full mesh and L/24 … L/4 whose cells project to at
     most PIXEL_ERROR pixels, coarser for all if the frame would exceed the triangle budget (see `bins`).
     static_refresh: seconds between full redraws of the static scene while the camera holds still (None: only
     when the camera moves). caustic_fps: how often a still camera's caustics move on (None: every frame on a
