@@ -132,13 +132,23 @@ def _stage_controls(lib: MotionLibrary, table: SpeciesTable, state: FishState):
 
 
 def enter(lib: MotionLibrary, state: FishState, which: np.ndarray, motion, stage) -> None:
-    """Start ``stage`` of ``motion`` for the fish selected by ``which`` (bool (N,)), blending from their pose now."""
-    state.gesture_from[which] = current_gesture(lib, state)[which]
-    state.motion[which] = motion
-    state.stage[which] = stage
-    state.stage_time[which] = 0.0
-    state.stage_phase[which] = state.phase[which]
-    state.stage_path[which] = path_fraction(state)[which]
+    """Start ``stage`` of ``motion`` for the fish selected by ``which`` (bool (N,)), blending from their pose now.
+
+    ``motion`` and ``stage``: scalars, or one value per selected fish. Only the selected fish are visited."""
+    ids = np.flatnonzero(which)
+    if len(ids) == 0:
+        return
+    now = np.empty((len(ids), state.gesture_from.shape[1]))
+    path_s, path_arc = state.path_s[ids], state.path_arc[ids]
+    gesture_kernel(state.motion[ids], state.stage[ids], lib.gesture, lib.blend, lib.on_path, state.gesture_gain[ids],
+                   state.gesture_from[ids], state.stage_time[ids], path_s, path_arc, state.stage_path[ids], now)
+    state.gesture_from[ids] = now
+    state.motion[ids] = motion
+    state.stage[ids] = stage
+    state.stage_time[ids] = 0.0
+    state.stage_phase[ids] = state.phase[ids]
+    total = path_arc[:, -1]
+    state.stage_path[ids] = np.where(total > 0, path_s / np.where(total > 0, total, 1.0), 0.0)
 
 
 def play(lib: MotionLibrary, table: SpeciesTable, state: FishState, cruise_id: int = 0) -> Controls:

@@ -193,18 +193,33 @@ class Brain:
         w, f = sweep(self.world, paths, extension, L, speed, ids, nb)
         return (w >= need_w) & (f >= need_f), w, f
 
-    def _start(self, sim, ids, cand, kw):
+    def _start(self, sim, ids, cand, kw, side=None):
+        """Start cand's motion for fish ids (K,) with parameters kw (K,) each and side (K,) (default cand's)."""
         st = sim.state
         which = np.zeros(st.n, bool)
         which[ids] = True
         params = {}
-        for key, name in (("angle_deg", "angle"), ("offset_m", "offset"), ("height_m", "height")):
-            if key in kw:
+        for key, name in (("angle_deg", "angle"), ("offset_m", "offset"), ("height_m", "height"), ("side", "side")):
+            if key in kw or (key == "side" and side is not None):
                 full = np.zeros(st.n)
-                full[ids] = kw[key]
+                full[ids] = side if key == "side" else kw[key]
                 params[name] = full
-        start_motion(sim.library, sim.table, st, which, self.ids[cand.motion], side=cand.side, **params)
+        params.setdefault("side", cand.side)
+        start_motion(sim.library, sim.table, st, which, self.ids[cand.motion], **params)
         self.chosen[cand.motion] += len(ids)
+
+    def _start_choices(self, sim, ids, choice, plans):
+        """Start candidate choice[k] (−1: none) for fish ids[k], one start per motion kind; plans[c] holds the
+        parameter arrays of candidate c for all of ids."""
+        for motion in dict.fromkeys(c.motion for c in self.candidates):  # once per motion kind
+            cs = [c for c, cand in enumerate(self.candidates) if cand.motion == motion]
+            pick = np.flatnonzero(np.isin(choice, cs))
+            if len(pick) == 0:
+                continue
+            rows = np.searchsorted(cs, choice[pick])  # which of this kind's candidates each fish took
+            kw = {key: np.stack([plans[c][key] for c in cs])[rows, pick] for key in plans[cs[0]]}
+            side = np.array([self.candidates[c].side for c in cs])[rows]
+            self._start(sim, ids[pick], self.candidates[cs[0]], kw, side)
 
     def _avoid(self, sim, nb, ids, look, need_w, need_f, jitter, resting, keep, current_f):
         """Blocked fish: the feasible candidate of least cost, else brake (or stay at rest)."""
@@ -242,11 +257,6 @@ class Brain:
             cost[:, c] = np.where(ok[:, c], base + jitter[:, c] - 0.5 * np.minimum(w[:, c], L), np.inf)
         best = cost.argmin(axis=1)
         found = np.isfinite(cost[np.arange(len(ids)), best])
-        for c, cand in enumerate(self.candidates):
-            pick = found & (best == c)
-            if pick.any():
-                kw = {k: v[pick] for k, v in plans[c].items()}
-                self._start(sim, ids[pick], cand, kw)
         stuck = ~found
         self.stuck += int(stuck.sum())
         # last resorts, the world first (it cannot move out of the way; other fish can): the world-free candidate
@@ -271,10 +281,7 @@ class Brain:
         # jitter): the guard rail holds it again before that path comes too near anything
         last = stuck & ~switch & ~keep & resting
         pick_of = np.where(switch, best_ok.argmax(axis=1), (room_w + 0.05 * L[:, None] * jitter).argmax(axis=1))
-        for c, cand in enumerate(self.candidates):
-            pick = (switch | last) & (pick_of == c)
-            if pick.any():
-                self._start(sim, ids[pick], cand, {k: v[pick] for k, v in plans[c].items()})
+        self._start_choices(sim, ids, np.where(found, best, np.where(switch | last, pick_of, -1)), plans)
         if brake.any() and "brake" in self.ids:
             which = np.zeros(st.n, bool)
             which[ids[brake]] = True

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..play import current_gesture
 from ..skeleton import pose_points
-from .sense import build_grid, cell_of, grid_cell_size
+from .sense import build_grid, cells_around, grid_cell_size
 from .world import CONSTRAINT_NAMES, _clearance_many
 
 MID = 8  # the middle of the 17 midline points
@@ -31,20 +31,15 @@ MID = 8  # the middle of the 17 midline points
 def _has_neighbour(heads, length, g_start, g_order, g_cell, g_dims, out):
     for f in numba.prange(heads.shape[0]):
         out[f] = False
-        ci, cj, ck = cell_of(heads[f, 0], heads[f, 1], heads[f, 2], g_cell, g_dims)
-        for i in range(max(ci - 1, 0), min(ci + 2, g_dims[0])):
-            for j in range(max(cj - 1, 0), min(cj + 2, g_dims[1])):
-                for k in range(max(ck - 1, 0), min(ck + 2, g_dims[2])):
-                    c = (i * g_dims[1] + j) * g_dims[2] + k
-                    for q in range(g_start[c], g_start[c + 1]):
-                        o = g_order[q]
-                        if o == f:
-                            continue
-                        d2 = (heads[f, 0] - heads[o, 0]) ** 2 + (heads[f, 1] - heads[o, 1]) ** 2 + \
-                            (heads[f, 2] - heads[o, 2]) ** 2
-                        reach = length[f] + length[o]
-                        if d2 < reach * reach:
-                            out[f] = True
+        cells = np.empty(27, np.int64)
+        for m in range(cells_around(heads[f, 0], heads[f, 1], heads[f, 2], g_cell, g_dims, cells)):
+            for q in range(g_start[cells[m]], g_start[cells[m] + 1]):
+                o = g_order[q]
+                d2 = (heads[f, 0] - heads[o, 0]) ** 2 + (heads[f, 1] - heads[o, 1]) ** 2 + \
+                    (heads[f, 2] - heads[o, 2]) ** 2
+                reach = length[f] + length[o]
+                if o != f and d2 < reach * reach:
+                    out[f] = True
 
 
 @numba.njit(cache=True, parallel=True)
@@ -56,33 +51,30 @@ def _body_gaps(ids, points, radius, length, mid_reach, heads, row, g_start, g_or
         f = ids[a]
         best = 1e9
         ma = points[a, MID]
-        ci, cj, ck = cell_of(heads[f, 0], heads[f, 1], heads[f, 2], g_cell, g_dims)
-        for i in range(max(ci - 1, 0), min(ci + 2, g_dims[0])):
-            for j in range(max(cj - 1, 0), min(cj + 2, g_dims[1])):
-                for k in range(max(ck - 1, 0), min(ck + 2, g_dims[2])):
-                    c = (i * g_dims[1] + j) * g_dims[2] + k
-                    for q in range(g_start[c], g_start[c + 1]):
-                        o = g_order[q]
-                        b = row[o]
-                        if o == f or b < 0:
-                            continue
-                        d2 = (heads[f, 0] - heads[o, 0]) ** 2 + (heads[f, 1] - heads[o, 1]) ** 2 + \
-                            (heads[f, 2] - heads[o, 2]) ** 2
-                        reach = length[f] + length[o]
-                        if d2 >= reach * reach:
-                            continue
-                        mb = points[b, MID]
-                        mid = np.sqrt((ma[0] - mb[0]) ** 2 + (ma[1] - mb[1]) ** 2 + (ma[2] - mb[2]) ** 2)
-                        if mid - mid_reach[a] - mid_reach[b] >= best:  # no point pair can come nearer
-                            continue
-                        for p in range(points.shape[1]):
-                            for r in range(points.shape[1]):
-                                dx = points[a, p, 0] - points[b, r, 0]
-                                dy = points[a, p, 1] - points[b, r, 1]
-                                dz = points[a, p, 2] - points[b, r, 2]
-                                gap = np.sqrt(dx * dx + dy * dy + dz * dz) - radius[a, p] - radius[b, r]
-                                if gap < best:
-                                    best = gap
+        cells = np.empty(27, np.int64)
+        for m in range(cells_around(heads[f, 0], heads[f, 1], heads[f, 2], g_cell, g_dims, cells)):
+            for q in range(g_start[cells[m]], g_start[cells[m] + 1]):
+                o = g_order[q]
+                b = row[o]
+                if o == f or b < 0:
+                    continue
+                d2 = (heads[f, 0] - heads[o, 0]) ** 2 + (heads[f, 1] - heads[o, 1]) ** 2 + \
+                    (heads[f, 2] - heads[o, 2]) ** 2
+                reach = length[f] + length[o]
+                if d2 >= reach * reach:
+                    continue
+                mb = points[b, MID]
+                mid = np.sqrt((ma[0] - mb[0]) ** 2 + (ma[1] - mb[1]) ** 2 + (ma[2] - mb[2]) ** 2)
+                if mid - mid_reach[a] - mid_reach[b] >= best:  # no point pair can come nearer
+                    continue
+                for p in range(points.shape[1]):
+                    for r in range(points.shape[1]):
+                        dx = points[a, p, 0] - points[b, r, 0]
+                        dy = points[a, p, 1] - points[b, r, 1]
+                        dz = points[a, p, 2] - points[b, r, 2]
+                        gap = np.sqrt(dx * dx + dy * dy + dz * dz) - radius[a, p] - radius[b, r]
+                        if gap < best:
+                            best = gap
         out[a] = best
 
 

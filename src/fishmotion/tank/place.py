@@ -12,7 +12,7 @@ import numpy as np
 
 from ..errors import FishmotionError
 from ..species import get_species
-from .sense import build_grid, cell_of, grid_cell_size, point_segment
+from .sense import build_grid, cells_around, grid_cell_size, point_segment
 
 BODY_POINTS = 5  # head tip to tail tip, for placement checks
 AHEAD_LENGTHS = 5.0  # and the straight run ahead of a randomly placed fish is free this far (room to turn)
@@ -34,25 +34,22 @@ def _crowded(heads, tails, length, earlier, g_start, g_order, g_cell, g_dims, ga
     n = heads.shape[0]
     for f in numba.prange(n):
         out[f] = False
-        ci, cj, ck = cell_of(heads[f, 0], heads[f, 1], heads[f, 2], g_cell, g_dims)
-        for i in range(max(ci - 1, 0), min(ci + 2, g_dims[0])):
-            for j in range(max(cj - 1, 0), min(cj + 2, g_dims[1])):
-                for k in range(max(ck - 1, 0), min(ck + 2, g_dims[2])):
-                    c = (i * g_dims[1] + j) * g_dims[2] + k
-                    for q in range(g_start[c], g_start[c + 1]):
-                        o = g_order[q]
-                        if o == f or earlier[o] >= earlier[f]:
-                            continue
-                        d = 1e9
-                        for s in range(5):
-                            w = s / 4.0
-                            px = heads[f, 0] + (tails[f, 0] - heads[f, 0]) * w
-                            py = heads[f, 1] + (tails[f, 1] - heads[f, 1]) * w
-                            pz = heads[f, 2] + (tails[f, 2] - heads[f, 2]) * w
-                            d = min(d, point_segment(px, py, pz, heads[o, 0], heads[o, 1], heads[o, 2],
-                                                     tails[o, 0], tails[o, 1], tails[o, 2]))
-                        if d < gap[f]:
-                            out[f] = True
+        cells = np.empty(27, np.int64)
+        for m in range(cells_around(heads[f, 0], heads[f, 1], heads[f, 2], g_cell, g_dims, cells)):
+            for q in range(g_start[cells[m]], g_start[cells[m] + 1]):
+                o = g_order[q]
+                if o == f or earlier[o] >= earlier[f]:
+                    continue
+                d = 1e9
+                for s in range(5):
+                    w = s / 4.0
+                    px = heads[f, 0] + (tails[f, 0] - heads[f, 0]) * w
+                    py = heads[f, 1] + (tails[f, 1] - heads[f, 1]) * w
+                    pz = heads[f, 2] + (tails[f, 2] - heads[f, 2]) * w
+                    d = min(d, point_segment(px, py, pz, heads[o, 0], heads[o, 1], heads[o, 2],
+                                             tails[o, 0], tails[o, 1], tails[o, 2]))
+                if d < gap[f]:
+                    out[f] = True
 
 
 def place_fish(world, groups, names, seed, origin):

@@ -178,10 +178,10 @@ def _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, out
             out[3 + a] = nb_fwd[f, a]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
-               half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width,
-               nb_path, nb_arc, nb_s, nb_on, nb_yield, limits, out_world, out_fish):
+               half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body,
+               nb_path, nb_arc, nb_s, nb_on, limits, out_world, out_fish):
     bl, sw = bodies[k, 0], bodies[k, 1]  # m body length, m of extra clearance asked at the tail
     rank = bodies[k, 2]  # a fish at rest looks past the resting neighbours of lower rank (they wait for it)
     p = paths[k]
@@ -261,7 +261,7 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
                     c_id = (i * g_dims[1] + j) * g_dims[2] + kk
                     for q in range(g_start[c_id], g_start[c_id + 1]):
                         f = g_order[q]
-                        if f == self_id[k] or n_near >= MAX_NEAR or (nb_yield[f] >= 0.0 and nb_yield[f] < rank):
+                        if f == self_id[k] or n_near >= MAX_NEAR or (nb_body[f, 2] >= 0.0 and nb_body[f, 2] < rank):
                             continue
                         x, y, z = nb_pos[f, 0], nb_pos[f, 1], nb_pos[f, 2]
                         to_path = point_segment(x, y, z, p[0, 0], p[0, 1], p[0, 2], p[3, 0], p[3, 1], p[3, 2]) - dev
@@ -300,17 +300,17 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
         for q in range(n_near):
             f = near[q]
             # too far to reach this sample in time: skip the prediction
-            reach = nb_speed[f] * tau + nb_len[f] + (1.0 + limits[3]) * bl + nb_width[f] + sw
+            reach = nb_speed[f] * tau + nb_body[f, 0] + (1.0 + limits[3]) * bl + nb_body[f, 1] + sw
             if (nb_pos[f, 0] - r[0]) ** 2 + (nb_pos[f, 1] - r[1]) ** 2 + (nb_pos[f, 2] - r[2]) ** 2 > reach * reach:
                 continue
             _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, pred)
-            ln = nb_len[f]
+            ln = nb_body[f, 0]
             hx, hy, hz = pred[0], pred[1], pred[2]
             ex, ey, ez = hx - pred[3] * ln, hy - pred[4] * ln, hz - pred[5] * ln
             for b in range(BODY_SAMPLES):
                 back = bl * b / (BODY_SAMPLES - 1)
                 d = point_segment(r[0] - tx * back, r[1] - ty * back, r[2] - tz * back,
-                                  hx, hy, hz, ex, ey, ez) - nb_width[f]
+                                  hx, hy, hz, ex, ey, ez) - nb_body[f, 1]
                 d -= sw * b / (BODY_SAMPLES - 1)
                 if d < best_f:
                     best_f = d
@@ -320,22 +320,22 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
 
 @numba.njit(cache=True, parallel=True)
 def _sweep_parallel(paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center, half,
-        g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path, nb_arc, nb_s, nb_on,
-        nb_yield, limits, out_world, out_fish):
+        g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path, nb_arc, nb_s, nb_on,
+        limits, out_world, out_fish):
     for k in numba.prange(paths.shape[0]):
         _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
-                   half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path,
-                   nb_arc, nb_s, nb_on, nb_yield, limits, out_world, out_fish)
+                   half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path,
+                   nb_arc, nb_s, nb_on, limits, out_world, out_fish)
 
 
 @numba.njit(cache=True)
 def _sweep_serial(paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center, half,
-        g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path, nb_arc, nb_s, nb_on,
-        nb_yield, limits, out_world, out_fish):
+        g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path, nb_arc, nb_s, nb_on,
+        limits, out_world, out_fish):
     for k in range(paths.shape[0]):
         _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
-                   half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_len, nb_width, nb_path,
-                   nb_arc, nb_s, nb_on, nb_yield, limits, out_world, out_fish)
+                   half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path,
+                   nb_arc, nb_s, nb_on, limits, out_world, out_fish)
 
 
 @dataclass
@@ -355,6 +355,12 @@ class Neighbours:
     on_path: np.ndarray  # (N,) bool
     margin_lengths: float = 1.0  # clearances to fish are exact up to this many of the sweeping fish's lengths
     yield_rank: np.ndarray = None  # (N,) rank ≥ 0 of a fish at rest (it lets resting fish of higher rank by), −1
+
+    @property
+    def body(self) -> np.ndarray:
+        """(N, 3) length m, width m and yield rank of every fish, as the sweep kernel takes them."""
+        rank = np.full(len(self.speed), -1.0) if self.yield_rank is None else self.yield_rank
+        return np.ascontiguousarray(np.stack([self.length, self.width, rank], axis=1), dtype=float)
 
     @property
     def limits(self) -> np.ndarray:
@@ -395,8 +401,7 @@ def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start
     kernel(np.ascontiguousarray(paths), span, np.ascontiguousarray(extension, dtype=float),
            np.ascontiguousarray(np.stack([body, swing, rank], axis=1)), np.ascontiguousarray(speed, dtype=float),
            np.ascontiguousarray(self_id, dtype=np.int64), *world.arrays, g.start, g.order, g.cell, g.dims,
-           nb.position, nb.forward, nb.speed, nb.length, nb.width, nb.path, nb.arc, nb.path_s, nb.on_path,
-           np.full(len(nb.speed), -1.0) if nb.yield_rank is None else nb.yield_rank, limits, out_w, out_f)
+           nb.position, nb.forward, nb.speed, nb.body, nb.path, nb.arc, nb.path_s, nb.on_path, limits, out_w, out_f)
     return out_w, out_f
 
 
