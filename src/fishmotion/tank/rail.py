@@ -17,7 +17,7 @@ The sweep lays a straight body behind the head with an allowance for the tail's 
 a turn) can come nearer than that. So the rail also senses, every step, each fish's real body as the guarantee
 check (`guarantees.Guard`) measured it after each of the last two steps — its smallest clearance to the world
 and its smallest gap to another body — and holds a fish whose clearance or gap, shrinking as fast as it did over
-the last step, would fall below the margins within SENSE_STEPS steps.
+the last step, would fall below SENSE_WORLD_M or SENSE_FISH_M within SENSE_STEPS steps.
 """
 
 from __future__ import annotations
@@ -44,6 +44,10 @@ HOLD_FISH_M = 0.003  # and from other fish's bodies
 HOLD_SWING = 0.4
 MARGIN_LENGTHS = 0.2  # fish clearances are exact this many body lengths out: more than widths + margins
 SENSE_STEPS = 3  # steps ahead the body's measured approach is extrapolated
+# what the measured approach must not cross: nearer than the sweep's margins (a fish held near the world or
+# another fish may still turn its way out), but short of a violation and of the overlap tolerance
+SENSE_WORLD_M = 0.001
+SENSE_FISH_M = 0.0005
 
 
 @numba.njit(cache=True)
@@ -129,6 +133,15 @@ class Rail:
             self._check(sim, nb, ids, go, length, width)
         self.seen = motion_now  # before this call's holds: a hold is a change its neighbours see next step
 
+    def _sweep_windows(self, st, nb, ids, go, length, swing):
+        """Smallest clearance (to the world, to fish) (K,) of the next go (K,) m of fish ids (K,)."""
+        k = len(ids)
+        paths, span, extension = np.empty((k, 4, 3)), np.empty((k, 2)), np.empty(k)
+        _windows(ids, go, st.position, np.ascontiguousarray(st.forward), st.on_path, st.path, st.path_arc,
+                 st.path_s, paths, span, extension)
+        return sweep(self.world, paths, extension, length[ids], np.maximum(st.speed[ids], 1e-3), ids, nb,
+                     t_start=span[:, 0], t_end=span[:, 1], swing=swing, margin_lengths=MARGIN_LENGTHS)
+
     def _sense(self, sim, held):
         """Hold the fish whose measured clearance or body gap would fall below the margins in SENSE_STEPS."""
         guard = getattr(sim, "guard", None)
@@ -138,8 +151,8 @@ class Rail:
         if self.sensed:
             (c0, g0), (c1, g1) = self.sensed, now
             with np.errstate(invalid="ignore"):  # inf − inf where the fish was not measured
-                near_world = np.isfinite(c0) & (c1 < c0) & (c1 - SENSE_STEPS * (c0 - c1) < HOLD_WORLD_M)
-                near_fish = np.isfinite(g0) & (g1 < g0) & (g1 - SENSE_STEPS * (g0 - g1) < HOLD_FISH_M)
+                near_world = np.isfinite(c0) & (c1 < c0) & (c1 - SENSE_STEPS * (c0 - c1) < SENSE_WORLD_M)
+                near_fish = np.isfinite(g0) & (g1 < g0) & (g1 - SENSE_STEPS * (g0 - g1) < SENSE_FISH_M)
             ids = np.flatnonzero((near_world | near_fish) & ~held)
             self._hold(sim, ids, near_world[ids], near_fish[ids])
         self.sensed = tuple(a.copy() for a in now)
@@ -160,20 +173,18 @@ class Rail:
 
     def _check(self, sim, nb, ids, go, length, width):
         st = sim.state
-        k = len(ids)
-        # the window ahead, and the water the fish lies in now: a fish already nearer than the margins (held
-        # among others, or starting out of a corner) may move so long as it comes no nearer
-        both = np.concatenate([ids, ids])
-        paths, span, extension = np.empty((2 * k, 4, 3)), np.empty((2 * k, 2)), np.empty(2 * k)
-        _windows(both, np.concatenate([go[ids], np.full(k, HOLD_M)]), st.position, np.ascontiguousarray(st.forward),
-                 st.on_path, st.path, st.path_arc, st.path_s, paths, span, extension)
-        on = st.on_path[ids]
-        swing = np.tile(np.where(on, HOLD_SWING, TAIL_SWING) * length[ids], 2)  # off a path the body only beats
-        w, f = sweep(self.world, paths, extension, length[both], np.maximum(st.speed[both], 1e-3), both, nb,
-                     t_start=span[:, 0], t_end=span[:, 1], swing=swing, margin_lengths=MARGIN_LENGTHS)
-        self.checked += k
-        w, w_now, f, f_now = w[:k], w[k:], f[:k] - width[ids], f[k:] - width[ids]
-        near_world = (w < HOLD_WORLD_M) & (w < w_now)
-        near_fish = (f < HOLD_FISH_M) & (f < f_now)
+        swing = np.where(st.on_path[ids], HOLD_SWING, TAIL_SWING) * length[ids]  # off a path the body only beats
+        w, f = self._sweep_windows(st, nb, ids, go[ids], length, swing)
+        f -= width[ids]
+        self.checked += len(ids)
+        near_world, near_fish = w < HOLD_WORLD_M, f < HOLD_FISH_M
+        close = np.flatnonzero(near_world | near_fish)
+        if len(close):
+            # the water the fish lies in now: a fish already nearer than the margins (held among others, or
+            # starting out of a corner) may move so long as it comes no nearer
+            sub = ids[close]
+            w_now, f_now = self._sweep_windows(st, nb, sub, np.full(len(sub), HOLD_M), length, swing[close])
+            near_world[close] &= w[close] < w_now
+            near_fish[close] &= f[close] < f_now - width[sub]
         hold = near_world | near_fish
         self._hold(sim, ids[hold], near_world[hold], near_fish[hold])
