@@ -244,17 +244,32 @@ class Brain:
             paths[cs] = plan_paths(table, np.tile(st.species[ids], len(cs)), np.tile(st.position[ids], (len(cs), 1)),
                                    np.tile(st.rotation[ids], (len(cs), 1, 1)), motion, side,
                                    **kw).reshape(len(cs), k, 4, 3)
-        rep = np.tile(ids, n_c)
-        w, f = sweep(self.world, paths.reshape(-1, 4, 3), np.tile(extension, n_c), np.tile(L, n_c),
-                     np.tile(np.maximum(st.speed[ids], 0.5 * table.cruise_speed_mps[st.species[ids]]), n_c), rep, nb,
-                     rank=np.tile(nb.yield_rank[ids], n_c))
-        w, f = w.reshape(n_c, k).T, f.reshape(n_c, k).T
-        room_w[:], room_f[:] = w - need_w[:, None], f - need_f[:, None]
-        ok = (room_w >= 0) & (room_f >= 0)
+        base = np.empty((k, n_c))
         for c, cand in enumerate(self.candidates):  # once per candidate kind
-            base = cand.cost - BED_BONUS * ((cand.motion == "ascend") & bed) - \
+            base[:, c] = cand.cost - BED_BONUS * ((cand.motion == "ascend") & bed) - \
                 BED_BONUS * ((cand.motion == "descend") & top) - WALL_BONUS * ((cand.motion == "l-turn") & wall)
-            cost[:, c] = np.where(ok[:, c], base + jitter[:, c] - 0.5 * np.minimum(w[:, c], L), np.inf)
+        base += jitter
+        # candidates are swept cheapest first, one per fish a round, until none left unswept could cost less than
+        # the best free one found (a cost is base − 0.5·min(w, L) ≥ base − 0.5 L): the same choice as sweeping all
+        w, f = np.full((k, n_c), -np.inf), np.full((k, n_c), -np.inf)
+        bound = base - 0.5 * L[:, None]
+        best_cost = np.full(k, np.inf)
+        speed = np.maximum(st.speed[ids], 0.5 * table.cruise_speed_mps[st.species[ids]])
+        active = np.arange(k)
+        while len(active):
+            c = bound[active].argmin(axis=1)
+            go = bound[active, c] < best_cost[active]
+            active, c = active[go], c[go]
+            if len(active) == 0:
+                break
+            w[active, c], f[active, c] = sweep(self.world, paths[c, active], extension[active], L[active],
+                                               speed[active], ids[active], nb, rank=nb.yield_rank[ids[active]])
+            bound[active, c] = np.inf
+            free = (w[active, c] >= need_w[active]) & (f[active, c] >= need_f[active])
+            cost[active[free], c[free]] = base[active[free], c[free]] - 0.5 * np.minimum(w[active[free], c[free]],
+                                                                                        L[active[free]])
+            best_cost[active] = np.minimum(best_cost[active], cost[active, c])
+        room_w[:], room_f[:] = w - need_w[:, None], f - need_f[:, None]
         best = cost.argmin(axis=1)
         found = np.isfinite(cost[np.arange(len(ids)), best])
         stuck = ~found
