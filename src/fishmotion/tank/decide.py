@@ -174,15 +174,13 @@ class Brain:
             kw["height_m"] = cand.height_lengths * L
         return kw
 
-    def _plan(self, sim, ids, cand, L, extra=None):
+    def _plan(self, sim, ids, cand, L, height=None):
+        """Paths (K, 4, 3) of candidate cand for fish ids (K,) of lengths L (K,), and their parameters; height
+        (K,) m, if given, in place of the candidate's."""
         st = sim.state
-        kw = {}
-        if cand.angle_deg is not None:
-            kw["angle_deg"] = np.full(len(ids), cand.angle_deg)
-        if cand.offset_lengths is not None:
-            kw["offset_m"] = cand.offset_lengths * L
-        if cand.height_lengths is not None:
-            kw["height_m"] = cand.height_lengths * L if extra is None else extra
+        kw = self._params(cand, L)
+        if height is not None:
+            kw["height_m"] = height
         paths = plan_paths(sim.table, st.species[ids], st.position[ids], st.rotation[ids], cand.motion,
                            np.full(len(ids), cand.side), **kw)
         return paths, kw
@@ -325,7 +323,7 @@ class Brain:
                 sub = ids[sel]
                 height = np.minimum(np.abs(error[sel]), 4 * L[sel])
                 cand = Candidate(name, 1.0, 0.0, height_lengths=1.0)
-                paths, kw = self._plan(sim, sub, cand, L[sel], extra=height)
+                paths, kw = self._plan(sim, sub, cand, L[sel], height=height)
                 ok, _, _ = self._free(sim, nb, sub, paths, 0.6 * look[sel], need_w[sel], need_f[sel])
                 if ok.any():
                     self._start(sim, sub[ok], cand, {k: v[ok] for k, v in kw.items()})

@@ -5,22 +5,22 @@ The fish points are the 17 midline points of the pose (`fishmotion.skeleton.pose
 tail tip). A body is the midline with its cross-section's larger half axis (half width or half height) around
 each point; two bodies overlap where the midlines come closer than the sum of those radii.
 
-Cost: the pose is computed only for fish that could be touching something — every midline point lies within
-one body length of the head tip (the spine is inextensible) and clearance is 1-Lipschitz, so a fish whose head
-has more than a body length of water around it, and no other head within the two body lengths, cannot
-violate anything. The pair test visits 27 cells of a uniform grid: O(N).
+Cost: one pose of every fish (`fishmotion.skeleton.pose_now`, cheaper than choosing whom to pose); its points
+are tested only where they could touch something — every midline point lies within one body length of the head
+tip (the spine is inextensible) and clearance is 1-Lipschitz, so a fish whose head has more than a body length of
+water around it cannot touch the world, and one with no other head within the two body lengths cannot touch a
+fish; a pair is measured point by point only where the middle points are near enough. The pair test visits 27
+cells of a uniform grid: O(N).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from types import SimpleNamespace
 
 import numba
 import numpy as np
 
-from ..play import current_gesture
-from ..skeleton import pose_points
+from ..skeleton import pose_now, pose_points
 from .sense import build_grid, cells_around, grid_cell_size
 from .world import CONSTRAINT_NAMES, _clearance_many
 
@@ -43,36 +43,35 @@ def _has_neighbour(heads, length, g_start, g_order, g_cell, g_dims, out):
 
 
 @numba.njit(cache=True, parallel=True)
-def _body_gaps(ids, points, radius, length, mid_reach, heads, row, g_start, g_order, g_cell, g_dims, out):
-    """out[a] = smallest surface gap between fish ids[a] (points[a], radius[a]) and any other posed fish.
-
-    mid_reach[a]: no body surface point of fish ids[a] lies farther than this from its middle point (MID)."""
+def _body_gaps(ids, points, species, radius, length, mid_reach, heads, g_start, g_order, g_cell, g_dims, out):
+    """out[a] = smallest surface gap between fish ids[a] and any other fish; points (N, 17, 3) of every fish,
+    radius (S, 17) and mid_reach (S,) per species: no body surface point lies farther than mid_reach from the
+    middle point (MID)."""
     for a in numba.prange(ids.shape[0]):
         f = ids[a]
-        best = 1e9
-        ma = points[a, MID]
+        sf = species[f]
+        best = np.inf  # no neighbour near enough to measure
         cells = np.empty(27, np.int64)
         for m in range(cells_around(heads[f, 0], heads[f, 1], heads[f, 2], g_cell, g_dims, cells)):
             for q in range(g_start[cells[m]], g_start[cells[m] + 1]):
                 o = g_order[q]
-                b = row[o]
-                if o == f or b < 0:
-                    continue
+                so = species[o]
                 d2 = (heads[f, 0] - heads[o, 0]) ** 2 + (heads[f, 1] - heads[o, 1]) ** 2 + \
                     (heads[f, 2] - heads[o, 2]) ** 2
                 reach = length[f] + length[o]
-                if d2 >= reach * reach:
+                if o == f or d2 >= reach * reach:
                     continue
-                mb = points[b, MID]
-                mid = np.sqrt((ma[0] - mb[0]) ** 2 + (ma[1] - mb[1]) ** 2 + (ma[2] - mb[2]) ** 2)
-                if mid - mid_reach[a] - mid_reach[b] >= best:  # no point pair can come nearer
+                mid = np.sqrt((points[f, MID, 0] - points[o, MID, 0]) ** 2 +
+                              (points[f, MID, 1] - points[o, MID, 1]) ** 2 +
+                              (points[f, MID, 2] - points[o, MID, 2]) ** 2)
+                if mid - mid_reach[sf] - mid_reach[so] >= best:  # no point pair can come nearer
                     continue
                 for p in range(points.shape[1]):
                     for r in range(points.shape[1]):
-                        dx = points[a, p, 0] - points[b, r, 0]
-                        dy = points[a, p, 1] - points[b, r, 1]
-                        dz = points[a, p, 2] - points[b, r, 2]
-                        gap = np.sqrt(dx * dx + dy * dy + dz * dz) - radius[a, p] - radius[b, r]
+                        dx = points[f, p, 0] - points[o, r, 0]
+                        dy = points[f, p, 1] - points[o, r, 1]
+                        dz = points[f, p, 2] - points[o, r, 2]
+                        gap = np.sqrt(dx * dx + dy * dy + dz * dz) - radius[sf, p] - radius[so, r]
                         if gap < best:
                             best = gap
         out[a] = best
@@ -126,22 +125,35 @@ class Guard:
         near = np.empty(st.n, bool)
         _has_neighbour(st.position, length, grid.start, grid.order, grid.cell, grid.dims, near)
         close = head_clear < length * 1.001
-        ids = np.flatnonzero(close | near)
         self.checked_steps += 1
         self.body_clearance = np.full(st.n, np.inf)
         self.body_gap = np.full(st.n, np.inf)
-        if len(ids) == 0:
+        if not close.any():  # no point can be nearer the world than this
             self.smallest_clearance = min(self.smallest_clearance, float((head_clear - length).min()))
+        if not (close.any() or near.any()):
             return
-        sub = SimpleNamespace(**{k: getattr(st, k)[ids] for k in (
-            "motion", "stage", "gesture_gain", "path_arc", "path_s", "stage_path", "stage_time", "gesture_from")})
-        gesture = current_gesture(self.library, sub)
-        points = pose_points(self.table, st.species[ids], st.position[ids], st.rotation[ids], st.phase[ids],
-                             st.intensity[ids], gesture)
-        flat = points.reshape(-1, 3)
+        points = pose_now(self.table, self.library, st)
+        self._check_world(st, points, np.flatnonzero(close))
+        pair = np.flatnonzero(near)
+        if len(pair):
+            gaps = np.empty(len(pair))
+            _body_gaps(pair, points, st.species, self.radius, length, self.mid_reach, st.position,
+                       grid.start, grid.order, grid.cell, grid.dims, gaps)
+            self.smallest_gap = min(self.smallest_gap, float(gaps.min()))
+            self.body_gap[pair] = gaps
+            overlap = gaps < -self.tolerance
+            if overlap.any():  # each overlapping pair is seen from both fish: count pairs
+                self.violations["overlap"] += int(overlap.sum()) // 2 or 1
+                self._note(st.time, pair[overlap], ["overlap"] * int(overlap.sum()))
+
+    def _check_world(self, st, points, ids):
+        """Count the midline points of fish ids inside the world; keep their smallest clearance."""
+        if len(ids) == 0:
+            return
+        flat = np.ascontiguousarray(points[ids].reshape(-1, 3))
         c = np.empty(len(flat))
         w = np.empty(len(flat), np.int64)
-        _clearance_many(flat, world, c, w)
+        _clearance_many(flat, self.world, c, w)
         c, w = c.reshape(len(ids), -1), w.reshape(len(ids), -1)
         worst = c.argmin(axis=1)
         worst_c = c[np.arange(len(ids)), worst]
@@ -153,20 +165,6 @@ class Guard:
             for k, name in enumerate(CONSTRAINT_NAMES):
                 self.violations[name] += int((kinds == k).sum())
             self._note(st.time, ids[bad], [CONSTRAINT_NAMES[k] for k in kinds])
-        pair = near[ids]
-        if pair.any():
-            row = np.full(st.n, -1, np.int64)
-            row[ids] = np.arange(len(ids))
-            gaps = np.empty(len(ids))
-            _body_gaps(ids, points, self.radius[st.species[ids]], length, self.mid_reach[st.species[ids]],
-                       st.position, row,
-                       grid.start, grid.order, grid.cell, grid.dims, gaps)
-            self.smallest_gap = min(self.smallest_gap, float(gaps.min()))
-            self.body_gap[ids] = gaps
-            overlap = gaps < -self.tolerance
-            if overlap.any():  # each overlapping pair is seen from both fish: count pairs
-                self.violations["overlap"] += int(overlap.sum()) // 2 or 1
-                self._note(st.time, ids[overlap], ["overlap"] * int(overlap.sum()))
 
     def _note(self, time, fish, kinds):
         for f, k in zip(fish, kinds, strict=False):
