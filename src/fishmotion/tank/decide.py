@@ -60,6 +60,7 @@ CANDIDATES = (
 )
 STOP_LENGTHS, STOP_S = 1.0, 0.8  # a braking fish needs this·L + this·speed of free water ahead
 NEIGHBOUR_CELL_M = 0.25  # grid cell for neighbour queries; a path's query covers the cells of its box
+FIRST_ROUND = 4  # candidates swept at first per blocked fish (the cheapest by their least possible cost)
 JITTER = 0.4  # random spread added to costs: fish of one kind in one place do not all choose alike
 BED_BONUS = 1.0  # climbing is cheaper when it is the sea bed that blocks (and diving when it is the surface)
 WALL_BONUS = 0.8  # L-turns are cheaper at a wall
@@ -247,26 +248,26 @@ class Brain:
             base[:, c] = cand.cost - BED_BONUS * ((cand.motion == "ascend") & bed) - \
                 BED_BONUS * ((cand.motion == "descend") & top) - WALL_BONUS * ((cand.motion == "l-turn") & wall)
         base += jitter
-        # candidates are swept cheapest first, one per fish a round, until none left unswept could cost less than
-        # the best free one found (a cost is base − 0.5·min(w, L) ≥ base − 0.5 L): the same choice as sweeping all
+        # candidates are swept cheapest first: the FIRST_ROUND of least bound for every fish, then all the others
+        # for the fish where one of those could cost less than the best free one found (a cost is
+        # base − 0.5·min(w, L) ≥ base − 0.5 L): the same choice as sweeping all, in two kernel calls
         w, f = np.full((k, n_c), -np.inf), np.full((k, n_c), -np.inf)
         bound = base - 0.5 * L[:, None]
-        best_cost = np.full(k, np.inf)
         speed = np.maximum(st.speed[ids], 0.5 * table.cruise_speed_mps[st.species[ids]])
-        active = np.arange(k)
-        while len(active):
-            c = bound[active].argmin(axis=1)
-            go = bound[active, c] < best_cost[active]
-            active, c = active[go], c[go]
-            if len(active) == 0:
-                break
-            w[active, c], f[active, c] = sweep(self.world, paths[c, active], extension[active], L[active],
-                                               speed[active], ids[active], nb, rank=nb.yield_rank[ids[active]])
-            bound[active, c] = np.inf
-            free = (w[active, c] >= need_w[active]) & (f[active, c] >= need_f[active])
-            cost[active[free], c[free]] = base[active[free], c[free]] - 0.5 * np.minimum(w[active[free], c[free]],
-                                                                                        L[active[free]])
-            best_cost[active] = np.minimum(best_cost[active], cost[active, c])
+        order = np.argsort(bound, axis=1)
+
+        def sweep_pairs(r, c):  # candidate c[j] of fish r[j]: clearances, and the cost where it is free
+            w[r, c], f[r, c] = sweep(self.world, paths[c, r], extension[r], L[r], speed[r], ids[r], nb,
+                                     rank=nb.yield_rank[ids[r]])
+            free = (w[r, c] >= need_w[r]) & (f[r, c] >= need_f[r])
+            cost[r[free], c[free]] = base[r[free], c[free]] - 0.5 * np.minimum(w[r[free], c[free]], L[r[free]])
+
+        first = min(FIRST_ROUND, n_c)
+        sweep_pairs(np.repeat(np.arange(k), first), order[:, :first].ravel())
+        later = order[:, first:]
+        r, j = np.nonzero(np.take_along_axis(bound, later, axis=1) < cost.min(axis=1)[:, None])
+        if len(r):
+            sweep_pairs(r, later[r, j])
         room_w[:], room_f[:] = w - need_w[:, None], f - need_f[:, None]
         best = cost.argmin(axis=1)
         found = np.isfinite(cost[np.arange(len(ids)), best])
