@@ -21,13 +21,12 @@ import numba
 import numpy as np
 
 from ..skeleton import pose_now, pose_points
-from .sense import build_grid, cells_around, grid_cell_size
+from .sense import PARALLEL_FISH, build_grid, cells_around, grid_cell_size
 from .world import CONSTRAINT_NAMES, _clearance_many
 
 MID = 8  # the middle of the 17 midline points
 
 
-@numba.njit(cache=True, parallel=True)
 def _has_neighbour(heads, length, g_start, g_order, g_cell, g_dims, out):
     for f in numba.prange(heads.shape[0]):
         out[f] = False
@@ -42,7 +41,6 @@ def _has_neighbour(heads, length, g_start, g_order, g_cell, g_dims, out):
                     out[f] = True
 
 
-@numba.njit(cache=True, parallel=True)
 def _body_gaps(ids, points, species, radius, length, mid_reach, heads, g_start, g_order, g_cell, g_dims, out):
     """out[a] = smallest surface gap between fish ids[a] and any other fish; points (N, 17, 3) of every fish,
     radius (S, 17) and mid_reach (S,) per species: no body surface point lies farther than mid_reach from the
@@ -75,6 +73,13 @@ def _body_gaps(ids, points, species, radius, length, mid_reach, heads, g_start, 
                         if gap < best:
                             best = gap
         out[a] = best
+
+
+# small batches run on one thread (see sense.PARALLEL_FISH)
+_has_neighbour_parallel = numba.njit(cache=True, parallel=True)(_has_neighbour)
+_has_neighbour_serial = numba.njit(cache=True)(_has_neighbour)
+_body_gaps_parallel = numba.njit(cache=True, parallel=True)(_body_gaps)
+_body_gaps_serial = numba.njit(cache=True)(_body_gaps)
 
 
 @dataclass
@@ -123,7 +128,8 @@ class Guard:
         _clearance_many(st.position, world, head_clear, what)
         grid = build_grid(st.position, world.size, grid_cell_size(world.size, 2.0 * self.table.length_m.max()))
         near = np.empty(st.n, bool)
-        _has_neighbour(st.position, length, grid.start, grid.order, grid.cell, grid.dims, near)
+        has_neighbour = _has_neighbour_parallel if st.n >= PARALLEL_FISH else _has_neighbour_serial
+        has_neighbour(st.position, length, grid.start, grid.order, grid.cell, grid.dims, near)
         close = head_clear < length * 1.001
         self.checked_steps += 1
         self.body_clearance = np.full(st.n, np.inf)
@@ -137,8 +143,9 @@ class Guard:
         pair = np.flatnonzero(near)
         if len(pair):
             gaps = np.empty(len(pair))
-            _body_gaps(pair, points, st.species, self.radius, length, self.mid_reach, st.position,
-                       grid.start, grid.order, grid.cell, grid.dims, gaps)
+            body_gaps = _body_gaps_parallel if len(pair) >= PARALLEL_FISH else _body_gaps_serial
+            body_gaps(pair, points, st.species, self.radius, length, self.mid_reach, st.position,
+                      grid.start, grid.order, grid.cell, grid.dims, gaps)
             self.smallest_gap = min(self.smallest_gap, float(gaps.min()))
             self.body_gap[pair] = gaps
             overlap = gaps < -self.tolerance

@@ -101,7 +101,6 @@ def cells_around(x, y, z, cell, dims, out):
     return n
 
 
-@numba.njit(cache=True, parallel=True)
 def _watch_kernel(ids, heads, reach, size, heights, dx, dz, kind, center, half, n_cell, n_dims, n_start, n_items,
                   g_start, g_order, g_cell, g_dims, out):
     for a in numba.prange(ids.shape[0]):
@@ -121,6 +120,12 @@ def _watch_kernel(ids, heads, reach, size, heights, dx, dz, kind, center, half, 
         out[a] = hit
 
 
+# small batches run on one thread: waking the pool costs more than it saves (~0.4 ms a launch here)
+_watch_parallel = numba.njit(cache=True, parallel=True)(_watch_kernel)
+_watch_serial = numba.njit(cache=True)(_watch_kernel)
+PARALLEL_FISH = 2048
+
+
 def reach_grid(world, heads, reach) -> Grid:
     """A grid of heads (N, 3) whose cells are large enough for `watch` with reach (N,) m."""
     return build_grid(heads, world.size, grid_cell_size(world.size, 2.0 * float(reach.max(initial=0.0))))
@@ -136,7 +141,8 @@ def watch(world, heads, reach, ids=None, grid=None) -> np.ndarray:
     ids = np.arange(len(heads)) if ids is None else np.ascontiguousarray(ids, dtype=np.int64)
     grid = reach_grid(world, heads, reach) if grid is None else grid
     out = np.empty(len(ids), bool)
-    _watch_kernel(ids, heads, reach, *world.arrays, *world.near, grid.start, grid.order, grid.cell, grid.dims, out)
+    kernel = _watch_parallel if len(ids) >= PARALLEL_FISH else _watch_serial
+    kernel(ids, heads, reach, *world.arrays, *world.near, grid.start, grid.order, grid.cell, grid.dims, out)
     return out
 
 
