@@ -27,22 +27,9 @@ from .world import CONSTRAINT_NAMES, _clearance_many
 MID = 8  # the middle of the 17 midline points
 
 
-def _has_neighbour(heads, length, g_start, g_order, g_cell, g_dims, out):
-    for f in numba.prange(heads.shape[0]):
-        out[f] = False
-        cells = np.empty(27, np.int64)
-        for m in range(cells_around(heads[f, 0], heads[f, 1], heads[f, 2], g_cell, g_dims, cells)):
-            for q in range(g_start[cells[m]], g_start[cells[m] + 1]):
-                o = g_order[q]
-                d2 = (heads[f, 0] - heads[o, 0]) ** 2 + (heads[f, 1] - heads[o, 1]) ** 2 + \
-                    (heads[f, 2] - heads[o, 2]) ** 2
-                reach = length[f] + length[o]
-                if o != f and d2 < reach * reach:
-                    out[f] = True
-
-
 def _body_gaps(ids, points, species, radius, length, mid_reach, heads, g_start, g_order, g_cell, g_dims, out):
-    """out[a] = smallest surface gap between fish ids[a] and any other fish; points (N, 17, 3) of every fish,
+    """out[a] = smallest surface gap between fish ids[a] and any other fish whose head is within the two body
+    lengths (inf where there is none); points (N, 17, 3) of every fish,
     radius (S, 17) and mid_reach (S,) per species: no body surface point lies farther than mid_reach from the
     middle point (MID)."""
     for a in numba.prange(ids.shape[0]):
@@ -76,8 +63,6 @@ def _body_gaps(ids, points, species, radius, length, mid_reach, heads, g_start, 
 
 
 # small batches run on one thread (see sense.PARALLEL_FISH)
-_has_neighbour_parallel = numba.njit(cache=True, parallel=True)(_has_neighbour)
-_has_neighbour_serial = numba.njit(cache=True)(_has_neighbour)
 _body_gaps_parallel = numba.njit(cache=True, parallel=True)(_body_gaps)
 _body_gaps_serial = numba.njit(cache=True)(_body_gaps)
 
@@ -126,32 +111,24 @@ class Guard:
         head_clear = np.empty(st.n)
         what = np.empty(st.n, np.int64)
         _clearance_many(st.position, world, head_clear, what)
-        grid = build_grid(st.position, world.size, grid_cell_size(world.size, 2.0 * self.table.length_m.max()))
-        near = np.empty(st.n, bool)
-        has_neighbour = _has_neighbour_parallel if st.n >= PARALLEL_FISH else _has_neighbour_serial
-        has_neighbour(st.position, length, grid.start, grid.order, grid.cell, grid.dims, near)
         close = head_clear < length * 1.001
         self.checked_steps += 1
         self.body_clearance = np.full(st.n, np.inf)
-        self.body_gap = np.full(st.n, np.inf)
         if not close.any():  # no point can be nearer the world than this
             self.smallest_clearance = min(self.smallest_clearance, float((head_clear - length).min()))
-        if not (close.any() or near.any()):
-            return
         points = pose_now(self.table, self.library, st)
         self._check_world(st, points, np.flatnonzero(close))
-        pair = np.flatnonzero(near)
-        if len(pair):
-            gaps = np.empty(len(pair))
-            body_gaps = _body_gaps_parallel if len(pair) >= PARALLEL_FISH else _body_gaps_serial
-            body_gaps(pair, points, st.species, self.radius, length, self.mid_reach, st.position,
-                      grid.start, grid.order, grid.cell, grid.dims, gaps)
-            self.smallest_gap = min(self.smallest_gap, float(gaps.min()))
-            self.body_gap[pair] = gaps
-            overlap = gaps < -self.tolerance
-            if overlap.any():  # each overlapping pair is seen from both fish: count pairs
-                self.violations["overlap"] += int(overlap.sum()) // 2 or 1
-                self._note(st.time, pair[overlap], ["overlap"] * int(overlap.sum()))
+        grid = build_grid(st.position, world.size, grid_cell_size(world.size, 2.0 * self.table.length_m.max()))
+        gaps = np.empty(st.n)
+        body_gaps = _body_gaps_parallel if st.n >= PARALLEL_FISH else _body_gaps_serial
+        body_gaps(np.arange(st.n), points, st.species, self.radius, length, self.mid_reach, st.position,
+                  grid.start, grid.order, grid.cell, grid.dims, gaps)
+        self.body_gap = gaps
+        self.smallest_gap = min(self.smallest_gap, float(gaps.min(initial=np.inf)))
+        overlap = np.flatnonzero(gaps < -self.tolerance)
+        if len(overlap):  # each overlapping pair is seen from both fish: count pairs
+            self.violations["overlap"] += len(overlap) // 2 or 1
+            self._note(st.time, overlap, ["overlap"] * len(overlap))
 
     def _check_world(self, st, points, ids):
         """Count the midline points of fish ids inside the world; keep their smallest clearance."""

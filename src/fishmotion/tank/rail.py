@@ -108,7 +108,7 @@ class Rail:
             self.next_check = np.zeros(st.n, np.int64)
             self.anchor, self.window = st.position.copy(), np.zeros(st.n)
         held = (st.motion == self.brake) & (st.stage == self.rest) & (st.speed == 0.0)
-        motion_now = (st.motion.copy(), st.stage.copy(), st.on_path.copy(), held)
+        motion_now = (st.motion.copy(), st.stage.copy(), st.on_path.copy(), held.copy())
         due = (self.next_check <= sim.steps) | \
             (((st.position - self.anchor) ** 2).sum(axis=1) > (0.5 * self.window) ** 2)
         go = HOLD_SPEEDUP * st.speed * HOLD_S + HOLD_M
@@ -122,8 +122,7 @@ class Rail:
             stopped = np.flatnonzero(held & ~self.seen[3])
             if len(stopped):
                 _mark_near(stopped, st.position, reach, grid.start, grid.order, grid.cell, grid.dims, due)
-        self._sense(sim, held)
-        held = (st.motion == self.brake) & (st.stage == self.rest) & (st.speed == 0.0)
+        held[self._sense(sim, held)] = True
         ids = np.flatnonzero(due & ~held)
         self.next_check[ids] = sim.steps + self.every
         self.anchor[ids], self.window[ids] = st.position[ids], go[ids]
@@ -143,11 +142,13 @@ class Rail:
                      t_start=span[:, 0], t_end=span[:, 1], swing=swing, margin_lengths=MARGIN_LENGTHS)
 
     def _sense(self, sim, held):
-        """Hold the fish whose measured clearance or body gap would fall below the margins in SENSE_STEPS."""
+        """Hold the fish whose measured clearance or body gap would fall below the margins in SENSE_STEPS;
+        return their ids."""
         guard = getattr(sim, "guard", None)
         if guard is None or guard.body_clearance is None:
-            return
+            return np.zeros(0, np.int64)
         now = (guard.body_clearance, guard.body_gap)
+        ids = np.zeros(0, np.int64)
         if self.sensed:
             (c0, g0), (c1, g1) = self.sensed, now
             with np.errstate(invalid="ignore"):  # inf − inf where the fish was not measured
@@ -156,6 +157,7 @@ class Rail:
             ids = np.flatnonzero((near_world | near_fish) & ~held)
             self._hold(sim, ids, near_world[ids], near_fish[ids])
         self.sensed = tuple(a.copy() for a in now)
+        return ids
 
     def _hold(self, sim, ids, near_world, near_fish):
         """Hold fish ids (K,) still where they are; count why (near_world, near_fish: (K,) bool)."""

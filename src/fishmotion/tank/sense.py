@@ -17,12 +17,13 @@ Cost: O(K paths × samples × (obstacles + neighbours in 27 cells)), parallel ov
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numba
 import numpy as np
 
 from ..propel import arc_lookup, bezier_point, bezier_tangent
-from .world import clearance_at, clearance_near
+from .world import cell_of, clearance_at, clearance_near
 
 PATH_SAMPLES = 14  # at most, along the Bezier, uniform in t
 EXTENSION_SAMPLES = 4  # at most, along the straight run after the path
@@ -62,14 +63,6 @@ def build_grid(points, size, cell: float) -> Grid:
     order = np.empty(len(points), np.int64)
     _fill_grid(np.ascontiguousarray(points), cell, dims, start, order)
     return Grid(np.zeros(3), cell, dims, start, order)
-
-
-@numba.njit(cache=True, inline="always")
-def cell_of(x, y, z, cell, dims):
-    i = min(max(int(x / cell), 0), dims[0] - 1)
-    j = min(max(int(y / cell), 0), dims[1] - 1)
-    k = min(max(int(z / cell), 0), dims[2] - 1)
-    return i, j, k
 
 
 @numba.njit(cache=True)
@@ -203,6 +196,7 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
     n_path = min(PATH_SAMPLES, max(2, int(np.ceil((t1 - t0) * (polygon - extension[k]) / spacing))))
     n_ext = 0 if extension[k] <= 0.0 else min(EXTENSION_SAMPLES, max(1, int(np.ceil(extension[k] / spacing))))
     nb_reach = limits[1] * horizon + limits[2]  # m a neighbour head can be from the path and still matter
+    around = nb_reach + (1.0 + limits[3]) * bl + sw  # the same from the sampled head points
     r = np.empty(3)
     end = np.empty(3)
     pred = np.empty(6)
@@ -226,11 +220,10 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
         for c in range(4):
             low = min(low, p[c, a])
             high = max(high, p[c, a])
-        lo[a] = low - (nb_reach + (1.0 + limits[3]) * bl + sw)
-        hi[a] = high + (nb_reach + (1.0 + limits[3]) * bl + sw)
+        lo[a] = low - around
+        hi[a] = high + around
     # finer than the box: the Bezier lies within dev of its chord (it lies in the convex hull of its control
     # points), the straight run after it is a segment; a neighbour head farther than `around` from both is out
-    around = nb_reach + (1.0 + limits[3]) * bl + sw
     dev = 0.0
     for c in (1, 2):
         dev = max(dev, point_segment(p[c, 0], p[c, 1], p[c, 2], p[0, 0], p[0, 1], p[0, 2], p[3, 0], p[3, 1], p[3, 2]))
@@ -362,13 +355,13 @@ class Neighbours:
     margin_lengths: float = 1.0  # clearances to fish are exact up to this many of the sweeping fish's lengths
     yield_rank: np.ndarray = None  # (N,) rank ≥ 0 of a fish at rest (it lets resting fish of higher rank by), −1
 
-    @property
+    @cached_property
     def body(self) -> np.ndarray:
         """(N, 3) length m, width m and yield rank of every fish, as the sweep kernel takes them."""
         rank = np.full(len(self.speed), -1.0) if self.yield_rank is None else self.yield_rank
         return np.ascontiguousarray(np.stack([self.length, self.width, rank], axis=1), dtype=float)
 
-    @property
+    @cached_property
     def limits(self) -> np.ndarray:
         """(horizon s, fastest neighbour m/s, m of neighbour body, margin in body lengths): no neighbour head
         farther than fastest·τ + body from a path's body (grown by the margin) can matter within τ ≤ horizon."""
@@ -396,6 +389,7 @@ def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start
     g = nb.grid
     limits = nb.limits
     if margin_lengths is not None:
+        limits = limits.copy()
         limits[3] = margin_lengths
     span = np.empty((k, 2))
     span[:, 0] = 0.0 if t_start is None else t_start

@@ -170,6 +170,15 @@ def bed_height(heights, dx, dz, x, z):
 
 
 @numba.njit(cache=True, inline="always")
+def cell_of(x, y, z, cell, dims):
+    """(i, j, k) of the grid cell of edge ``cell`` holding point (x, y, z), clamped to the grid's dims."""
+    i = min(max(int(x / cell), 0), dims[0] - 1)
+    j = min(max(int(y / cell), 0), dims[1] - 1)
+    k = min(max(int(z / cell), 0), dims[2] - 1)
+    return i, j, k
+
+
+@numba.njit(cache=True, inline="always")
 def bounds_clearance(x, y, z, size, heights, dx, dz):
     """(clearance, what) of one point to the walls, the surface and the sea bed."""
     best, what = x, WALL
@@ -218,9 +227,7 @@ def clearance_near(x, y, z, size, heights, dx, dz, kind, center, half, n_cell, n
     """`clearance_at` with only the obstacles listed for the point's cell of the world's near grid: exact below
     NEAR_RANGE, at least NEAR_RANGE otherwise (an unlisted obstacle is farther)."""
     best, what = bounds_clearance(x, y, z, size, heights, dx, dz)
-    i = min(max(int(x / n_cell), 0), n_dims[0] - 1)
-    j = min(max(int(y / n_cell), 0), n_dims[1] - 1)
-    k = min(max(int(z / n_cell), 0), n_dims[2] - 1)
+    i, j, k = cell_of(x, y, z, n_cell, n_dims)
     c = (i * n_dims[1] + j) * n_dims[2] + k
     near = NEAR_RANGE
     for q in range(n_start[c], n_start[c + 1]):
