@@ -286,3 +286,35 @@ def test_a_child_killed_outright_has_its_file_removed_by_the_parent(tmp_path):
         motion_setup("cruise").run(2.0, 10.0, [video, KillChild()])
     assert len(seen) == 1 and seen[0].endswith(".part.mp4")  # the child's file existed
     assert list(tmp_path.iterdir()) == []
+
+
+def test_mp4_is_bt709_and_decodes_to_the_rendered_picture(tmp_path):
+    """The planes the GPU converted reach the file as they were: tagged BT.709 limited range, and decoded back
+    (with those tags) close to the renderer's own RGB picture."""
+    from fishmotion.render import Renderer
+
+    rec = school_recording(small_tank())
+    out = tmp_path / "school.mp4"
+    sink = exporter_for(out, size=(320, 180))
+    sink.open(rec.info)
+    for frame in rec.frames:
+        sink.write(frame)
+    sink.close()
+    r = Renderer(rec.info, 320, 180)
+    try:
+        rgb = r.render(rec.frames[-1]).astype(float)
+        y = r.yuv420()[:180].astype(float)
+    finally:
+        r.release()
+    with av.open(str(out)) as c:
+        cc = c.streams.video[0].codec_context
+        assert (cc.colorspace, cc.color_primaries, cc.color_trc, cc.color_range) == (1, 1, 1, 1)
+        last = list(c.decode(video=0))[-1]
+    decoded_y = last.to_ndarray()[:180].astype(float)
+    decoded = last.reformat(format="rgb24", src_colorspace="itu709", src_color_range="MPEG").to_ndarray()
+
+    def psnr(a, b):
+        return 10 * np.log10(255**2 / np.mean((a - b) ** 2))
+
+    assert psnr(decoded_y, y) > 40  # crf 20
+    assert psnr(decoded.astype(float), rgb) > 33  # and chroma at half resolution

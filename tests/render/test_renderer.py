@@ -231,3 +231,56 @@ def test_split_scene_plus_caustic_pass_matches_the_scene_drawn_whole(school):
     diff = np.abs(a - b).max(axis=-1)
     # the colour is rounded to 8 bits before the caustics are added, and their weight is 8 bits too
     assert diff.mean() < 0.5 and np.percentile(diff, 99) <= 2 and diff.max() <= 12
+
+
+def bt709_yuv420(rgb):
+    """Reference yuv420p (BT.709, limited range) of an (H, W, 3) uint8 image: each chroma sample from the mean
+    of its 2x2 pixels. (3H/2, W) float, unrounded."""
+    f = rgb.astype(float) / 255
+    h, w = f.shape[:2]
+    k = np.array([0.2126, 0.7152, 0.0722])
+    y = 16 + 219 * (f @ k)
+    box = f.reshape(h // 2, 2, w // 2, 2, 3).mean(axis=(1, 3))
+    luma = box @ k
+    u = 128 + 224 * (box[..., 2] - luma) / 1.8556
+    v = 128 + 224 * (box[..., 0] - luma) / 1.5748
+    return np.concatenate([y.ravel(), u.ravel(), v.ravel()]).reshape(h * 3 // 2, w)
+
+
+def psnr(a, b):
+    mse = np.mean((np.asarray(a, float) - b) ** 2)
+    return np.inf if mse == 0 else 10 * np.log10(255**2 / mse)
+
+
+@pytest.mark.parametrize("size", [(W, H), (W + 6, H + 2)])  # a width that is not a multiple of 8 is padded
+def test_yuv420_read_back_is_the_picture_in_bt709(school, size):
+    """The GPU's yuv420p planes are the RGB picture converted (BT.709, limited range) to within rounding, and
+    within 45 dB of swscale's conversion, which the video writer used before."""
+    av = pytest.importorskip("av")
+    w, h = size
+    frame = school.frames[-1]
+    r = Renderer(school.info, w, h, samples=0)
+    try:
+        rgb = r.render(frame).copy()
+        again = r.yuv420()  # the frame just drawn
+        planes = r.render_yuv420(frame)
+    finally:
+        r.release()
+    assert planes.shape == (h * 3 // 2, w) and planes.dtype == np.uint8
+    assert np.array_equal(planes, again)
+    ref = bt709_yuv420(rgb)
+    assert np.abs(planes - ref).max() <= 1.0  # rounding, and the 2x2 means summed in another order
+    sws = av.VideoFrame.from_ndarray(np.ascontiguousarray(rgb), format="rgb24").reformat(
+        format="yuv420p", dst_colorspace="itu709", dst_color_range="MPEG").to_ndarray()
+    assert psnr(planes[:h], sws[:h]) > 55 and psnr(planes[h:], sws[h:]) > 45  # swscale rounds and sites alike
+
+
+def test_yuv420_of_an_msaa_picture(school):
+    frame = school.frames[0]
+    r = Renderer(school.info, W, H, samples=4)
+    try:
+        rgb = r.render(frame).copy()
+        planes = r.yuv420()
+    finally:
+        r.release()
+    assert np.abs(planes - bt709_yuv420(rgb)).max() <= 1.0

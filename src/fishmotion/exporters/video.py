@@ -47,6 +47,7 @@ class _VideoWriter:
     default_size = (1280, 720)
     even = False  # the pixel format needs an even width and height
     max_fps: float | None = None  # the format's top frame rate; faster runs keep every k-th frame to stay under it
+    picture = "rgb"  # what _encode takes: "rgb" (h, w, 3) images or "yuv420p" planes (Renderer.render_yuv420)
 
     def __init__(self, path: Path, size=None, fps: float | None = None, camera="front", samples=None, still=None,
                  still_at: float | None = None, background: bool = False, **render):
@@ -143,14 +144,17 @@ class _VideoWriter:
         if int(frame.index / self.every + 1e-9) != self.frames_written:
             return
         t0 = time.perf_counter()
-        image = self.renderer.render(frame)
-        t1 = time.perf_counter()
         if self.still is not None and frame.index >= self.still_index and not getattr(self, "_still_done", False):
             from PIL import Image
 
+            image = self.renderer.render(frame)
             Image.fromarray(image).save(self.still.tmp, format="PNG", optimize=True)
             self._still_done = True
-        self._encode(image)
+            picture = image if self.picture == "rgb" else self.renderer.yuv420()
+        else:
+            picture = self.renderer.render(frame) if self.picture == "rgb" else self.renderer.render_yuv420(frame)
+        t1 = time.perf_counter()
+        self._encode(picture)
         self.timings["render"] += t1 - t0
         self.timings["encode"] += time.perf_counter() - t1
         self.frames_written += 1
@@ -254,10 +258,12 @@ class Mp4Writer(_VideoWriter):
 
     Preset ultrafast: at crf 20 on the demo's frames it encodes in ~11 ms a 720p frame against superfast's ~17
     (colour conversion included), at as high a PSNR (49.7 against 48.8 dB), in a file half as large again
-    (~15 MB for the 20 s demo); the encoder is most of the background worker's time, so speed wins."""
+    (~15 MB for the 20 s demo); the encoder is most of the background worker's time, so speed wins. The
+    renderer hands over yuv420p planes converted on the GPU (`Renderer.render_yuv420`), so no swscale pass."""
 
     even = True
-    queue_frames = 6  # frames waiting for the encoder at most (6 × 2.7 MB at 720p)
+    picture = "yuv420p"  # converted on the GPU: ~5 ms of CPU a 720p frame on llvmpipe against ~8 for RGB + swscale
+    queue_frames = 6  # frames waiting for the encoder at most (6 × 1.4 MB at 720p)
 
     def __init__(self, path: Path, crf: int = 20, preset: str = "ultrafast", **options):
         super().__init__(path, **options)
@@ -284,7 +290,7 @@ class Mp4Writer(_VideoWriter):
         # HD video is BT.709: converted so (not swscale's default BT.601) and tagged so, or players shift colours
         cc = self.stream.codec_context
         cc.colorspace, cc.color_primaries, cc.color_trc, cc.color_range = 1, 1, 1, 1  # BT.709, limited range
-        self._reformatter = av.video.reformatter.VideoReformatter()
+        self._tags = av.video.reformatter.Colorspace.ITU709, av.video.reformatter.ColorRange.MPEG
         if info.title:
             self.container.metadata["title"] = info.title
         self._queue = queue.Queue(maxsize=self.queue_frames)
@@ -294,24 +300,23 @@ class Mp4Writer(_VideoWriter):
         self._thread.start()
 
     def _encoder(self) -> None:
-        while (image := self._queue.get()) is not None:
+        while (planes := self._queue.get()) is not None:
             if self._error is not None:
                 continue  # drain; the writer raises it
             t0 = time.perf_counter()
             try:
-                frame = self._av.VideoFrame.from_ndarray(np.ascontiguousarray(image), format="rgb24")
-                frame = self._reformatter.reformat(frame, format="yuv420p", dst_colorspace="itu709",
-                                                   dst_color_range="MPEG")
+                frame = self._av.VideoFrame.from_ndarray(planes, format="yuv420p")
+                frame.colorspace, frame.color_range = self._tags  # as Renderer.render_yuv420 converted it
                 for packet in self.stream.encode(frame):
                     self.container.mux(packet)
             except Exception as exc:
                 self._error = exc
             self._busy += time.perf_counter() - t0
 
-    def _encode(self, image: np.ndarray) -> None:
+    def _encode(self, planes: np.ndarray) -> None:
         if self._error is not None:
             raise FishmotionError(f"cannot encode {str(self.path)!r}: {self._error}")
-        self._queue.put(image)
+        self._queue.put(planes)
 
     def _finish(self) -> None:
         if self.container is None:

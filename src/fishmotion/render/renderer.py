@@ -3,7 +3,8 @@
 Cost per frame: forward kinematics of the 18 skeleton nodes and the skin matrices in NumPy (vectorised over the
 fish in view), one texture upload (54 texels per fish), one instanced draw per species and detail level with
 skinning in the vertex shader (fish binned by their size on screen each frame, see `Renderer.bins`), a copy of
-the cached static scene under them, and an MSAA resolve plus read-back when rendering offscreen. Under a still
+the cached static scene under them, and an MSAA resolve plus read-back when rendering offscreen (RGB, or
+yuv420p converted on the GPU for video, `render_yuv420`). Under a still
 camera the static scene is drawn once without its caustics, which a pass over the sea bed adds ``caustic_fps``
 times a second. Rows of the skin texture are the visible fish sorted by (species, level), so each draw is one
 contiguous range of instances.
@@ -251,7 +252,7 @@ class Renderer:
         self.skin.filter = (ctx.NEAREST, ctx.NEAREST)
         self.mean_length = float(np.mean(table.length_m[species])) if self.n_fish else 0.1
         self.scene_vaos = None  # built on the first frame (open water needs to know where the fish are)
-        self._fbo = None
+        self._fbo = self._yuv = None
 
     # --- static scene -------------------------------------------------------------------------------------------
 
@@ -427,8 +428,8 @@ class Renderer:
                 made.append(obj)
                 return obj
 
-            def target(*extra):
-                colour = keep(ctx.renderbuffer(size, 3, samples=samples))
+            def target(*extra, texture=False):
+                colour = keep(ctx.texture(size, 4) if texture else ctx.renderbuffer(size, 4, samples=samples))
                 depth = keep(ctx.depth_renderbuffer(size, samples=samples))
                 if extra:  # and a view of its colour and depth alone, to copy from (copies need matching lists)
                     return keep(ctx.framebuffer([colour, *extra], depth)), keep(ctx.framebuffer([colour], depth))
@@ -442,11 +443,14 @@ class Renderer:
                 self._weight = keep(ctx.texture(size, 4))
                 self._ground = keep(ctx.texture(size, 2, dtype="f4"))
                 self._static, self._static_colour = target(self._weight, self._ground)
-            self._fbo, self._lit = target(), target()
+            # the finished picture lands in a texture, which the YUV pass reads (`yuv420`); every colour target is
+            # RGBA8 because llvmpipe copies between unlike formats slowly (RGB8 into RGBA8: ~7 ms more a 720p frame)
+            self._fbo, self._lit = target(texture=samples <= 1), target()
+            self.resolve = keep(ctx.framebuffer([keep(ctx.texture(size, 4))])) if samples > 1 else self._fbo
+            self._picture = self.resolve.color_attachments[0]
             self._targets = made
             self._static_key = self._caustic_key = self._split_key = None
             self._changed = False
-            self.resolve = keep(ctx.simple_framebuffer(size, components=3)) if samples > 1 else self._fbo
         return self._fbo
 
     def draw(self, frame, camera: Camera | None = None, fish: bool = True):
@@ -485,13 +489,31 @@ class Renderer:
             self._draw_fish(frame, camera, aspect)
         return fbo
 
-    def render(self, frame, camera: Camera | None = None, fish: bool = True) -> np.ndarray:
-        """The frame as an (height, width, 3) uint8 RGB image, top row first."""
+    def _resolved(self, frame, camera, fish) -> None:
         fbo = self.draw(frame, camera=camera, fish=fish)
         if self.resolve is not fbo:
             self.ctx.copy_framebuffer(self.resolve, fbo)
+
+    def render(self, frame, camera: Camera | None = None, fish: bool = True) -> np.ndarray:
+        """The frame as an (height, width, 3) uint8 RGB image, top row first."""
+        self._resolved(frame, camera, fish)
         data = self.resolve.read(components=3, alignment=1)  # a new buffer each frame: video writers queue them
         return np.frombuffer(data, np.uint8).reshape(self.height, self.width, 3)[::-1]
+
+    def render_yuv420(self, frame, camera: Camera | None = None, fish: bool = True) -> np.ndarray:
+        """The frame as yuv420p, BT.709 limited range: (height * 3 / 2, width) uint8, the Y rows then the U and V
+        planes (width / 2 a row), top row first, as PyAV's ``VideoFrame.from_ndarray(…, format="yuv420p")``
+        takes it. Converted on the GPU (`fishmotion.render.yuv`); width and height must be even."""
+        self._resolved(frame, camera, fish)
+        return self.yuv420()
+
+    def yuv420(self) -> np.ndarray:
+        """The last frame drawn (by `render` or `render_yuv420`) as yuv420p, as `render_yuv420` gives it."""
+        if self._yuv is None:
+            from .yuv import Yuv420
+
+            self._yuv = Yuv420(self.ctx, self.width, self.height)
+        return self._yuv.convert(self._picture)
 
     def resize(self, width: int, height: int) -> None:
         """Draw at a new size from the next frame on (a window was resized)."""
@@ -502,7 +524,9 @@ class Renderer:
     def _release_targets(self) -> None:
         for obj in getattr(self, "_targets", []):
             obj.release()
-        self._targets, self._fbo = [], None
+        if self._yuv is not None:
+            self._yuv.release()
+        self._targets, self._fbo, self._yuv = [], None, None
 
     def release(self) -> None:
         """Free the GPU objects (the context itself is shared and stays)."""
