@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from fishmotion.render import Camera, Renderer, camera_rig
-from fishmotion.render.renderer import simplified
+from fishmotion.render.renderer import caustic_rects, simplified
 
 W, H = 320, 180
 
@@ -201,16 +201,17 @@ def test_caustics_move_under_a_still_camera(school):
         a = r.render(frame, fish=False).astype(int)
         same_tick = r.render(dataclasses.replace(frame, time=frame.time + 0.01), fish=False).astype(int)
         later = r.render(dataclasses.replace(frame, time=frame.time + 0.5), fish=False).astype(int)
-        box = r._caustic_box
+        rects = r.caustic_rects
     finally:
         r.release()
     assert np.array_equal(a, same_tick)  # 10 times a second: within one tick nothing moves
     moved = np.abs(later - a).max(axis=-1) > 3
     assert moved.mean() > 0.01  # the light on the sea bed moved
-    x, y, w, h = box
-    rows = np.flatnonzero(moved.any(axis=1))
-    # only where caustics fall (the read-back is top row first; the box is in OpenGL's bottom-up rows)
-    assert rows.min() >= H - (y + h) and rows.max() < H - y
+    covered = np.zeros((H, W), bool)
+    for x, y, w, h in rects:  # OpenGL's bottom-up rows; the read-back is top row first
+        covered[H - (y + h): H - y, x: x + w] = True
+    assert not (moved & ~covered).any()  # only where caustics fall
+    assert covered.mean() < 0.7
 
 
 def test_split_scene_plus_caustic_pass_matches_the_scene_drawn_whole(school):
@@ -284,3 +285,17 @@ def test_yuv420_of_an_msaa_picture(school):
     finally:
         r.release()
     assert np.abs(planes - bt709_yuv420(rgb)).max() <= 1.0
+
+
+def test_caustic_rects_cover_the_tiles_that_hold_a_pixel():
+    mask = np.zeros((40, 50), bool)
+    mask[3, 5] = mask[3, 40] = mask[20:22, 12:30] = mask[39, 49] = True
+    rects = caustic_rects(mask, 16)
+    covered = np.zeros_like(mask, int)
+    for x, y, w, h in rects:
+        covered[y: y + h, x: x + w] += 1
+    assert covered.max() == 1  # no pixel twice (blending adds)
+    assert covered[mask].all()
+    assert covered.sum() == 16 * 16 * 2 + 16 * 32 + 8 * 2  # tile row 0: two single tiles; row 1: one run of two;
+    # row 2 (8 rows high): the last tile, 2 columns wide
+    assert len(caustic_rects(np.zeros((40, 50), bool), 16)) == 0

@@ -30,6 +30,12 @@ TEXELS_PER_FISH = 18 * 3
 BOUND_RADIUS = 0.65  # bounding sphere of a fish about its mid-body joint, in body lengths (bent, fins spread)
 SOFTWARE_CAUSTIC_FPS = 10.0  # llvmpipe: the caustics of a still camera move on 10 times a second (a ~10 ms pass)
 LIGHT_DIR = np.array([0.3, 1.0, 0.25]) / np.linalg.norm([0.3, 1.0, 0.25])
+CAUSTIC_TILE = 16  # px: the caustic pass covers the tiles of this size holding pixels that face up
+# The caustic pass's vertices: rectangles of tiles in clip space (caustic.vert draws one screen-wide triangle).
+CAUSTIC_TILES_VERT = """#version 330
+in vec2 in_position;
+void main() { gl_Position = vec4(in_position, 0.0, 1.0); }
+"""
 
 
 def shader_source(name: str, defines: dict | None = None) -> str:
@@ -156,6 +162,24 @@ def lod_levels(distance_px: np.ndarray, divisions, pixel_error: float) -> np.nda
     return np.maximum(np.sum(d[None, :] >= need, axis=1) - 1, 0)
 
 
+def caustic_rects(mask: np.ndarray, tile: int) -> np.ndarray:
+    """(R, 4) int rectangles (x, y, w, h) in pixels covering the ``tile``-sized tiles of ``mask`` (H, W) bool
+    that hold any True pixel: per row of tiles, one rectangle for each run of such tiles, clipped to the image.
+
+    The caustic pass shades every pixel it covers; in the demo's front view a box around all the up-facing
+    pixels is 475k pixels, the 16-px tiles holding them 216k (175k face up)."""
+    h, w = mask.shape
+    th, tw = -(-h // tile), -(-w // tile)
+    padded = np.zeros((th * tile, tw * tile), bool)
+    padded[:h, :w] = mask
+    tiles = padded.reshape(th, tile, tw, tile).any(axis=(1, 3))
+    edges = np.diff(np.pad(tiles, ((0, 0), (1, 1))).astype(np.int8), axis=1)  # +1 where a run starts, -1 after
+    rows, starts = np.nonzero(edges == 1)
+    ends = np.nonzero(edges == -1)[1]  # in the same row-major order as the starts
+    x, y = starts * tile, rows * tile
+    return np.stack([x, y, np.minimum(ends * tile, w) - x, np.minimum(y + tile, h) - y], axis=1).astype(np.int64)
+
+
 def frustum_planes(view_proj: np.ndarray) -> np.ndarray:
     """(6, 4) inward planes (unit normal, offset) of the view volume of a 4×4 view-projection matrix."""
     m = np.asarray(view_proj, float)
@@ -204,9 +228,10 @@ class Renderer:
         self._scene_progs = {}  # (material, walls, split) → program; see scene.frag
         self.bg_prog = _program(ctx, "background")
         self.bg_vao = ctx.vertex_array(self.bg_prog, [])
-        self.caustic_prog = _program(ctx, "caustic")
+        self.caustic_prog = ctx.program(vertex_shader=CAUSTIC_TILES_VERT,
+                                        fragment_shader=shader_source("caustic.frag"))
         self.caustic_prog["weight"], self.caustic_prog["ground"] = 1, 2
-        self.caustic_vao = ctx.vertex_array(self.caustic_prog, [])
+        self._caustic_vao = self._caustic_vbo = None  # the tiles where caustics fall, made with the split scene
         # per species present, one mesh per detail level; each level is one instanced draw of the fish binned to it
         if detail == "full":
             self.divisions = (0,)
@@ -371,14 +396,30 @@ class Renderer:
         self.bg_vao.render(vertices=3)  # at the far plane, so only where nothing was drawn
         if split:
             alpha = np.frombuffer(self._weight.read(), np.uint8).reshape(self.height, self.width, 4)[..., 3]
-            rows, cols = np.flatnonzero(alpha.any(axis=1)), np.flatnonzero(alpha.any(axis=0))
-            self._caustic_box = None if len(rows) == 0 else (
-                int(cols[0]), int(rows[0]), int(cols[-1] - cols[0] + 1), int(rows[-1] - rows[0] + 1))
+            self._caustic_tiles(caustic_rects(alpha > 0, CAUSTIC_TILE))
+
+    def _caustic_tiles(self, rects: np.ndarray) -> None:
+        """The caustic pass's triangles: two per rectangle (x, y, w, h) GL pixels of ``rects`` (R, 4)."""
+        for obj in (self._caustic_vao, self._caustic_vbo):
+            if obj is not None:
+                obj.release()
+        self.caustic_rects = rects
+        self._caustic_vao = self._caustic_vbo = None
+        if len(rects) == 0:
+            return
+        x0, y0 = rects[:, 0], rects[:, 1]
+        x1, y1 = x0 + rects[:, 2], y0 + rects[:, 3]
+        corners = np.stack([np.stack([x0, y0], 1), np.stack([x1, y0], 1), np.stack([x1, y1], 1),
+                            np.stack([x0, y0], 1), np.stack([x1, y1], 1), np.stack([x0, y1], 1)], axis=1)
+        ndc = corners / np.array([self.width, self.height]) * 2 - 1  # (R, 6, 2)
+        self._caustic_vbo = self.ctx.buffer(np.asarray(ndc, np.float32).tobytes())
+        self._caustic_vao = self.ctx.vertex_array(self.caustic_prog, [(self._caustic_vbo, "2f", "in_position")])
 
     def _draw_caustics(self, framebuffer, camera: Camera, aspect: float, time: float) -> None:
         """Add this moment's caustics over the split static scene already copied into ``framebuffer``: one pass
-        over the box of pixels that face up (sea bed, tops of rocks), three texture reads and the pattern each."""
-        if self._caustic_box is None:
+        over the tiles with pixels that face up (sea bed, tops of rocks), three texture reads and the pattern
+        each."""
+        if self._caustic_vao is None:
             return
         ctx = self.ctx
         framebuffer.use()
@@ -388,9 +429,7 @@ class Renderer:
         ctx.disable(ctx.DEPTH_TEST)
         ctx.enable(ctx.BLEND)
         ctx.blend_func = ctx.ONE, ctx.ONE
-        ctx.scissor = self._caustic_box
-        self.caustic_vao.render(vertices=3)
-        ctx.scissor = None
+        self._caustic_vao.render()
         ctx.disable(ctx.BLEND)
 
     def _draw_fish(self, frame, camera: Camera, aspect: float) -> None:
@@ -526,6 +565,7 @@ class Renderer:
             obj.release()
         if self._yuv is not None:
             self._yuv.release()
+        self._caustic_tiles(np.zeros((0, 4), np.int64))
         self._targets, self._fbo, self._yuv = [], None, None
 
     def release(self) -> None:
