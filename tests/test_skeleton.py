@@ -124,3 +124,28 @@ def test_pose_now_equals_pose_points_of_current_gesture(trout_table):
                                state.intensity, gesture)
         np.testing.assert_array_equal(pose_now(trout_table, lib, state), two_pass)
     assert bent > 0
+
+
+def test_a_fish_at_rest_keeps_its_pose(trout_table):
+    """The brake's rest stage holds the pose it is entered with (gesture "keep"): a fish stopped mid-turn — as the
+    tank's guard rail stops one — does not straighten or bend into what lies beside it."""
+    from fishmotion.play import enter
+
+    lib = default_library()
+    state = FishState(species=np.zeros(1, int), position=np.zeros((1, 3)), rotation=heading_rotation(np.zeros(1)),
+                      speed=np.full(1, trout_table.cruise_speed_mps[0]), phase=np.zeros(1))
+    sim = Simulation(trout_table, lib, state)
+    start_motion(lib, trout_table, state, np.ones(1, bool), lib.id("c-turn"), angle=np.full(1, 120.0))
+    while state.stage[0] < 2:  # into the turn: the body is bent
+        sim.step(1 / 200)
+    for _ in range(10):
+        sim.step(1 / 200)
+    brake = lib.id("brake")
+    rest = next(i for i, s in enumerate(lib.motions[brake].stages) if s.name == "rest")
+    enter(lib, state, np.ones(1, bool), brake, rest)
+    state.speed[:] = 0.0
+    held = pose_now(trout_table, lib, state).copy()
+    assert np.abs(current_gesture(lib, state)[0, :15]).max() > np.radians(5)  # held bent
+    for _ in range(200):  # 1 s at rest
+        sim.step(1 / 200)
+    np.testing.assert_allclose(pose_now(trout_table, lib, state), held, atol=1e-12)

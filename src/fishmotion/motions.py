@@ -3,7 +3,8 @@
 A stage says how hard the body wave is driven (the target of the square wave I(t), Eq. 2), which drag
 coefficient b acts (Eq. 3), which gesture (key frame of joint angles, Sec. III) the body moves to and how fast,
 and when the stage ends. Gestures are interpolated linearly from the pose at stage entry to the stage's key
-frame over ``blend`` (seconds, or a fraction of the path for path stages), then held.
+frame over ``blend`` (seconds, or a fraction of the path for path stages), then held. The gesture ``keep`` holds
+the pose the fish entered the stage with (a fish at rest, or held still in the tank, does not move its body).
 
 The library compiles all motions into arrays of shape (n_motions, max_stages, ...) so that the play stage of a
 step advances every fish's program with fancy indexing, never a loop over fish.
@@ -29,7 +30,8 @@ END_KINDS = ("never", "seconds", "beats", "speed_below", "glide_threshold", "at_
 END = {name: i for i, name in enumerate(END_KINDS)}
 DRAG_KINDS = ("glide", "brake")
 MOTION_NAMES = ("cruise", "burst", "glide", "brake", "c-turn", "l-turn", "s-turn", "ascend", "descend")
-STAGE_KEYS = {"name", "intensity", "drag", "fin_brake", "gesture", "blend", "end", "value", "next", "path", "lead_in"}
+STAGE_KEYS = {"name", "intensity", "drag", "fin_brake", "gesture", "blend", "end", "value", "next", "path", "lead_in",
+              "still"}
 MOTION_KEYS = {"name", "description", "reference_angle_deg", "sided", "path", "gestures", "stages"}
 
 
@@ -46,6 +48,7 @@ class Stage:
     next: str | None  # None: the next stage in the list; "" after the last one: the motion ends
     path: bool  # the head tip follows the motion's Bezier path during this stage
     lead_in: bool  # a stage that only shows the fish before the motion (skipped by `start_motion(skip_lead_in=True)`)
+    still: bool = False  # the body wave, its strength and the speed stay as they are (a fish at rest holds still)
 
 
 @dataclass(frozen=True)
@@ -92,7 +95,7 @@ def parse_motion(raw: dict, origin: str) -> Motion:
         if end not in END:
             raise FishmotionError(f"{where}: end must be one of {', '.join(END_KINDS)}")
         gesture = st.get("gesture", "straight")
-        if gesture != "straight" and gesture not in gestures:
+        if gesture not in ("straight", "keep") and gesture not in gestures:
             raise FishmotionError(f"{where}: unknown gesture {gesture!r}")
         blend = st.get("blend", 0.0)
         value = st.get("value", 0.0)
@@ -111,6 +114,7 @@ def parse_motion(raw: dict, origin: str) -> Motion:
                 next=st.get("next"),
                 path=bool(st.get("path", False)),
                 lead_in=bool(st.get("lead_in", False)),
+                still=bool(st.get("still", False)),
             )
         )
     names = [s.name for s in stages]
@@ -165,7 +169,7 @@ def with_gestures_file(motion: Motion, path: str | Path) -> Motion:
     if set(raw) - {"gestures"} or not isinstance(raw.get("gestures"), dict):
         raise FishmotionError(f"gestures file {path}: needs one [gestures] table and nothing else")
     probe = parse_motion({"gestures": raw["gestures"], "stages": [{}]}, f"gestures file {path}")
-    needed = {s.gesture for s in motion.stages} - {"straight"}
+    needed = {s.gesture for s in motion.stages} - {"straight", "keep"}
     missing = needed - set(probe.gestures)
     if missing:
         raise FishmotionError(f"gestures file {path}: lacks gesture {sorted(missing)[0]!r} used by {motion.name}")
@@ -190,6 +194,7 @@ class MotionLibrary:
     end_value: np.ndarray  # (M, S)
     next_stage: np.ndarray  # (M, S) int; -1 ends the motion
     on_path: np.ndarray  # (M, S) bool
+    still: np.ndarray  # (M, S) bool: wave, level and speed held as they are
     first_stage: np.ndarray  # (M,) int, the first stage after any lead-in stages
     reference_angle: np.ndarray  # (M,) radians; NaN: gestures do not scale with the angle
     sided: np.ndarray  # (M,) bool
@@ -208,6 +213,7 @@ class MotionLibrary:
             end_value=np.zeros((m, s)),
             next_stage=np.full((m, s), -1, np.int64),
             on_path=np.zeros((m, s), bool),
+            still=np.zeros((m, s), bool),
         )
         for i, motion in enumerate(motions):  # compile time, once per motion
             names = [st.name for st in motion.stages]
@@ -215,8 +221,12 @@ class MotionLibrary:
                 lib["intensity"][i, j] = np.nan if st.intensity == "burst" else st.intensity
                 lib["brake"][i, j] = st.drag == "brake"
                 lib["fin_brake"][i, j] = st.fin_brake
-                lib["gesture"][i, j] = np.radians(motion.gestures[st.gesture])
-                lib["blend"][i, j] = st.blend
+                lib["still"][i, j] = st.still
+                if st.gesture == "keep":  # no key frame: a blend that never starts holds the entry pose
+                    lib["blend"][i, j] = np.inf
+                else:
+                    lib["gesture"][i, j] = np.radians(motion.gestures[st.gesture])
+                    lib["blend"][i, j] = st.blend
                 lib["end_kind"][i, j] = END[st.end]
                 lib["end_value"][i, j] = st.value
                 if st.next is None:

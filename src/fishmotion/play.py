@@ -25,6 +25,7 @@ class Controls:
     drag: np.ndarray  # b of Eq. 3, per body length
     fin_brake: np.ndarray  # L/s^2 of active pectoral braking (0 when off)
     on_path: np.ndarray  # bool: the head tip follows the motion's path
+    wave: np.ndarray | None = None  # 1.0, or 0.0 where the fish holds still (phase, level and speed stay); None: all 1
 
 
 def path_fraction(state: FishState) -> np.ndarray:
@@ -89,7 +90,7 @@ def current_gesture(lib: MotionLibrary, state: FishState, out: np.ndarray | None
 @numba.njit(cache=True, error_model="numpy")
 def _stage_kernel(motion, stage, species, speed, phase, stage_time, stage_phase, path_s, path_arc, on_path_now,
                   end_kind, end_value, intensity, brake, fin_brake, on_path, cruise, threshold, burst, glide_drag,
-                  brake_drag, fin, done, target, drag, fin_out, follow):
+                  brake_drag, fin, still, done, target, drag, fin_out, follow, wave):
     n_done = 0
     for f in range(motion.shape[0]):
         m, s, sp = motion[f], stage[f], species[f]
@@ -115,6 +116,7 @@ def _stage_kernel(motion, stage, species, speed, phase, stage_time, stage_phase,
         drag[f] = brake_drag[sp] if brake[m, s] else glide_drag[sp]
         fin_out[f] = fin[sp] if fin_brake[m, s] else 0.0
         follow[f] = on_path[m, s] and on_path_now[f]
+        wave[f] = 0.0 if still[m, s] else 1.0
     return n_done
 
 
@@ -122,13 +124,13 @@ def _stage_controls(lib: MotionLibrary, table: SpeciesTable, state: FishState):
     """(done (N,) bool, how many are done, Controls) for the fish's current stages."""
     n = state.n
     done, follow = np.empty(n, bool), np.empty(n, bool)
-    target, drag, fin = np.empty(n), np.empty(n), np.empty(n)
+    target, drag, fin, wave = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     n_done = _stage_kernel(state.motion, state.stage, state.species, state.speed, state.phase, state.stage_time,
                            state.stage_phase, state.path_s, state.path_arc, state.on_path, lib.end_kind,
                            lib.end_value, lib.intensity, lib.brake, lib.fin_brake, lib.on_path,
                            table.cruise_speed_mps, table.glide_threshold, table.burst_intensity, table.glide_drag,
-                           table.brake_drag, table.fin_brake, done, target, drag, fin, follow)
-    return done, n_done, Controls(intensity=target, drag=drag, fin_brake=fin, on_path=follow)
+                           table.brake_drag, table.fin_brake, lib.still, done, target, drag, fin, follow, wave)
+    return done, n_done, Controls(intensity=target, drag=drag, fin_brake=fin, on_path=follow, wave=wave)
 
 
 def enter(lib: MotionLibrary, state: FishState, which: np.ndarray, motion, stage) -> None:

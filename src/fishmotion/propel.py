@@ -123,7 +123,7 @@ def _speed_after(speed, level, drag, fin_brake, length, cruise, dt):
 
 
 def _advance_kernel(dt, one_species, species, position, rotation, speed, phase, intensity, target, drag, fin_brake,
-                    follow, length, omega, cruise):
+                    wave, follow, length, omega, cruise):
     """Every fish: wave phase, the square wave's edge, speed, and coasting when off a path.
 
     Three short loops without calls or branches, each over few arrays, so that each vectorises (one long loop
@@ -134,16 +134,16 @@ def _advance_kernel(dt, one_species, species, position, rotation, speed, phase, 
     if one_species >= 0:
         om, ln, cr = omega[one_species], length[one_species], cruise[one_species]
         for f in numba.prange(n):
-            phase[f] += om * dt
-            intensity[f] = _edge(intensity[f], target[f], om, dt)
+            phase[f] += om * dt * wave[f]
+            intensity[f] = _edge(intensity[f], target[f], om, dt * wave[f])
         for f in numba.prange(n):
-            speed[f] = _speed_after(speed[f], intensity[f], drag[f], fin_brake[f], ln, cr, dt)
+            speed[f] = _speed_after(speed[f], intensity[f], drag[f], fin_brake[f], ln, cr, dt * wave[f])
     else:
         for f in numba.prange(n):
             s = species[f]
-            phase[f] += omega[s] * dt
-            intensity[f] = _edge(intensity[f], target[f], omega[s], dt)
-            speed[f] = _speed_after(speed[f], intensity[f], drag[f], fin_brake[f], length[s], cruise[s], dt)
+            phase[f] += omega[s] * dt * wave[f]
+            intensity[f] = _edge(intensity[f], target[f], omega[s], dt * wave[f])
+            speed[f] = _speed_after(speed[f], intensity[f], drag[f], fin_brake[f], length[s], cruise[s], dt * wave[f])
     for f in numba.prange(n):
         ds = 0.0 if follow[f] else speed[f] * dt
         for a in range(3):
@@ -182,7 +182,8 @@ def propel(table: SpeciesTable, state: FishState, controls: Controls, dt: float)
     advance = _advance_parallel if parallel else _advance_serial
     one_species = 0 if len(table.length_m) == 1 else -1
     advance(dt, one_species, state.species, state.position, state.rotation, state.speed, state.phase,
-            state.intensity, controls.intensity, controls.drag, controls.fin_brake, controls.on_path,
+            state.intensity, controls.intensity, controls.drag, controls.fin_brake,
+            np.ones(state.n) if controls.wave is None else controls.wave, controls.on_path,
             table.length_m, table.angular_frequency, table.cruise_speed_mps)
     on_path = _path_parallel if parallel else _path_serial
     on_path(dt, state.position, state.rotation, state.heading, state.speed, state.path, state.path_arc,

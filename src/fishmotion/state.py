@@ -84,6 +84,11 @@ class FishState:
     def copy(self) -> FishState:
         return FishState(**{f.name: np.copy(getattr(self, f.name)) for f in fields(self)})
 
+    def take(self, ids) -> FishState:
+        """A copy of the fish ids (K,) alone (their time and programs as they are)."""
+        pick = {f.name: getattr(self, f.name) for f in fields(self)}
+        return FishState(**{k: v[ids] if isinstance(v, np.ndarray) else v for k, v in pick.items()})
+
 
 def heading_rotation(heading, pitch=None):
     """Body frames (N, 3, 3) for headings (N,) rad about +Y_w from +X_w (left positive) and pitch (nose up), no roll."""

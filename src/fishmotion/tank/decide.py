@@ -65,6 +65,10 @@ JITTER = 0.4  # random spread added to costs: fish of one kind in one place do n
 BED_BONUS = 1.0  # climbing is cheaper when it is the sea bed that blocks (and diving when it is the surface)
 WALL_BONUS = 0.8  # L-turns are cheaper at a wall
 RESTING_ROOM = 0.2  # a fish at rest asks this fraction of fish_clearance_lengths of other fish
+# Fish decide in batches about this far apart (each fish still once per decision interval): a decision pass costs
+# ~100 NumPy calls whatever the number of fish, which at 100 fish was most of a step's time when 10 fish decided
+# in every step
+BATCH_S = 0.025
 
 
 @dataclass
@@ -91,7 +95,9 @@ class Brain:
         self.rng = np.random.default_rng(self.seed + 7919)
         self.dt = dt
         self.every = max(1, int(round(self.params.decision_interval_s / dt)))
-        self.slot = self.rng.integers(0, self.every, n)
+        batches = max(1, min(self.every, round(self.every * dt / BATCH_S)))
+        offsets = np.round(np.arange(batches) * self.every / batches).astype(np.int64)
+        self.slot = offsets[self.rng.integers(0, batches, n)]
         self.rank = self.rng.permutation(n).astype(float)  # who goes first of two fish at rest in each other's way
         lo, hi = self.params.altitude_m
         self.altitude = self.rng.uniform(lo, max(lo, hi), n)

@@ -8,9 +8,9 @@ each point; two bodies overlap where the midlines come closer than the sum of th
 Cost: one pose of every fish (`fishmotion.skeleton.pose_now`, cheaper than choosing whom to pose); its points
 are tested only where they could touch something — every midline point lies within one body length of the head
 tip (the spine is inextensible) and clearance is 1-Lipschitz, so a fish whose head has more than a body length of
-water around it cannot touch the world, and one with no other head within the two body lengths cannot touch a
-fish; a pair is measured point by point only where the middle points are near enough. The pair test visits 27
-cells of a uniform grid: O(N).
+water around it cannot touch the world; every body surface point lies within a reach of the middle midline point,
+so a pair is measured point by point only where the middle points are within the two reaches and GAP_EXACT_M
+(gaps wider than that are reported as inf). The pair test visits 27 cells of a uniform grid of middle points: O(N).
 """
 
 from __future__ import annotations
@@ -25,33 +25,37 @@ from .sense import PARALLEL_FISH, build_grid, cells_around, grid_cell_size
 from .world import CONSTRAINT_NAMES, _clearance_many
 
 MID = 8  # the middle of the 17 midline points
+# Body gaps are measured exactly up to this; a fish with no body nearer reads inf (as one with no neighbour). Most
+# pairs then end at the middle-point test. The rail senses a shrinking gap from two finite readings: at ~2 m/s of
+# closing speed a gap shrinks ~1 cm a step, so one that enters below this is read 4 steps before it could close.
+GAP_EXACT_M = 0.05
 
 
-def _body_gaps(ids, points, species, radius, length, mid_reach, heads, g_start, g_order, g_cell, g_dims, out):
-    """out[a] = smallest surface gap between fish ids[a] and any other fish whose head is within the two body
-    lengths (inf where there is none); points (N, 17, 3) of every fish,
+def _body_gaps(ids, points, species, radius, mid_reach, mids, g_start, g_order, g_cell, g_dims, out):
+    """out[ids[a]] = smallest surface gap between fish ids[a] and any other fish, where one is nearer than GAP_EXACT_M
+    (else inf); points (N, 17, 3) of every fish, mids (N, 3) their middle points (MID) sorted into the grid g_*,
     radius (S, 17) and mid_reach (S,) per species: no body surface point lies farther than mid_reach from the
-    middle point (MID)."""
+    middle point, so two fish whose middle points lie farther apart than their reaches and the gap measured so far
+    cannot come nearer."""
     for a in numba.prange(ids.shape[0]):
         f = ids[a]
         sf = species[f]
-        best = np.inf  # no neighbour near enough to measure
+        best = GAP_EXACT_M  # no pair farther apart is measured
         cells = np.empty(27, np.int64)
-        for m in range(cells_around(heads[f, 0], heads[f, 1], heads[f, 2], g_cell, g_dims, cells)):
+        for m in range(cells_around(mids[f, 0], mids[f, 1], mids[f, 2], g_cell, g_dims, cells)):
             for q in range(g_start[cells[m]], g_start[cells[m] + 1]):
                 o = g_order[q]
                 so = species[o]
-                d2 = (heads[f, 0] - heads[o, 0]) ** 2 + (heads[f, 1] - heads[o, 1]) ** 2 + \
-                    (heads[f, 2] - heads[o, 2]) ** 2
-                reach = length[f] + length[o]
+                d2 = (mids[f, 0] - mids[o, 0]) ** 2 + (mids[f, 1] - mids[o, 1]) ** 2 + (mids[f, 2] - mids[o, 2]) ** 2
+                reach = mid_reach[sf] + mid_reach[so] + best
                 if o == f or d2 >= reach * reach:
                     continue
-                mid = np.sqrt((points[f, MID, 0] - points[o, MID, 0]) ** 2 +
-                              (points[f, MID, 1] - points[o, MID, 1]) ** 2 +
-                              (points[f, MID, 2] - points[o, MID, 2]) ** 2)
-                if mid - mid_reach[sf] - mid_reach[so] >= best:  # no point pair can come nearer
-                    continue
                 for p in range(points.shape[1]):
+                    dx = points[f, p, 0] - mids[o, 0]
+                    dy = points[f, p, 1] - mids[o, 1]
+                    dz = points[f, p, 2] - mids[o, 2]
+                    if np.sqrt(dx * dx + dy * dy + dz * dz) - radius[sf, p] - mid_reach[so] >= best:
+                        continue  # this point is farther than that from all of o's body
                     for r in range(points.shape[1]):
                         dx = points[f, p, 0] - points[o, r, 0]
                         dy = points[f, p, 1] - points[o, r, 1]
@@ -59,7 +63,7 @@ def _body_gaps(ids, points, species, radius, length, mid_reach, heads, g_start, 
                         gap = np.sqrt(dx * dx + dy * dy + dz * dz) - radius[sf, p] - radius[so, r]
                         if gap < best:
                             best = gap
-        out[a] = best
+        out[f] = best if best < GAP_EXACT_M else np.inf
 
 
 # small batches run on one thread (see sense.PARALLEL_FISH)
@@ -79,14 +83,16 @@ class Guard:
     tolerance: float
     violations: dict = field(default_factory=lambda: {k: 0 for k in (*CONSTRAINT_NAMES, "overlap")})
     smallest_clearance: float = np.inf  # m, midline point to the world
-    smallest_gap: float = np.inf  # m, body surface to body surface
+    smallest_gap: float = np.inf  # m, body surface to body surface (inf: none came within GAP_EXACT_M)
     first: list = field(default_factory=list)  # (time, fish, kind) of the first few violations, for reports
     checked_steps: int = 0
     # per fish after the last step (what the guard rail senses of its own body): smallest clearance of its
     # midline points to the world and smallest gap between its body and another's; inf where the fish was not
-    # posed (it was more than a body length from the world, or from any other head)
+    # measured (it was more than a body length from the world; no other body within GAP_EXACT_M)
     body_clearance: np.ndarray = None
     body_gap: np.ndarray = None
+    points: np.ndarray = None  # (N, 17, 3) the midline points checked last, and their grid of middle points
+    mid_grid: object = None
 
     @classmethod
     def of(cls, world, table, library, tolerance):
@@ -118,17 +124,45 @@ class Guard:
             self.smallest_clearance = min(self.smallest_clearance, float((head_clear - length).min()))
         points = pose_now(self.table, self.library, st)
         self._check_world(st, points, np.flatnonzero(close))
-        grid = build_grid(st.position, world.size, grid_cell_size(world.size, 2.0 * self.table.length_m.max()))
+        # a pair can be nearer than GAP_EXACT_M only if its middle points are within 2·mid_reach + GAP_EXACT_M
+        mids = np.ascontiguousarray(points[:, MID])
+        grid = build_grid(mids, world.size, grid_cell_size(world.size, 2.0 * self.mid_reach.max() + GAP_EXACT_M))
         gaps = np.empty(st.n)
         body_gaps = _body_gaps_parallel if st.n >= PARALLEL_FISH else _body_gaps_serial
-        body_gaps(np.arange(st.n), points, st.species, self.radius, length, self.mid_reach, st.position,
-                  grid.start, grid.order, grid.cell, grid.dims, gaps)
+        # fish in the grid's order: neighbouring fish visit neighbouring cells (the cell table is larger than cache)
+        body_gaps(grid.order, points, st.species, self.radius, self.mid_reach, mids, grid.start, grid.order,
+                  grid.cell, grid.dims, gaps)
         self.body_gap = gaps
+        self.points, self.mid_grid = points, grid
         self.smallest_gap = min(self.smallest_gap, float(gaps.min(initial=np.inf)))
         overlap = np.flatnonzero(gaps < -self.tolerance)
         if len(overlap):  # each overlapping pair is seen from both fish: count pairs
             self.violations["overlap"] += len(overlap) // 2 or 1
             self._note(st.time, overlap, ["overlap"] * len(overlap))
+
+    def gaps_if(self, species, ids, points) -> np.ndarray:
+        """(K,) body gaps of fish ids (K,) (of species (N,) all fish's) if their midline points were points
+        (K, 17, 3) and every other fish's
+        were as checked last (inf: no body within GAP_EXACT_M); for a trial step (`rail.Rail`)."""
+        st_points = self.points
+        kept = st_points[ids].copy()
+        st_points[ids] = points  # in place for the call: the others' points and the grid stay as they are
+        mids = np.ascontiguousarray(st_points[:, MID])
+        out = np.full(len(st_points), np.inf)
+        g = self.mid_grid
+        try:
+            _body_gaps_serial(np.ascontiguousarray(ids, dtype=np.int64), st_points, species, self.radius,
+                              self.mid_reach, mids, g.start, g.order, g.cell, g.dims, out)
+        finally:
+            st_points[ids] = kept
+        return out[ids]
+
+    def world_clearance_of(self, points) -> np.ndarray:
+        """(K,) smallest clearance to the world of the midline points (K, 17, 3)."""
+        flat = np.ascontiguousarray(points.reshape(-1, 3))
+        c = np.empty(len(flat))
+        _clearance_many(flat, self.world, c, np.empty(len(flat), np.int64))
+        return c.reshape(len(points), -1).min(axis=1)
 
     def _check_world(self, st, points, ids):
         """Count the midline points of fish ids inside the world; keep their smallest clearance."""

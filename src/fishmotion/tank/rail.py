@@ -17,7 +17,11 @@ The sweep lays a straight body behind the head with an allowance for the tail's 
 a turn) can come nearer than that. So the rail also senses, every step, each fish's real body as the guarantee
 check (`guarantees.Guard`) measured it after each of the last two steps — its smallest clearance to the world
 and its smallest gap to another body — and holds a fish whose clearance or gap, shrinking as fast as it did over
-the last step, would fall below SENSE_WORLD_M or SENSE_FISH_M within SENSE_STEPS steps.
+the last step, would fall below SENSE_WORLD_M or SENSE_FISH_M within SENSE_STEPS steps. A fish that lies within
+TRIAL_M of something and moves has its next step tried first, on a copy of it alone, and is held if that step
+would bring its real body nearer than those margins: nothing else sees how a starting turn bends a body lying
+against a wall. A held fish holds still (the brake's rest stage keeps the wave, speed and pose it is entered
+with), so nothing it lies beside can be reached by its body while it waits.
 """
 
 from __future__ import annotations
@@ -28,8 +32,9 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from ..play import enter
-from ..propel import arc_lookup
+from ..play import enter, play
+from ..propel import arc_lookup, propel
+from ..skeleton import pose_now
 from .sense import TAIL_SWING, cells_around, reach_grid, sweep, watch
 
 HOLD_S = 0.1
@@ -48,6 +53,11 @@ SENSE_STEPS = 3  # steps ahead the body's measured approach is extrapolated
 # another fish may still turn its way out), but short of a violation and of the overlap tolerance
 SENSE_WORLD_M = 0.001
 SENSE_FISH_M = 0.0005
+# A fish that starts to move from within these margins could bend its body into what it lies beside before
+# anything is measured: its next step is tried first (on a copy of it alone: play, propel, pose) and it is held
+# if that step would bring its body nearer than SENSE_*_M and nearer than now. No body point moves 5 mm in a
+# step (at 1/210 s: 1 m/s), so a fish farther than this cannot cross the margins in one step.
+TRIAL_M = 0.005
 
 
 @numba.njit(cache=True)
@@ -95,6 +105,7 @@ class Rail:
     held: int = 0  # holds begun
     held_for: Counter = field(default_factory=Counter)  # what the held fish would have come too near
     checked: int = 0  # fish windows swept
+    tried: int = 0  # fish steps tried ahead (`_trial`)
     next_check: np.ndarray = None  # (N,) step at which each fish is next due
     anchor: np.ndarray = None  # (N, 3) head at the last check
     window: np.ndarray = None  # (N,) m of motion ahead checked then
@@ -130,6 +141,7 @@ class Rail:
             ids = ids[watch(self.world, st.position, reach, ids, grid)]
         if len(ids):
             self._check(sim, nb, ids, go, length, width)
+        self._trial(sim, dt)
         self.seen = motion_now  # before this call's holds: a hold is a change its neighbours see next step
 
     def _sweep_windows(self, st, nb, ids, go, length, swing):
@@ -158,6 +170,28 @@ class Rail:
             self._hold(sim, ids, near_world[ids], near_fish[ids])
         self.sensed = tuple(a.copy() for a in now)
         return ids
+
+    def _trial(self, sim, dt):
+        """Try the next step of every moving fish within TRIAL_M of the world or another body (as measured after
+        the last step) and hold those it would bring nearer than the sensing margins and nearer than now."""
+        guard = getattr(sim, "guard", None)
+        if guard is None or guard.points is None:
+            return
+        st = sim.state
+        held = (st.motion == self.brake) & (st.stage == self.rest) & (st.speed == 0.0)
+        ids = np.flatnonzero(((guard.body_clearance < TRIAL_M) | (guard.body_gap < TRIAL_M)) & ~held)
+        if len(ids) == 0:
+            return
+        trial = st.take(ids)
+        propel(sim.table, trial, play(sim.library, sim.table, trial, sim.cruise_id), dt)
+        points = pose_now(sim.table, sim.library, trial)
+        c_now, g_now = guard.body_clearance[ids], guard.body_gap[ids]
+        c, g = guard.world_clearance_of(points), guard.gaps_if(st.species, ids, points)
+        near_world = (c < SENSE_WORLD_M) & (c < c_now)
+        near_fish = (g < SENSE_FISH_M) & (g < g_now)
+        hold = near_world | near_fish
+        self.tried += len(ids)
+        self._hold(sim, ids[hold], near_world[hold], near_fish[hold])
 
     def _hold(self, sim, ids, near_world, near_fish):
         """Hold fish ids (K,) still where they are; count why (near_world, near_fish: (K,) bool)."""
