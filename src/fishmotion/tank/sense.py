@@ -185,35 +185,62 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
     rank = bodies[k, 2]  # a fish at rest looks past the resting neighbours of lower rank (they wait for it)
     p = paths[k]
     v = max(speed[k], 0.05)
-    # neighbours are predicted up to the horizon, or to when this fish has swum the whole path and its
-    # extension (no longer than its control polygon): a short window asks only of near neighbours
-    polygon = extension[k]
+    polygon = extension[k]  # the control polygon and the extension: no shorter than the path swept
     for c in range(3):
         polygon += np.sqrt((p[c + 1, 0] - p[c, 0]) ** 2 + (p[c + 1, 1] - p[c, 1]) ** 2 + (p[c + 1, 2] - p[c, 2]) ** 2)
-    horizon = min(limits[0], polygon / v)  # s of neighbour prediction
     t0, t1 = span[k, 0], span[k, 1]
     spacing = SAMPLE_SPACING * bl
     n_path = min(PATH_SAMPLES, max(2, int(np.ceil((t1 - t0) * (polygon - extension[k]) / spacing))))
     n_ext = 0 if extension[k] <= 0.0 else min(EXTENSION_SAMPLES, max(1, int(np.ceil(extension[k] / spacing))))
-    nb_reach = limits[1] * horizon + limits[2]  # m a neighbour head can be from the path and still matter
-    around = nb_reach + (1.0 + limits[3]) * bl + sw  # the same from the sampled head points
-    r = np.empty(3)
     end = np.empty(3)
     pred = np.empty(6)
     bezier_point(p, t1, end)  # where the straight run starts
+    tx, ty, tz = bezier_tangent(p, t1, 0), bezier_tangent(p, t1, 1), bezier_tangent(p, t1, 2)
+    tn = max(np.sqrt(tx * tx + ty * ty + tz * tz), 1e-12)
+    tip = np.empty(3)
+    tip[0], tip[1], tip[2] = tx / tn, ty / tn, tz / tn
+    # the head's samples first: points, unit tangents and the distance swum to each (samples without a tangent
+    # are left out), so that neighbours are gathered only as far as this fish swims in the span
+    n_s = n_path + n_ext
+    head = np.empty((n_s, 3))
+    tangent = np.empty((n_s, 3))
+    swum = np.empty(n_s)
+    r = np.empty(3)
     prev = np.empty(3)
     bezier_point(p, t0, prev)
     s = 0.0
+    n_ok = 0
+    for m in range(n_s):
+        if m < n_path:
+            t = t0 + (t1 - t0) * (m + 1.0) / n_path
+            bezier_point(p, t, r)
+            tx, ty, tz = bezier_tangent(p, t, 0), bezier_tangent(p, t, 1), bezier_tangent(p, t, 2)
+        else:
+            tx, ty, tz = tip[0], tip[1], tip[2]
+        tn = np.sqrt(tx * tx + ty * ty + tz * tz)
+        if tn <= 0.0:
+            continue
+        tx, ty, tz = tx / tn, ty / tn, tz / tn
+        if m >= n_path:
+            e = extension[k] * (m - n_path + 1.0) / n_ext
+            r[0], r[1], r[2] = end[0] + tx * e, end[1] + ty * e, end[2] + tz * e
+        s += np.sqrt((r[0] - prev[0]) ** 2 + (r[1] - prev[1]) ** 2 + (r[2] - prev[2]) ** 2)
+        prev[0], prev[1], prev[2] = r[0], r[1], r[2]
+        head[n_ok, 0], head[n_ok, 1], head[n_ok, 2] = r[0], r[1], r[2]
+        tangent[n_ok, 0], tangent[n_ok, 1], tangent[n_ok, 2] = tx, ty, tz
+        swum[n_ok] = s
+        n_ok += 1
+    # neighbours are predicted up to the horizon, or to when this fish has swum its last sample: a short window
+    # asks only of near neighbours
+    horizon = min(limits[0], s / v)  # s of neighbour prediction
+    nb_reach = limits[1] * horizon + limits[2]  # m a neighbour head can be from the path and still matter
+    around = nb_reach + (1.0 + limits[3]) * bl + sw  # the same from the sampled head points
     best_w = 1e9
     best_f = 1e9
     # the neighbours that could reach the path at all: heads within nb_reach of its bounding box (a Bezier
     # lies in the box of its control points), gathered once from the grid cells the box covers
     lo = np.empty(3)
     hi = np.empty(3)
-    tx, ty, tz = bezier_tangent(p, t1, 0), bezier_tangent(p, t1, 1), bezier_tangent(p, t1, 2)
-    tn = max(np.sqrt(tx * tx + ty * ty + tz * tz), 1e-12)
-    tip = np.empty(3)
-    tip[0], tip[1], tip[2] = tx / tn, ty / tn, tz / tn
     for a in range(3):
         e = end[a] + tip[a] * extension[k]
         low, high = e, e
@@ -268,31 +295,18 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
                         if min(to_path, to_run) <= around:
                             near[n_near] = f
                             n_near += 1
-    for m in range(n_path + n_ext):
-        if m < n_path:
-            t = t0 + (t1 - t0) * (m + 1.0) / n_path
-            bezier_point(p, t, r)
-            tx, ty, tz = bezier_tangent(p, t, 0), bezier_tangent(p, t, 1), bezier_tangent(p, t, 2)
-        else:
-            tx, ty, tz = tip[0], tip[1], tip[2]
-        tn = np.sqrt(tx * tx + ty * ty + tz * tz)
-        if tn <= 0.0:
-            continue
-        tx, ty, tz = tx / tn, ty / tn, tz / tn
-        if m >= n_path:
-            e = extension[k] * (m - n_path + 1.0) / n_ext
-            r[0], r[1], r[2] = end[0] + tx * e, end[1] + ty * e, end[2] + tz * e
-        s += np.sqrt((r[0] - prev[0]) ** 2 + (r[1] - prev[1]) ** 2 + (r[2] - prev[2]) ** 2)
-        prev[0], prev[1], prev[2] = r[0], r[1], r[2]
+    for m in range(n_ok):
+        r0, r1, r2 = head[m, 0], head[m, 1], head[m, 2]
+        tx, ty, tz = tangent[m, 0], tangent[m, 1], tangent[m, 2]
         for b in range(BODY_SAMPLES):
             back = bl * b / (BODY_SAMPLES - 1)
-            c, _ = clearance_at(r[0] - tx * back, r[1] - ty * back, r[2] - tz * back,
+            c, _ = clearance_at(r0 - tx * back, r1 - ty * back, r2 - tz * back,
                                 size, heights, dx, dz, o_kind[:n_obs], o_center[:n_obs], o_half[:n_obs])
             c = min(c, OBSTACLE_MARGIN)
             c -= sw * b / (BODY_SAMPLES - 1)
             if c < best_w:
                 best_w = c
-        tau = s / v
+        tau = swum[m] / v
         # the first sample is where the fish already is, whatever it chooses: it would rank every choice alike
         if m < FISH_FROM_SAMPLE or tau > horizon or n_near == 0:
             continue
@@ -300,7 +314,7 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
             f = near[q]
             # too far to reach this sample in time: skip the prediction
             reach = nb_speed[f] * tau + nb_body[f, 0] + (1.0 + limits[3]) * bl + nb_body[f, 1] + sw
-            if (nb_pos[f, 0] - r[0]) ** 2 + (nb_pos[f, 1] - r[1]) ** 2 + (nb_pos[f, 2] - r[2]) ** 2 > reach * reach:
+            if (nb_pos[f, 0] - r0) ** 2 + (nb_pos[f, 1] - r1) ** 2 + (nb_pos[f, 2] - r2) ** 2 > reach * reach:
                 continue
             _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, pred)
             ln = nb_body[f, 0]
@@ -308,7 +322,7 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
             ex, ey, ez = hx - pred[3] * ln, hy - pred[4] * ln, hz - pred[5] * ln
             for b in range(BODY_SAMPLES):
                 back = bl * b / (BODY_SAMPLES - 1)
-                d = point_segment(r[0] - tx * back, r[1] - ty * back, r[2] - tz * back,
+                d = point_segment(r0 - tx * back, r1 - ty * back, r2 - tz * back,
                                   hx, hy, hz, ex, ey, ez) - nb_body[f, 1]
                 d -= sw * b / (BODY_SAMPLES - 1)
                 if d < best_f:
