@@ -92,6 +92,76 @@ def per_fish_loop(renderer):
     return render
 
 
+class _Encoder:
+    """libx264 as the MP4 writer sets it up, on one thread (so a frame's encoding is done when encode returns and
+    its CPU time is its own), into memory."""
+
+    def __init__(self):
+        import io
+
+        import av
+
+        self.av, self.buf = av, io.BytesIO()
+        self.container = av.open(self.buf, mode="w", format="mp4")
+        self.stream = self.container.add_stream("libx264", rate=30)
+        self.stream.width, self.stream.height, self.stream.pix_fmt = W, H, "yuv420p"
+        self.stream.options = {"crf": "20", "preset": "ultrafast", "threads": "1"}
+
+    def encode(self, frame):
+        for packet in self.stream.encode(frame):
+            self.container.mux(packet)
+
+
+def writer_costs(rec, repeats):
+    """CPU ms per frame of what the MP4 writer's background process does, by stage: "draw" (the frame into the
+    framebuffer), "to planes" (the yuv420p planes read back, conversion included), "encode" (x264), and their
+    total. "GPU YUV" is the writer as shipped (`Renderer.render_yuv420`, the planes handed to x264 as they are);
+    "swscale" reads the RGB picture back and converts it with PyAV's reformatter, as the writer did before. The
+    two take turns frame by frame, each with its own renderer and encoder; means over ``repeats`` frames (the
+    caustic pass runs on every third)."""
+    import av
+    import numpy as np
+
+    from fishmotion.render import Renderer
+
+    reformatter = av.video.reformatter.VideoReformatter()
+
+    def gpu(renderer):
+        return lambda: av.VideoFrame.from_ndarray(renderer.yuv420(), format="yuv420p")
+
+    def swscale(renderer):
+        def planes():
+            rgb = renderer.resolve.read(components=3, alignment=1)
+            image = np.frombuffer(rgb, np.uint8).reshape(H, W, 3)[::-1]
+            frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(image), format="rgb24")
+            return reformatter.reformat(frame, format="yuv420p", dst_colorspace="itu709", dst_color_range="MPEG")
+        return planes
+
+    variants = {}
+    for name, make in (("GPU YUV", gpu), ("swscale", swscale)):
+        renderer = Renderer(rec.info, W, H)
+        variants[name] = (renderer, make(renderer), _Encoder())
+    spent = {name: {"draw": [], "to planes": [], "encode": [], "total": []} for name in variants}
+    for k in range(repeats + 1):
+        frame = rec.frames[k % len(rec.frames)]
+        for name, (renderer, planes, encoder) in variants.items():
+            c0 = time.process_time()
+            renderer.draw(frame)
+            renderer.ctx.finish()
+            c1 = time.process_time()
+            picture = planes()
+            c2 = time.process_time()
+            encoder.encode(picture)
+            c3 = time.process_time()
+            if k:  # the first frame warms up (shaders, static scene)
+                for stage, spent_ms in (("draw", c1 - c0), ("to planes", c2 - c1), ("encode", c3 - c2),
+                                        ("total", c3 - c0)):
+                    spent[name][stage].append(1000 * spent_ms)
+    for renderer, _, _ in variants.values():
+        renderer.release()
+    return {name: {stage: statistics.fmean(v) for stage, v in stages.items()} for name, stages in spent.items()}
+
+
 def _col(times, name, width):
     return f"{times[name][0]:{width}.1f}" if name in times else f"{'—':>{width}}"
 
@@ -133,6 +203,13 @@ def main() -> None:
         verdict = "—" if target is None else ("met" if 1000 / ms >= target else "missed") + f" {target:g}"
         print(f"{n:6d} {triangles:9d} {ms:6.1f} {cpu:6.1f} {1000 / ms:5.1f} {_col(t, 'loop', 13)} "
               f"{_col(t, 'full', 10)} {_col(t, 'caustics', 19)} {_col(t, 'scene', 16)} {verdict:>10}", flush=True)
+
+    rec = frames_of(100, "paper-fig13", count=30)  # 1 s: the caustics step 10 times, as in the demo
+    costs = writer_costs(rec, 3 * args.repeats)
+    print(f"\nMP4 writer's background process, 100 fish, CPU ms per frame (x264 on one thread, so each stage's "
+          f"time is its own):\n{'':>8} " + " ".join(f"{stage:>9}" for stage in costs["GPU YUV"]))
+    for name, stages in costs.items():
+        print(f"{name:>8} " + " ".join(f"{v:9.1f}" for v in stages.values()))
 
     if args.no_demo:
         return

@@ -13,7 +13,7 @@ child is spawned, so a script using it needs the usual ``if __name__ == "__main_
 like the parent: SIGTERM (what ``timeout`` and CI send to the process group) and Ctrl-C discard its temporary
 file; if the parent dies without a word (``kill -9``) the child notices within a second, discards its file and
 exits; and if the parent has to terminate a stuck child, it removes the child's temporary files itself.
-MP4 frames are encoded on a thread of their own (PyAV releases the GIL while it converts and encodes), so on two
+MP4 frames are encoded on a thread of their own (PyAV releases the GIL while it encodes), so on two
 cores encoding overlaps the simulation and the rendering of the next frames; a short queue keeps memory flat.
 """
 
@@ -262,7 +262,7 @@ class Mp4Writer(_VideoWriter):
     renderer hands over yuv420p planes converted on the GPU (`Renderer.render_yuv420`), so no swscale pass."""
 
     even = True
-    picture = "yuv420p"  # converted on the GPU: ~5 ms of CPU a 720p frame on llvmpipe against ~8 for RGB + swscale
+    picture = "yuv420p"  # converted on the GPU: ~4 ms of CPU a 720p frame on llvmpipe, 7.5-13.5 by RGB + swscale
     queue_frames = 6  # frames waiting for the encoder at most (6 × 1.4 MB at 720p)
 
     def __init__(self, path: Path, crf: int = 20, preset: str = "ultrafast", **options):
