@@ -38,7 +38,7 @@ from ..skeleton import pose_now
 from .sense import TAIL_SWING, cells_around, reach_grid, sweep, watch
 
 HOLD_S = 0.1
-RECHECK_S = 0.03  # s between checks of a fish whose motion and neighbours stay as they were
+RECHECK_S = 0.05  # s between checks of a fish whose motion and neighbours stay as they were
 HOLD_SPEEDUP = 1.5  # the window is swept at up to this × the fish's speed (a burst starting)
 HOLD_M = 0.005  # m added to the window: a fish at rest checks the water it lies in
 HOLD_WORLD_M = 0.003  # m of clearance kept from the world

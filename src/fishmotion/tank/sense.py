@@ -319,6 +319,10 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
             _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, pred)
             ln = nb_body[f, 0]
             hx, hy, hz = pred[0], pred[1], pred[2]
+            # where it will be, the two bodies lie farther apart than the margin: not measured
+            reach -= nb_speed[f] * tau
+            if (hx - r0) ** 2 + (hy - r1) ** 2 + (hz - r2) ** 2 > reach * reach:
+                continue
             ex, ey, ez = hx - pred[3] * ln, hy - pred[4] * ln, hz - pred[5] * ln
             for b in range(BODY_SAMPLES):
                 back = bl * b / (BODY_SAMPLES - 1)
