@@ -224,6 +224,8 @@ def main() -> None:
           f"made in {wall:.1f} s = {wall / seconds:.2f}x its running time (target ≤ 2x)")
     for name, spent, percent in cost_profile(sim.timings, writer.timings, wall):
         print(f"  {name:28} {spent:7.2f} s {percent:5.1f} %")
+    cpu = writer.timings.get("cpu", 0.0)
+    print(f"  background process CPU: {cpu:.1f} s, {1000 * cpu / max(writer.frames_written, 1):.1f} ms a frame")
 
 
 if __name__ == "__main__":

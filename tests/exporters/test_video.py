@@ -128,6 +128,7 @@ def test_background_mp4_matches_and_an_interrupt_leaves_nothing(tmp_path):
         frames = list(c.decode(video=0))
     assert len(frames) == info.n_frames and (frames[0].width, frames[0].height) == (160, 90)
     assert sink.timings["render"] > 0 and sink.timings["encode"] > 0  # reported back by the child
+    assert sink.timings["cpu"] > 0  # and the child's CPU seconds
     assert sink.frames_written == info.n_frames == 11
     out.unlink()
 

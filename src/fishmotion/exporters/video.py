@@ -4,7 +4,8 @@ Each frame is rendered offscreen (`fishmotion.render.Renderer`) and encoded as i
 Options: ``size`` (width, height) pixels; ``fps`` (default: the run's; frames are dropped evenly for a lower
 rate); ``camera`` (a preset, see `fishmotion.render.camera`); ``samples`` (MSAA); ``crf`` and ``preset``
 (H.264 quality and speed); ``still`` (a PNG path: also save the frame at ``still_at`` seconds, default mid-run).
-``timings`` splits the writer's time into rendering and encoding, for cost profiles.
+``timings`` splits the writer's time into rendering and encoding, for cost profiles (in background mode also
+``cpu``, the child's CPU seconds).
 
 With ``background=True`` rendering and encoding run in a child process (its own OpenGL context, its own GIL)
 while the simulation goes on in this one: on two cores the run then takes about the longer of the two instead
@@ -239,7 +240,8 @@ def _worker(cls, path, options, info, inbox, outbox) -> None:
                 writer.write(value)
             elif kind == "close":
                 writer.close()
-                outbox.put(("done", (dict(writer.timings), writer.frames_written)))
+                cpu = time.process_time()  # all of this process's threads (llvmpipe's and x264's too), setup included
+                outbox.put(("done", (dict(writer.timings, cpu=cpu), writer.frames_written)))
                 return
             else:  # abort
                 writer.abort()
