@@ -35,7 +35,7 @@ import numpy as np
 from ..play import enter, play
 from ..propel import arc_lookup, propel
 from ..skeleton import pose_now
-from .sense import TAIL_SWING, cells_around, reach_grid, sweep, watch
+from .sense import cells_around, reach_grid, sweep, watch
 
 HOLD_S = 0.1
 RECHECK_S = 0.05  # s between checks of a fish whose motion and neighbours stay as they were
@@ -43,10 +43,11 @@ HOLD_SPEEDUP = 1.5  # the window is swept at up to this × the fish's speed (a b
 HOLD_M = 0.005  # m added to the window: a fish at rest checks the water it lies in
 HOLD_WORLD_M = 0.003  # m of clearance kept from the world
 HOLD_FISH_M = 0.003  # and from other fish's bodies
-# The gestures bend the body (an L- or C-turn's first stage swings the tail well out of the path's line): for a
-# fish on a path the rail asks this many body lengths more at the tail than at the head, in place of the
-# sweep's TAIL_SWING (which it keeps for fish off a path: their body only beats).
-HOLD_SWING = 0.4
+# The window asks this many body lengths more at the tail than at the head, for the beat and a turn's bend. The
+# real body's bends are watched exactly by the sensing and the trial step below, so the window need not cover the
+# widest swing of a turn's first stage: 0.4 L here left 28 % of the fish still after 30 s, 0.1 L 12 % (six seeds
+# of paper-fig13 and paper-50, no violation either way).
+HOLD_SWING = 0.1
 MARGIN_LENGTHS = 0.2  # fish clearances are exact this many body lengths out: more than widths + margins
 SENSE_STEPS = 3  # steps ahead the body's measured approach is extrapolated
 # what the measured approach must not cross: nearer than the sweep's margins (a fish held near the world or
@@ -209,7 +210,7 @@ class Rail:
 
     def _check(self, sim, nb, ids, go, length, width):
         st = sim.state
-        swing = np.where(st.on_path[ids], HOLD_SWING, TAIL_SWING) * length[ids]  # off a path the body only beats
+        swing = HOLD_SWING * length[ids]
         w, f = self._sweep_windows(st, nb, ids, go[ids], length, swing)
         f -= width[ids]
         self.checked += len(ids)
