@@ -149,3 +149,39 @@ def test_a_fish_at_rest_keeps_its_pose(trout_table):
     for _ in range(200):  # 1 s at rest
         sim.step(1 / 200)
     np.testing.assert_allclose(pose_now(trout_table, lib, state), held, atol=1e-12)
+
+
+def test_a_still_stage_does_not_move_the_fish(trout_table):
+    """`still = true`: no motion, and the wave, its level and the speed stay as they are, even if the stage is
+    entered while swimming."""
+    from fishmotion.play import enter
+
+    lib = default_library()
+    state = FishState(species=np.zeros(1, int), position=np.zeros((1, 3)), rotation=heading_rotation(np.zeros(1)),
+                      speed=np.full(1, trout_table.cruise_speed_mps[0]), phase=np.zeros(1))
+    sim = Simulation(trout_table, lib, state)
+    for _ in range(40):
+        sim.step(1 / 200)
+    brake = lib.id("brake")
+    enter(lib, state, np.ones(1, bool), brake, lib.n_stages[brake] - 1)
+    kept = state.position.copy(), state.speed.copy(), state.phase.copy(), state.intensity.copy()
+    for _ in range(200):
+        sim.step(1 / 200)
+    for now, then in zip((state.position, state.speed, state.phase, state.intensity), kept, strict=True):
+        np.testing.assert_array_equal(now, then)
+
+
+@pytest.mark.parametrize("stage, message", [
+    ('gesture = "keep"\nblend = 0.2', "takes no blend"),
+    ('still = true\nend = "beats"\nvalue = 1', "can end only after"),
+])
+def test_keep_and_still_are_checked_when_read(stage, message):
+    import tomllib
+
+    from fishmotion.errors import FishmotionError
+    from fishmotion.motions import parse_motion
+
+    with pytest.raises(FishmotionError, match=message):
+        parse_motion(tomllib.loads("[[stages]]\n" + stage), "test")
+    with pytest.raises(FishmotionError, match="reserved"):
+        parse_motion({"gestures": {"keep": [0.0] * 17}, "stages": [{}]}, "test")

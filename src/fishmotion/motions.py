@@ -48,7 +48,7 @@ class Stage:
     next: str | None  # None: the next stage in the list; "" after the last one: the motion ends
     path: bool  # the head tip follows the motion's Bezier path during this stage
     lead_in: bool  # a stage that only shows the fish before the motion (skipped by `start_motion(skip_lead_in=True)`)
-    still: bool = False  # the body wave, its strength and the speed stay as they are (a fish at rest holds still)
+    still: bool = False  # the fish holds still: it does not move, and its wave, their level and its speed stay
 
 
 @dataclass(frozen=True)
@@ -73,6 +73,8 @@ def parse_motion(raw: dict, origin: str) -> Motion:
         raise FishmotionError(f"{origin}: unknown key {sorted(unknown)[0]!r}")
     gestures = {}
     for gname, values in raw.get("gestures", {}).items():
+        if gname == "keep":
+            raise FishmotionError(f"{origin}: gesture name {gname!r} is reserved")
         if not (isinstance(values, list) and len(values) == N_JOINTS and all(_is_number(v) for v in values)):
             raise FishmotionError(f"{origin}: gesture {gname!r} needs {N_JOINTS} numbers (degrees)")
         gestures[gname] = tuple(float(v) for v in values)
@@ -97,6 +99,11 @@ def parse_motion(raw: dict, origin: str) -> Motion:
         gesture = st.get("gesture", "straight")
         if gesture not in ("straight", "keep") and gesture not in gestures:
             raise FishmotionError(f"{where}: unknown gesture {gesture!r}")
+        if gesture == "keep" and "blend" in st:
+            raise FishmotionError(f"{where}: gesture \"keep\" holds the entry pose and takes no blend")
+        if st.get("still", False) and st.get("end", "never") not in ("never", "seconds"):
+            raise FishmotionError(f"{where}: a still stage (wave, speed and pose held) can end only after "
+                                  f"\"seconds\" or \"never\"")
         blend = st.get("blend", 0.0)
         value = st.get("value", 0.0)
         if not (_is_number(blend) and blend >= 0 and _is_number(value) and value >= 0):

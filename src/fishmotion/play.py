@@ -25,7 +25,7 @@ class Controls:
     drag: np.ndarray  # b of Eq. 3, per body length
     fin_brake: np.ndarray  # L/s^2 of active pectoral braking (0 when off)
     on_path: np.ndarray  # bool: the head tip follows the motion's path
-    wave: np.ndarray | None = None  # 1.0, or 0.0 where the fish holds still (phase, level and speed stay); None: all 1
+    wave: np.ndarray | None = None  # 1.0, or 0.0 where the fish holds still (no motion; phase, level, speed stay)
 
 
 def path_fraction(state: FishState) -> np.ndarray:

@@ -145,7 +145,7 @@ def _advance_kernel(dt, one_species, species, position, rotation, speed, phase, 
             intensity[f] = _edge(intensity[f], target[f], omega[s], dt * wave[f])
             speed[f] = _speed_after(speed[f], intensity[f], drag[f], fin_brake[f], length[s], cruise[s], dt * wave[f])
     for f in numba.prange(n):
-        ds = 0.0 if follow[f] else speed[f] * dt
+        ds = 0.0 if follow[f] else speed[f] * dt * wave[f]
         for a in range(3):
             position[f, a] += rotation[f, a, 0] * ds
 

@@ -4,46 +4,76 @@ from __future__ import annotations
 
 import numpy as np
 
+from fishmotion.api import start_motion
+from fishmotion.play import enter
 from fishmotion.skeleton import pose_now
 from fishmotion.tank import load_scenario, tank_simulation
-from fishmotion.tank.guarantees import GAP_EXACT_M
+from fishmotion.tank.rail import SENSE_WORLD_M, TRIAL_REACH
 from fishmotion.tank.world import _clearance_many
+
+DT = 1 / 210  # the tank's step at 30 fps
 
 
 def _crowd(tmp_path, n=60, seed=4):
-    """A small tank crowded with fish (random places and headings, some overlapping), a few steps in."""
+    """A small tank crowded with fish of two species (random places and headings, some overlapping), a few
+    steps in."""
     rng = np.random.default_rng(seed)
     pos = rng.uniform([0.3, 0.2, 0.3], [0.9, 0.5, 0.7], (n, 3))
     text = f"""seed = {seed}
 [tank]
 size = [1.2, 0.7, 1.0]
 [[fish]]
-positions = {pos.tolist()}
-headings_deg = {rng.uniform(-180, 180, n).tolist()}
+positions = {pos[: n // 2].tolist()}
+headings_deg = {rng.uniform(-180, 180, n // 2).tolist()}
+[[fish]]
+species = "goldfish"
+positions = {pos[n // 2:].tolist()}
+headings_deg = {rng.uniform(-180, 180, n - n // 2).tolist()}
 """
     path = tmp_path / "crowd.toml"
     path.write_text(text)
     sim = tank_simulation(load_scenario(path, seconds=1.0))
     for _ in range(5):
-        sim.step(1 / 200)
+        sim.step(DT)
     return sim
+
+
+def _all_pair_gaps(points, radius):
+    """(N,) smallest surface gap of each body to any other, by brute force over every pair of points."""
+    d = np.linalg.norm(points[:, None, :, None, :] - points[None, :, None, :, :], axis=-1)  # (N, N, 17, 17)
+    gap = (d - radius[:, None, :, None] - radius[None, :, None, :]).min(axis=(2, 3))
+    np.fill_diagonal(gap, np.inf)
+    return gap.min(axis=1)
 
 
 def test_body_gaps_match_all_pairs(tmp_path):
     sim = _crowd(tmp_path)
     g, st = sim.guard, sim.state
-    points = pose_now(g.table, g.library, st)
-    r = g.radius[st.species]  # (N, 17)
-    d = np.linalg.norm(points[:, None, :, None, :] - points[None, :, None, :, :], axis=-1)  # (N, N, 17, 17)
-    gap = d - r[:, None, :, None] - r[None, :, None, :]
-    gap = gap.min(axis=(2, 3))
-    np.fill_diagonal(gap, np.inf)
-    ref = gap.min(axis=1)
-    near = ref < GAP_EXACT_M
+    assert len(set(st.species)) == 2
+    ref = _all_pair_gaps(pose_now(g.table, g.library, st), g.radius[st.species])
+    near = ref < g.exact_m
     assert near.sum() >= 10 and (~near).sum() >= 1  # both kinds of fish are there
     np.testing.assert_allclose(g.body_gap[near], ref[near], rtol=0, atol=1e-12)
     assert np.all(np.isinf(g.body_gap[~near]))
     assert g.smallest_gap <= ref.min() + 1e-12
+
+
+def test_gaps_if_some_fish_moved_match_all_pairs(tmp_path):
+    """The trial step's question — the gaps of some fish if they moved, the others staying — answered exactly
+    below exact_m less a step's reach (the grid is of the points checked last)."""
+    sim = _crowd(tmp_path)
+    g, st = sim.guard, sim.state
+    rng = np.random.default_rng(7)
+    ids = rng.choice(st.n, 12, replace=False)
+    moved = g.points[ids] + rng.uniform(-1, 1, (12, 1, 3)) * g.step_reach.min()
+    points = g.points.copy()
+    points[ids] = moved
+    ref = _all_pair_gaps(points, g.radius[st.species])[ids]
+    got = g.gaps_if(st.species, ids, moved)
+    exact = ref < g.exact_m - g.step_reach.max()
+    assert exact.sum() >= 5
+    np.testing.assert_allclose(got[exact], ref[exact], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(g.points, pose_now(g.table, g.library, st))  # the guard's points are as they were
 
 
 def test_world_clearance_of_fish_near_the_world(tmp_path):
@@ -55,8 +85,64 @@ def test_world_clearance_of_fish_near_the_world(tmp_path):
     _clearance_many(flat, g.world, c, what)
     ref = c.reshape(st.n, -1).min(axis=1)
     measured = np.isfinite(g.body_clearance)
-    # every fish within a body length of the world is measured exactly; the others are too far to touch it
-    length = g.table.length_m[st.species]
-    assert np.all(measured[ref < 0.5 * length])
+    # every fish nearer the world than exact_m is measured exactly; the others are too far to touch it
+    assert np.all(measured[ref < g.exact_m])
     np.testing.assert_allclose(g.body_clearance[measured], ref[measured], atol=1e-12)
     assert np.all(ref[~measured] > 0)
+
+
+def test_no_body_point_moves_farther_in_a_step_than_the_trial_allows():
+    """The trial step is taken by every fish that could reach the margins in one step, judged by the measured
+    step reach: in a real run no midline point moves farther than TRIAL_REACH × it in a step."""
+    sim = tank_simulation(load_scenario("paper-fig13", seconds=3.0))
+    sim.step(DT)
+    g = sim.guard
+    farthest = 0.0
+    for _ in range(int(3.0 / DT)):
+        before = g.points.copy()
+        sim.step(DT)
+        farthest = max(farthest, float(np.linalg.norm(g.points - before, axis=2).max()))
+    assert 0.2 * g.step_reach.max() < farthest <= TRIAL_REACH * g.step_reach.max()
+
+
+def _wall_turn(tmp_path, side, trial):
+    """A fish at rest 4 mm from the wall z = 0, heading along it, starting a 180° C-turn; three steps with
+    nothing but (if ``trial``) the rail's trial step. Returns (clearance before, smallest after, holds, sim)."""
+    path = tmp_path / "wall.toml"
+    path.write_text("""seed = 1
+[tank]
+size = [2.0, 1.0, 1.0]
+[[fish]]
+positions = [[1.0, 0.5, 0.3]]
+headings_deg = [0.0]
+""")
+    sim = tank_simulation(load_scenario(path, seconds=1.0))
+    sim.step(DT)
+    st, lib, rail = sim.state, sim.library, sim.brain.rail
+    one = np.ones(1, bool)
+    st.position[:] = [1.0, 0.5, 0.004]
+    st.rotation[:] = np.eye(3)
+    st.speed[:], st.intensity[:] = 0.0, 0.0
+    enter(lib, st, one, lib.id("brake"), rail.rest)
+    st.gesture_from[:] = 0.0  # straight, at rest
+    sim.guard(sim, DT)
+    before = float(sim.guard.body_clearance[0])
+    start_motion(lib, sim.table, st, one, lib.id("c-turn"), side=np.full(1, side), angle=np.full(1, 180.0),
+                 skip_lead_in=True)
+    st.speed[:] = sim.table.cruise_speed_mps[0]
+    sim.behaviour = (lambda s, dt: rail._trial(s, dt)) if trial else None
+    nearest = before
+    for _ in range(3):
+        sim.step(DT)
+        nearest = min(nearest, float(sim.guard.body_clearance[0]))
+    return before, nearest, rail.held, sim
+
+
+def test_a_turn_that_would_bend_into_the_wall_is_held_before_its_first_step(tmp_path):
+    before, nearest, _, _ = _wall_turn(tmp_path, -1.0, trial=False)
+    assert nearest < 0  # untried, the turn's first steps swing the tail into the wall
+    before, nearest, held, sim = _wall_turn(tmp_path, -1.0, trial=True)
+    assert held == 1 and sim.guard.total == 0
+    assert nearest == before  # held before it moved
+    before, nearest, held, sim = _wall_turn(tmp_path, +1.0, trial=True)  # turning away: it may go
+    assert held == 0 and sim.guard.total == 0 and nearest >= min(before, SENSE_WORLD_M)

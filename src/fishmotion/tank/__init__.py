@@ -24,7 +24,7 @@ from ..simulation import Simulation  # noqa: E402
 from ..species import SpeciesTable, get_species  # noqa: E402
 from ..state import FishState, heading_rotation  # noqa: E402
 from .decide import Brain  # noqa: E402
-from .guarantees import GAP_EXACT_M, Guard  # noqa: E402
+from .guarantees import Guard  # noqa: E402
 from .scenario import Scenario, load_scenario, scenario_names  # noqa: E402
 from .world import Obstacle, Seabed, World  # noqa: E402
 
@@ -68,7 +68,7 @@ def summary(sim: Simulation, wall_s: float | None = None) -> str:
         + ", ".join(f"{k} {v}" for k, v in sorted(b.rail.held_for.items())) + ")",
         f"smallest clearance to the world {g.smallest_clearance * 1000:.1f} mm, "
         + (f"between bodies {g.smallest_gap * 1000:.1f} mm" if np.isfinite(g.smallest_gap)
-           else f"no two bodies within {GAP_EXACT_M * 1000:.0f} mm"),
+           else f"no two bodies within {g.exact_m * 1000:.0f} mm"),
         "time per stage: " + ", ".join(f"{k} {v:.2f} s" for k, v in sim.timings.items()),
     ]
     if g.first:

@@ -7,10 +7,11 @@ each point; two bodies overlap where the midlines come closer than the sum of th
 
 Cost: one pose of every fish (`fishmotion.skeleton.pose_now`, cheaper than choosing whom to pose); its points
 are tested only where they could touch something — every midline point lies within one body length of the head
-tip (the spine is inextensible) and clearance is 1-Lipschitz, so a fish whose head has more than a body length of
-water around it cannot touch the world; every body surface point lies within a reach of the middle midline point,
-so a pair is measured point by point only where the middle points are within the two reaches and GAP_EXACT_M
-(gaps wider than that are reported as inf). The pair test visits 27 cells of a uniform grid of middle points: O(N).
+tip (the spine is inextensible) and clearance is 1-Lipschitz, so a fish whose head has more than a body length
+and exact_m of water around it lies farther than exact_m from the world; every body surface point lies within a
+reach of the middle midline point, so a pair is measured point by point only where the middle points are within
+the two reaches and exact_m (gaps wider than that are reported as inf). The pair test visits 27 cells of a
+uniform grid of middle points: O(N).
 """
 
 from __future__ import annotations
@@ -25,14 +26,14 @@ from .sense import PARALLEL_FISH, build_grid, cells_around, grid_cell_size
 from .world import CONSTRAINT_NAMES, _clearance_many
 
 MID = 8  # the middle of the 17 midline points
-# Body gaps are measured exactly up to this; a fish with no body nearer reads inf (as one with no neighbour). Most
-# pairs then end at the middle-point test. The rail senses a shrinking gap from two finite readings: at ~2 m/s of
-# closing speed a gap shrinks ~1 cm a step, so one that enters below this is read 4 steps before it could close.
+# Clearances and body gaps are measured exactly up to at least this (`Guard.exact_m`, larger where fish move
+# farther in a step); a fish with nothing nearer reads inf, and most pairs end at the middle-point test.
 GAP_EXACT_M = 0.05
+STEP_REACH_SPEEDS = (1.0, 2.0)  # × cruising speed: the speeds motions are started from when measuring step_reach
 
 
-def _body_gaps(ids, points, species, radius, mid_reach, mids, g_start, g_order, g_cell, g_dims, out):
-    """out[ids[a]] = smallest surface gap between fish ids[a] and any other fish, where one is nearer than GAP_EXACT_M
+def _body_gaps(ids, points, species, radius, mid_reach, mids, g_start, g_order, g_cell, g_dims, exact, out):
+    """out[ids[a]] = smallest surface gap between fish ids[a] and any other fish, where one is nearer than exact m
     (else inf); points (N, 17, 3) of every fish, mids (N, 3) their middle points (MID) sorted into the grid g_*,
     radius (S, 17) and mid_reach (S,) per species: no body surface point lies farther than mid_reach from the
     middle point, so two fish whose middle points lie farther apart than their reaches and the gap measured so far
@@ -40,7 +41,7 @@ def _body_gaps(ids, points, species, radius, mid_reach, mids, g_start, g_order, 
     for a in numba.prange(ids.shape[0]):
         f = ids[a]
         sf = species[f]
-        best = GAP_EXACT_M  # no pair farther apart is measured
+        best = exact  # no pair farther apart is measured
         cells = np.empty(27, np.int64)
         for m in range(cells_around(mids[f, 0], mids[f, 1], mids[f, 2], g_cell, g_dims, cells)):
             for q in range(g_start[cells[m]], g_start[cells[m] + 1]):
@@ -63,12 +64,48 @@ def _body_gaps(ids, points, species, radius, mid_reach, mids, g_start, g_order, 
                         gap = np.sqrt(dx * dx + dy * dy + dz * dz) - radius[sf, p] - radius[so, r]
                         if gap < best:
                             best = gap
-        out[f] = best if best < GAP_EXACT_M else np.inf
+        out[f] = best if best < exact else np.inf
 
 
 # small batches run on one thread (see sense.PARALLEL_FISH)
 _body_gaps_parallel = numba.njit(cache=True, parallel=True)(_body_gaps)
 _body_gaps_serial = numba.njit(cache=True)(_body_gaps)
+
+
+_STEP_REACH = {}
+
+
+def step_reach(table, library, dt) -> np.ndarray:
+    """(S,) m: the farthest any midline point of a fish of each species moves in one step of dt, measured by
+    playing every motion of the library (C-turns at 180°), started at STEP_REACH_SPEEDS × cruising speed, through
+    3 s. The fastest is the tail tip as a C-turn sets off (eel at twice cruising speed: ~28 mm in 5 ms, trout
+    ~15 mm). Cached per species, motions and dt."""
+    key = (tuple(s.name for s in table.species), tuple(library.names), round(float(dt), 12))
+    if key not in _STEP_REACH:
+        from ..api import start_motion
+        from ..simulation import Simulation
+        from ..state import FishState, heading_rotation
+
+        n_s, n_m, n_v = len(table.species), len(library.names), len(STEP_REACH_SPEEDS)
+        k = n_s * n_m * n_v
+        species = np.repeat(np.arange(n_s), n_m * n_v)
+        motion = np.tile(np.repeat(np.arange(n_m), n_v), n_s)
+        speed = np.tile(STEP_REACH_SPEEDS, n_s * n_m) * table.cruise_speed_mps[species]
+        state = FishState(species=species, position=np.arange(k)[:, None] * np.array([10.0, 0.0, 0.0]),
+                          rotation=heading_rotation(np.zeros(k)), speed=speed, phase=np.zeros(k))
+        sim = Simulation(table, library, state)
+        for m, name in enumerate(library.names):
+            extra = {"angle": np.full(k, 180.0)} if name == "c-turn" else {}
+            start_motion(library, table, state, motion == m, m, skip_lead_in=True, **extra)
+        before = pose_now(table, library, state).copy()
+        farthest = np.zeros(k)
+        for _ in range(int(np.ceil(3.0 / dt))):
+            sim.step(dt)
+            now = pose_now(table, library, state)
+            farthest = np.maximum(farthest, np.linalg.norm(now - before, axis=2).max(axis=1))
+            before[:] = now
+        _STEP_REACH[key] = np.array([farthest[species == s].max() for s in range(n_s)])
+    return _STEP_REACH[key]
 
 
 @dataclass
@@ -83,16 +120,20 @@ class Guard:
     tolerance: float
     violations: dict = field(default_factory=lambda: {k: 0 for k in (*CONSTRAINT_NAMES, "overlap")})
     smallest_clearance: float = np.inf  # m, midline point to the world
-    smallest_gap: float = np.inf  # m, body surface to body surface (inf: none came within GAP_EXACT_M)
+    smallest_gap: float = np.inf  # m, body surface to body surface (inf: none came within exact_m)
     first: list = field(default_factory=list)  # (time, fish, kind) of the first few violations, for reports
     checked_steps: int = 0
     # per fish after the last step (what the guard rail senses of its own body): smallest clearance of its
     # midline points to the world and smallest gap between its body and another's; inf where the fish was not
-    # measured (it was more than a body length from the world; no other body within GAP_EXACT_M)
+    # measured (nothing nearer than exact_m)
     body_clearance: np.ndarray = None
     body_gap: np.ndarray = None
     points: np.ndarray = None  # (N, 17, 3) the midline points checked last, and their grid of middle points
     mid_grid: object = None
+    # (S,) m, the farthest a midline point of each species moves in a step (`step_reach`), and the distance below
+    # which clearances and gaps are measured exactly: a gap that first reads finite is two steps from closing
+    step_reach: np.ndarray = None
+    exact_m: float = GAP_EXACT_M
 
     @classmethod
     def of(cls, world, table, library, tolerance):
@@ -113,25 +154,28 @@ class Guard:
     def __call__(self, sim, dt) -> None:
         st = sim.state
         world = self.world
+        if self.step_reach is None:
+            self.step_reach = step_reach(self.table, self.library, dt)
+            self.exact_m = max(GAP_EXACT_M, 5.0 * float(self.step_reach.max()))
         length = self.table.length_m[st.species]
         head_clear = np.empty(st.n)
         what = np.empty(st.n, np.int64)
         _clearance_many(st.position, world, head_clear, what)
-        close = head_clear < length * 1.001
+        close = head_clear < length + self.exact_m  # every point within a length of the head: the others are far
         self.checked_steps += 1
         self.body_clearance = np.full(st.n, np.inf)
         if not close.any():  # no point can be nearer the world than this
             self.smallest_clearance = min(self.smallest_clearance, float((head_clear - length).min()))
         points = pose_now(self.table, self.library, st)
         self._check_world(st, points, np.flatnonzero(close))
-        # a pair can be nearer than GAP_EXACT_M only if its middle points are within 2·mid_reach + GAP_EXACT_M
+        # a pair can be nearer than exact_m only if its middle points are within 2·mid_reach + exact_m
         mids = np.ascontiguousarray(points[:, MID])
-        grid = build_grid(mids, world.size, grid_cell_size(world.size, 2.0 * self.mid_reach.max() + GAP_EXACT_M))
+        grid = build_grid(mids, world.size, grid_cell_size(world.size, 2.0 * self.mid_reach.max() + self.exact_m))
         gaps = np.empty(st.n)
         body_gaps = _body_gaps_parallel if st.n >= PARALLEL_FISH else _body_gaps_serial
         # fish in the grid's order: neighbouring fish visit neighbouring cells (the cell table is larger than cache)
         body_gaps(grid.order, points, st.species, self.radius, self.mid_reach, mids, grid.start, grid.order,
-                  grid.cell, grid.dims, gaps)
+                  grid.cell, grid.dims, self.exact_m, gaps)
         self.body_gap = gaps
         self.points, self.mid_grid = points, grid
         self.smallest_gap = min(self.smallest_gap, float(gaps.min(initial=np.inf)))
@@ -142,8 +186,8 @@ class Guard:
 
     def gaps_if(self, species, ids, points) -> np.ndarray:
         """(K,) body gaps of fish ids (K,) (of species (N,) all fish's) if their midline points were points
-        (K, 17, 3) and every other fish's
-        were as checked last (inf: no body within GAP_EXACT_M); for a trial step (`rail.Rail`)."""
+        (K, 17, 3) and every other fish's were as checked last (inf: no body within exact_m); for a trial step
+        (`rail.Rail`). Exact where the gap is below exact_m − step_reach: the grid is of the points checked last."""
         st_points = self.points
         kept = st_points[ids].copy()
         st_points[ids] = points  # in place for the call: the others' points and the grid stay as they are
@@ -152,7 +196,7 @@ class Guard:
         g = self.mid_grid
         try:
             _body_gaps_serial(np.ascontiguousarray(ids, dtype=np.int64), st_points, species, self.radius,
-                              self.mid_reach, mids, g.start, g.order, g.cell, g.dims, out)
+                              self.mid_reach, mids, g.start, g.order, g.cell, g.dims, self.exact_m, out)
         finally:
             st_points[ids] = kept
         return out[ids]

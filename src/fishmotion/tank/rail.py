@@ -17,11 +17,11 @@ The sweep lays a straight body behind the head with an allowance for the tail's 
 a turn) can come nearer than that. So the rail also senses, every step, each fish's real body as the guarantee
 check (`guarantees.Guard`) measured it after each of the last two steps — its smallest clearance to the world
 and its smallest gap to another body — and holds a fish whose clearance or gap, shrinking as fast as it did over
-the last step, would fall below SENSE_WORLD_M or SENSE_FISH_M within SENSE_STEPS steps. A fish that lies within
-TRIAL_M of something and moves has its next step tried first, on a copy of it alone, and is held if that step
-would bring its real body nearer than those margins: nothing else sees how a starting turn bends a body lying
-against a wall. A held fish holds still (the brake's rest stage keeps the wave, speed and pose it is entered
-with), so nothing it lies beside can be reached by its body while it waits.
+the last step, would fall below SENSE_WORLD_M or SENSE_FISH_M within SENSE_STEPS steps. A fish that moves and
+lies near enough to something to reach those margins in one step has its next step tried first, on a copy of
+it alone, and is held if that step would bring its real body nearer than those margins: nothing else sees how a
+starting turn bends a body lying against a wall. A held fish holds still (the brake's rest stage keeps the wave,
+speed and pose it is entered with), so nothing it lies beside can be reached by its body while it waits.
 """
 
 from __future__ import annotations
@@ -54,11 +54,12 @@ SENSE_STEPS = 3  # steps ahead the body's measured approach is extrapolated
 # another fish may still turn its way out), but short of a violation and of the overlap tolerance
 SENSE_WORLD_M = 0.001
 SENSE_FISH_M = 0.0005
-# A fish that starts to move from within these margins could bend its body into what it lies beside before
-# anything is measured: its next step is tried first (on a copy of it alone: play, propel, pose) and it is held
-# if that step would bring its body nearer than SENSE_*_M and nearer than now. No body point moves 5 mm in a
-# step (at 1/210 s: 1 m/s), so a fish farther than this cannot cross the margins in one step.
-TRIAL_M = 0.005
+# A fish that moves from near something could bend its body into it before anything is measured (a C-turn's
+# tail swings out ~15 mm in a step for a trout, ~28 mm for an eel: `guarantees.step_reach`): every fish that
+# could reach the sensing margins in one step — within TRIAL_REACH × its step reach of the world, or of the two
+# fastest fish's step reaches of another body — has its next step tried first (on a copy of the fish alone:
+# play, propel, pose) and is held if that step would bring its body below SENSE_*_M and nearer than now.
+TRIAL_REACH = 1.5  # margin on the measured step reach: motions started from other poses and speeds
 
 
 @numba.njit(cache=True)
@@ -163,36 +164,48 @@ class Rail:
         now = (guard.body_clearance, guard.body_gap)
         ids = np.zeros(0, np.int64)
         if self.sensed:
-            (c0, g0), (c1, g1) = self.sensed, now
-            with np.errstate(invalid="ignore"):  # inf − inf where the fish was not measured
-                near_world = np.isfinite(c0) & (c1 < c0) & (c1 - SENSE_STEPS * (c0 - c1) < SENSE_WORLD_M)
-                near_fish = np.isfinite(g0) & (g1 < g0) & (g1 - SENSE_STEPS * (g0 - g1) < SENSE_FISH_M)
+            # a fish not measured before (inf) was at least exact_m away
+            (c0, g0), (c1, g1) = (np.minimum(a, guard.exact_m) for a in self.sensed), now
+            near_world = (c1 < c0) & (c1 - SENSE_STEPS * (c0 - c1) < SENSE_WORLD_M)
+            near_fish = (g1 < g0) & (g1 - SENSE_STEPS * (g0 - g1) < SENSE_FISH_M)
             ids = np.flatnonzero((near_world | near_fish) & ~held)
             self._hold(sim, ids, near_world[ids], near_fish[ids])
         self.sensed = tuple(a.copy() for a in now)
         return ids
 
     def _trial(self, sim, dt):
-        """Try the next step of every moving fish within TRIAL_M of the world or another body (as measured after
-        the last step) and hold those it would bring nearer than the sensing margins and nearer than now."""
+        """Try the next step of every moving fish that could reach the sensing margins in it (as measured after
+        the last step) and hold those it would bring below the margins and nearer than now. Fish near each other
+        are tried together, each against the others' tried bodies; when one of them is held, the rest are tried
+        again against its body as it stays."""
         guard = getattr(sim, "guard", None)
         if guard is None or guard.points is None:
             return
         st = sim.state
+        reach = TRIAL_REACH * guard.step_reach
+        two_fastest = np.sort(reach)[-2:].sum() if len(reach) > 1 else 2.0 * reach.max()
         held = (st.motion == self.brake) & (st.stage == self.rest) & (st.speed == 0.0)
-        ids = np.flatnonzero(((guard.body_clearance < TRIAL_M) | (guard.body_gap < TRIAL_M)) & ~held)
+        ids = np.flatnonzero(((guard.body_clearance < reach[st.species] + SENSE_WORLD_M) |
+                              (guard.body_gap < two_fastest + SENSE_FISH_M)) & ~held)
         if len(ids) == 0:
             return
+        self.tried += len(ids)
         trial = st.take(ids)
         propel(sim.table, trial, play(sim.library, sim.table, trial, sim.cruise_id), dt)
         points = pose_now(sim.table, sim.library, trial)
-        c_now, g_now = guard.body_clearance[ids], guard.body_gap[ids]
-        c, g = guard.world_clearance_of(points), guard.gaps_if(st.species, ids, points)
-        near_world = (c < SENSE_WORLD_M) & (c < c_now)
-        near_fish = (g < SENSE_FISH_M) & (g < g_now)
-        hold = near_world | near_fish
-        self.tried += len(ids)
-        self._hold(sim, ids[hold], near_world[hold], near_fish[hold])
+        c = guard.world_clearance_of(points)
+        near_world = (c < SENSE_WORLD_M) & (c < guard.body_clearance[ids])
+        moving = np.ones(len(ids), bool)
+        while moving.any():
+            m = np.flatnonzero(moving)
+            g = guard.gaps_if(st.species, ids[m], points[m])
+            near_fish = (g < SENSE_FISH_M) & (g < guard.body_gap[ids[m]])
+            hold = near_world[m] | near_fish
+            if not hold.any():
+                break
+            self._hold(sim, ids[m[hold]], near_world[m[hold]], near_fish[hold])
+            moving[m[hold]] = False
+            near_world[m[hold]] = False
 
     def _hold(self, sim, ids, near_world, near_fish):
         """Hold fish ids (K,) still where they are; count why (near_world, near_fish: (K,) bool)."""
