@@ -43,13 +43,16 @@ def check_run(seconds: float, fps: float, seed: int = 0) -> None:
 
 
 def start_motion(lib: MotionLibrary, table: SpeciesTable, state: FishState, which, motion_id: int,
-                 side=1.0, angle=None, offset=None, height=None, sharp=False, skip_lead_in=False) -> None:
+                 side=1.0, angle=None, offset=None, height=None, sharp=False, skip_lead_in=False,
+                 paths=None) -> None:
     """Begin motion ``motion_id`` for the fish selected by ``which`` (bool (N,)).
 
     Key frames are mirrored by ``side`` (+1 left, −1 right) and, for motions with a reference angle, scaled by
     angle / reference angle. Path motions get their Bezier path planned from each fish's pose now (see
     `fishmotion.turns.plan_paths`). side, angle (degrees), offset and height (metres) are scalars or (N,) arrays.
     ``skip_lead_in`` starts after the stages marked ``lead_in`` (the half second of cruising that clips open with).
+    ``paths`` (K, 4, 3), if given, are the selected fish's paths as `plan_paths` made them with these parameters
+    (a caller that planned them already, to test them, need not have them planned again).
     """
     which = np.asarray(which, bool)
     n = state.n
@@ -68,8 +71,9 @@ def start_motion(lib: MotionLibrary, table: SpeciesTable, state: FishState, whic
         def pick(v):
             return None if v is None else np.broadcast_to(np.asarray(v, float), (n,))[which]
 
-        paths = plan_paths(table, state.species[which], state.position[which], state.rotation[which], name,
-                           side[which], pick(angle), pick(offset), pick(height), sharp)
+        if paths is None:
+            paths = plan_paths(table, state.species[which], state.position[which], state.rotation[which], name,
+                               side[which], pick(angle), pick(offset), pick(height), sharp)
         state.path[which] = paths
         state.path_arc[which] = arc_table(paths)
         state.path_s[which] = 0.0

@@ -198,8 +198,9 @@ class Brain:
         w, f = sweep(self.world, paths, extension, L, speed, ids, nb)
         return (w >= need_w) & (f >= need_f), w, f
 
-    def _start(self, sim, ids, cand, kw, side=None):
-        """Start cand's motion for fish ids (K,) with parameters kw (K,) each and side (K,) (default cand's)."""
+    def _start(self, sim, ids, cand, kw, side=None, paths=None):
+        """Start cand's motion for fish ids (K,) with parameters kw (K,) each and side (K,) (default cand's);
+        paths (K, 4, 3): theirs as planned with those parameters, if planned already."""
         st = sim.state
         which = np.zeros(st.n, bool)
         which[ids] = True
@@ -210,12 +211,14 @@ class Brain:
                 full[ids] = side if key == "side" else kw[key]
                 params[name] = full
         params.setdefault("side", cand.side)
+        if paths is not None:
+            params["paths"] = paths[np.argsort(ids)]  # start_motion takes the selected fish in id order
         start_motion(sim.library, sim.table, st, which, self.ids[cand.motion], **params)
         self.chosen[cand.motion] += len(ids)
 
-    def _start_choices(self, sim, ids, choice, plans):
+    def _start_choices(self, sim, ids, choice, plans, paths):
         """Start candidate choice[k] (−1: none) for fish ids[k], one start per motion kind; plans[c] holds the
-        parameter arrays of candidate c for all of ids."""
+        parameter arrays of candidate c for all of ids, paths[c] (K, 4, 3) their paths."""
         for motion in dict.fromkeys(c.motion for c in self.candidates):  # once per motion kind
             cs = [c for c, cand in enumerate(self.candidates) if cand.motion == motion]
             pick = np.flatnonzero(np.isin(choice, cs))
@@ -224,7 +227,7 @@ class Brain:
             rows = np.searchsorted(cs, choice[pick])  # which of this kind's candidates each fish took
             kw = {key: np.stack([plans[c][key] for c in cs])[rows, pick] for key in plans[cs[0]]}
             side = np.array([self.candidates[c].side for c in cs])[rows]
-            self._start(sim, ids[pick], self.candidates[cs[0]], kw, side)
+            self._start(sim, ids[pick], self.candidates[cs[0]], kw, side, paths[choice[pick], pick])
 
     def _avoid(self, sim, nb, ids, look, need_w, need_f, jitter, resting, keep, current_f):
         """Blocked fish: the feasible candidate of least cost, else brake (or stay at rest)."""
@@ -301,7 +304,7 @@ class Brain:
         # jitter): the guard rail holds it again before that path comes too near anything
         last = stuck & ~switch & ~keep & resting
         pick_of = np.where(switch, best_ok.argmax(axis=1), (room_w + 0.05 * L[:, None] * jitter).argmax(axis=1))
-        self._start_choices(sim, ids, np.where(found, best, np.where(switch | last, pick_of, -1)), plans)
+        self._start_choices(sim, ids, np.where(found, best, np.where(switch | last, pick_of, -1)), plans, paths)
         if brake.any() and "brake" in self.ids:
             which = np.zeros(st.n, bool)
             which[ids[brake]] = True
@@ -333,7 +336,7 @@ class Brain:
                 paths, kw = self._plan(sim, sub, cand, L[sel], height=height)
                 ok, _, _ = self._free(sim, nb, sub, paths, 0.6 * look[sel], need_w[sel], need_f[sel])
                 if ok.any():
-                    self._start(sim, sub[ok], cand, {k: v[ok] for k, v in kw.items()})
+                    self._start(sim, sub[ok], cand, {k: v[ok] for k, v in kw.items()}, paths=paths[ok])
                     acted[np.flatnonzero(sel)[ok]] = True
         # unprompted turns: a gentle C-turn to either side, only where its path is free
         turn = ~acted & (u[:, 0] < p.spontaneous_turn_per_s * interval)
@@ -351,7 +354,7 @@ class Brain:
                 ok, _, _ = self._free(sim, nb, sub[sel], paths, 0.6 * look[turn][sel], need_w[turn][sel],
                                    need_f[turn][sel])
                 if ok.any():
-                    self._start(sim, sub[sel][ok], cand, {"angle_deg": angle[sel][ok]})
+                    self._start(sim, sub[sel][ok], cand, {"angle_deg": angle[sel][ok]}, paths=paths[ok])
                     acted[np.flatnonzero(turn)[np.flatnonzero(sel)[ok]]] = True
         # burst-and-glide: a burst of tail beats, then gliding with a beat now and then, back to cruising later
         cruising = st.motion[ids] == self.ids["cruise"]
