@@ -67,3 +67,31 @@ headings_deg = [0.0]
     assert p[near_top, 1].min() > 0.05 + 0.35  # …above it, not around it
     assert sim.brain.chosen["ascend"] >= 1
     _no_violations(sim)
+
+
+def test_every_fish_decides_once_per_interval_in_batches(monkeypatch):
+    """Decisions come in batches BATCH_S apart, and each fish still decides exactly once per decision interval."""
+    from fishmotion.tank import load_scenario, tank_simulation
+    from fishmotion.tank.decide import BATCH_S, Brain
+
+    seen = []
+    original = Brain._decide
+
+    def spy(self, sim, nb, idx, length, p):
+        seen.append((sim.steps, idx.copy()))
+        return original(self, sim, nb, idx, length, p)
+
+    monkeypatch.setattr(Brain, "_decide", spy)
+    sim = tank_simulation(load_scenario("paper-fig13", seconds=1.0))
+    dt = 1 / 210
+    for _ in range(63):  # 0.3 s
+        sim.step(dt)
+    every = sim.brain.every
+    assert every == 10  # 0.05 s at 1/210 s
+    steps = [s for s, _ in seen]
+    assert len({s % every for s in steps}) == round(every * dt / BATCH_S)  # two batches an interval
+    counts = np.zeros(sim.state.n, int)
+    for s, idx in seen:
+        if s < 60:  # six whole intervals
+            np.add.at(counts, idx, 1)
+    assert np.all(counts == 6)
