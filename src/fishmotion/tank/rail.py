@@ -43,11 +43,11 @@ HOLD_SPEEDUP = 1.5  # the window is swept at up to this × the fish's speed (a b
 HOLD_M = 0.005  # m added to the window: a fish at rest checks the water it lies in
 HOLD_WORLD_M = 0.003  # m of clearance kept from the world
 HOLD_FISH_M = 0.003  # and from other fish's bodies
-# The window asks this many body lengths more at the tail than at the head, for the beat and a turn's bend. The
-# real body's bends are watched exactly by the sensing and the trial step below, so the window need not cover the
-# widest swing of a turn's first stage: 0.4 L here left 28 % of the fish still after 30 s, 0.1 L 12 % (six seeds
-# of paper-fig13 and paper-50, no violation either way).
-HOLD_SWING = 0.1
+# The window may ask this many body lengths more at the tail than at the head, for the beat and a turn's bend.
+# The real body's bends are watched exactly by the sensing and the trial step below, so the window need not:
+# fish still after 30 s (six seeds of paper-fig13 and paper-50, no violation in any): 28 % at 0.4 L, 12 % at
+# 0.1 L, 9 % at none.
+HOLD_SWING = 0.0
 MARGIN_LENGTHS = 0.2  # fish clearances are exact this many body lengths out: more than widths + margins
 SENSE_STEPS = 3  # steps ahead the body's measured approach is extrapolated
 # what the measured approach must not cross: nearer than the sweep's margins (a fish held near the world or
