@@ -299,3 +299,17 @@ def test_caustic_rects_cover_the_tiles_that_hold_a_pixel():
     assert covered.sum() == 16 * 16 * 2 + 16 * 32 + 8 * 2  # tile row 0: two single tiles; row 1: one run of two;
     # row 2 (8 rows high): the last tile, 2 columns wide
     assert len(caustic_rects(np.zeros((40, 50), bool), 16)) == 0
+
+
+def test_release_frees_every_gpu_object_it_made(school):
+    """Programs, buffers, vertex arrays, textures and framebuffers: none outlives `Renderer.release()`."""
+    from fishmotion.render.renderer import _gpu_objects
+
+    r = Renderer(school.info, W, H, samples=4)
+    r.render(school.frames[-1])
+    r.render_yuv420(school.frames[-1])
+    made = list(_gpu_objects(r.__dict__)) + list(_gpu_objects(vars(r._yuv)))
+    assert len(made) > 20
+    r.release()
+    alive = [o for o in made if type(o.mglo).__name__ != "InvalidObject"]
+    assert not alive, alive

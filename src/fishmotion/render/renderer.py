@@ -245,6 +245,7 @@ class Renderer:
         self.row_slot = np.searchsorted(self.slots, self.sorted_species)
         self.row_length = np.asarray(table.length_m, float)[self.sorted_species]
         self.levels = []  # per slot, per level: (vao, solid indices, all indices)
+        self._mesh_buffers = []  # the levels' vertex and index buffers, released with the renderer
         level_tris = np.zeros((len(self.slots), len(self.divisions)), np.int64)
         ibind = np.tile(np.eye(4), (len(self.slots), 18, 1, 1))
         names = ("in_position", "in_normal", "in_colour", "in_joints", "in_weights")
@@ -261,6 +262,7 @@ class Renderer:
                 ibo = ctx.buffer(np.asarray(m["indices"][order], np.uint32).tobytes())
                 vao = ctx.vertex_array(self.fish_prog, [(vbo, "3f 3f 4f 4f 4f", *names)], index_buffer=ibo,
                                        index_element_size=4)
+                self._mesh_buffers += [vbo, ibo]
                 per_level.append((vao, 3 * int(m["solid"].sum()), 3 * len(m["indices"])))
                 level_tris[k, j] = len(m["indices"])
             self.levels.append(per_level)
@@ -569,6 +571,24 @@ class Renderer:
         self._targets, self._fbo, self._yuv = [], None, None
 
     def release(self) -> None:
-        """Free the GPU objects (the context itself is shared and stays)."""
+        """Free the GPU objects: every one this renderer holds (the context itself is shared and stays)."""
         self._release_targets()
-        self.skin.release()
+        for obj in _gpu_objects(self.__dict__):
+            obj.release()  # releasing twice (a vertex array and its buffer both reached) is harmless
+
+
+def _gpu_objects(value):
+    """Every moderngl object (buffers, vertex arrays, programs, textures, framebuffers…) inside value, a renderer's
+    attributes: walked through dicts, lists and tuples; the context is not one of them."""
+    import moderngl
+
+    kinds = (moderngl.Buffer, moderngl.VertexArray, moderngl.Program, moderngl.Texture, moderngl.Framebuffer,
+             moderngl.Renderbuffer)
+    if isinstance(value, kinds):
+        yield value
+    elif isinstance(value, dict):
+        for v in value.values():
+            yield from _gpu_objects(v)
+    elif isinstance(value, (list, tuple)):
+        for v in value:
+            yield from _gpu_objects(v)
