@@ -128,7 +128,8 @@ class Guard:
     # measured (nothing nearer than exact_m)
     body_clearance: np.ndarray = None
     body_gap: np.ndarray = None
-    points: np.ndarray = None  # (N, 17, 3) the midline points checked last, and their grid of middle points
+    points: np.ndarray = None  # (N, 17, 3) the midline points checked last, their middle points (N, 3) and grid
+    mids: np.ndarray = None
     mid_grid: object = None
     # (S,) m, the farthest a midline point of each species moves in a step (`step_reach`), and the distance below
     # which clearances and gaps are measured exactly: a gap that first reads finite is two steps from closing
@@ -177,7 +178,7 @@ class Guard:
         body_gaps(grid.order, points, st.species, self.radius, self.mid_reach, mids, grid.start, grid.order,
                   grid.cell, grid.dims, self.exact_m, gaps)
         self.body_gap = gaps
-        self.points, self.mid_grid = points, grid
+        self.points, self.mids, self.mid_grid = points, mids, grid
         self.smallest_gap = min(self.smallest_gap, float(gaps.min(initial=np.inf)))
         overlap = np.flatnonzero(gaps < -self.tolerance)
         if len(overlap):  # each overlapping pair is seen from both fish: count pairs
@@ -188,17 +189,16 @@ class Guard:
         """(K,) body gaps of fish ids (K,) (of species (N,) all fish's) if their midline points were points
         (K, 17, 3) and every other fish's were as checked last (inf: no body within exact_m); for a trial step
         (`rail.Rail`). Exact where the gap is below exact_m − step_reach: the grid is of the points checked last."""
-        st_points = self.points
-        kept = st_points[ids].copy()
-        st_points[ids] = points  # in place for the call: the others' points and the grid stay as they are
-        mids = np.ascontiguousarray(st_points[:, MID])
-        out = np.full(len(st_points), np.inf)
+        all_points, mids = self.points, self.mids
+        kept, kept_mids = all_points[ids].copy(), mids[ids].copy()
+        all_points[ids], mids[ids] = points, points[:, MID]  # in place for the call; the grid stays as it is
+        out = np.full(len(all_points), np.inf)
         g = self.mid_grid
         try:
-            _body_gaps_serial(np.ascontiguousarray(ids, dtype=np.int64), st_points, species, self.radius,
+            _body_gaps_serial(np.ascontiguousarray(ids, dtype=np.int64), all_points, species, self.radius,
                               self.mid_reach, mids, g.start, g.order, g.cell, g.dims, self.exact_m, out)
         finally:
-            st_points[ids] = kept
+            all_points[ids], mids[ids] = kept, kept_mids
         return out[ids]
 
     def world_clearance_of(self, points) -> np.ndarray:

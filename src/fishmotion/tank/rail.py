@@ -120,7 +120,7 @@ class Rail:
             self.every = max(1, int(RECHECK_S / dt))
             self.next_check = np.zeros(st.n, np.int64)
             self.anchor, self.window = st.position.copy(), np.zeros(st.n)
-        held = (st.motion == self.brake) & (st.stage == self.rest) & (st.speed == 0.0)
+        held = self._held(st)
         motion_now = (st.motion.copy(), st.stage.copy(), st.on_path.copy(), held.copy())
         due = (self.next_check <= sim.steps) | \
             (((st.position - self.anchor) ** 2).sum(axis=1) > (0.5 * self.window) ** 2)
@@ -145,6 +145,10 @@ class Rail:
             self._check(sim, nb, ids, go, length, width)
         self._trial(sim, dt)
         self.seen = motion_now  # before this call's holds: a hold is a change its neighbours see next step
+
+    def _held(self, st) -> np.ndarray:
+        """(N,) bool: the fish held still (at rest in the brake's rest stage)."""
+        return (st.motion == self.brake) & (st.stage == self.rest) & (st.speed == 0.0)
 
     def _sweep_windows(self, st, nb, ids, go, length, swing):
         """Smallest clearance (to the world, to fish) (K,) of the next go (K,) m of fish ids (K,)."""
@@ -184,7 +188,7 @@ class Rail:
         st = sim.state
         reach = TRIAL_REACH * guard.step_reach
         two_fastest = np.sort(reach)[-2:].sum() if len(reach) > 1 else 2.0 * reach.max()
-        held = (st.motion == self.brake) & (st.stage == self.rest) & (st.speed == 0.0)
+        held = self._held(st)
         ids = np.flatnonzero(((guard.body_clearance < reach[st.species] + SENSE_WORLD_M) |
                               (guard.body_gap < two_fastest + SENSE_FISH_M)) & ~held)
         if len(ids) == 0:
