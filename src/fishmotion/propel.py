@@ -22,6 +22,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from .kernels import serial_and_parallel
 from .play import Controls
 from .skeleton import PARALLEL_MIN_FISH
 from .species import SpeciesTable
@@ -170,10 +171,8 @@ def _path_kernel(dt, position, rotation, heading, speed, path, path_arc, path_s,
             heading[f] += (h - heading[f] + np.pi) % TWO_PI - np.pi
 
 
-_advance_serial = numba.njit(cache=True, error_model="numpy")(_advance_kernel)
-_advance_parallel = numba.njit(cache=True, parallel=True, error_model="numpy")(_advance_kernel)
-_path_serial = numba.njit(cache=True, error_model="numpy")(_path_kernel)
-_path_parallel = numba.njit(cache=True, parallel=True, error_model="numpy")(_path_kernel)
+_advance_serial, _advance_parallel = serial_and_parallel(_advance_kernel, error_model="numpy")
+_path_serial, _path_parallel = serial_and_parallel(_path_kernel, error_model="numpy")
 
 
 def propel(table: SpeciesTable, state: FishState, controls: Controls, dt: float) -> None:

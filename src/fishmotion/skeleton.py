@@ -24,6 +24,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from .kernels import serial_and_parallel
 from .play import gesture_kernel, gesture_weight
 from .species import N_CENTERLINE_JOINTS, N_POINTS, SpeciesTable
 
@@ -164,11 +165,11 @@ def _pose_program_kernel(position, rotation, phase, intensity, species, dsin, dc
                     points)
 
 
-_pose_serial = numba.njit(cache=True, fastmath=_FAST, error_model="numpy")(_pose_kernel)
-_pose_parallel = numba.njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")(_pose_kernel)
-_pose_program_serial = numba.njit(cache=True, error_model="numpy")(_pose_program_kernel)
-_pose_program_parallel = numba.njit(cache=True, parallel=True, error_model="numpy")(_pose_program_kernel)
-PARALLEL_MIN_FISH = 20_000  # below this, thread start-up costs more than it saves (2 cores, shared machine)
+_pose_serial, _pose_parallel = serial_and_parallel(_pose_kernel, fastmath=_FAST, error_model="numpy")
+_pose_program_serial, _pose_program_parallel = serial_and_parallel(_pose_program_kernel, error_model="numpy")
+# below this many fish one thread is faster than waking the pool (2 cores: the path kernel breaks even at ~500
+# fish, the pose at ~2,000, the coasting loop at ~10k)
+PARALLEL_MIN_FISH = 2_000
 
 
 def pose_points(table: SpeciesTable, species, position, rotation, phase, intensity, gesture, out=None):

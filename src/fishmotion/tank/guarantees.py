@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
+from ..kernels import serial_and_parallel
 from ..skeleton import pose_now, pose_points
 from .sense import PARALLEL_FISH, build_grid, cells_around, grid_cell_size
 from .world import CONSTRAINT_NAMES, _clearance_many
@@ -68,8 +69,7 @@ def _body_gaps(ids, points, species, radius, mid_reach, mids, g_start, g_order, 
 
 
 # small batches run on one thread (see sense.PARALLEL_FISH)
-_body_gaps_parallel = numba.njit(cache=True, parallel=True)(_body_gaps)
-_body_gaps_serial = numba.njit(cache=True)(_body_gaps)
+_body_gaps_serial, _body_gaps_parallel = serial_and_parallel(_body_gaps)
 
 
 _STEP_REACH = {}

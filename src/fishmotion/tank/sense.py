@@ -22,6 +22,7 @@ from functools import cached_property
 import numba
 import numpy as np
 
+from ..kernels import serial_and_parallel
 from ..propel import arc_lookup, bezier_point, bezier_tangent
 from .world import cell_of, clearance_at, clearance_near
 
@@ -114,8 +115,7 @@ def _watch_kernel(ids, heads, reach, size, heights, dx, dz, kind, center, half, 
 
 
 # small batches run on one thread: waking the pool costs more than it saves (~0.4 ms a launch here)
-_watch_parallel = numba.njit(cache=True, parallel=True)(_watch_kernel)
-_watch_serial = numba.njit(cache=True)(_watch_kernel)
+_watch_serial, _watch_parallel = serial_and_parallel(_watch_kernel)
 PARALLEL_FISH = 2048
 
 

@@ -1,0 +1,29 @@
+"""Numba kernels compiled twice: on one thread for small batches, on all threads for large ones.
+
+numba (0.68) names a kernel's on-disk cache after the function and keys its entries by signature and machine, not
+by compile options, so a serial and a parallel dispatcher of one Python function share one cache and load each
+other's code: whichever was compiled first ran for both (the parallel propel, pose, watch and body-gap kernels
+ran on one thread; numba issue #8085 reports the symptom). `serial_and_parallel` gives each its own name.
+"""
+
+from __future__ import annotations
+
+import types
+
+import numba
+
+
+def _renamed(fn, suffix: str):
+    """A copy of the function fn whose qualified name ends in suffix (its code, globals and defaults shared)."""
+    twin = types.FunctionType(fn.__code__, fn.__globals__, f"{fn.__name__}_{suffix}", fn.__defaults__,
+                              fn.__closure__)
+    twin.__qualname__ = f"{fn.__qualname__}_{suffix}"
+    twin.__module__, twin.__doc__ = fn.__module__, fn.__doc__
+    return twin
+
+
+def serial_and_parallel(fn, **options):
+    """(serial, parallel) cached numba dispatchers of fn (whose loops over items use numba.prange), compiled
+    with options (fastmath, error_model…); each has its own on-disk cache."""
+    return (numba.njit(cache=True, **options)(_renamed(fn, "serial")),
+            numba.njit(cache=True, parallel=True, **options)(_renamed(fn, "parallel")))
