@@ -237,8 +237,10 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
     around = nb_reach + (1.0 + limits[3]) * bl + sw  # the same from the sampled head points
     best_w = 1e9
     best_f = 1e9
-    # the neighbours that could reach the path at all: heads within nb_reach of its bounding box (a Bezier
-    # lies in the box of its control points), gathered once from the grid cells the box covers
+    # the obstacles near the path: the others are farther than OBSTACLE_MARGIN from every body point, and the
+    # clearance reported is then at most that margin (enough: what matters is clearance against a small need);
+    # the path lies in the box of its control points (a Bezier lies in their convex hull) and the run after it
+    body_reach = (1.0 + limits[3]) * bl + sw + OBSTACLE_MARGIN
     lo = np.empty(3)
     hi = np.empty(3)
     for a in range(3):
@@ -247,40 +249,47 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
         for c in range(4):
             low = min(low, p[c, a])
             high = max(high, p[c, a])
-        lo[a] = low - around
-        hi[a] = high + around
-    # finer than the box: the Bezier lies within dev of its chord (it lies in the convex hull of its control
-    # points), the straight run after it is a segment; a neighbour head farther than `around` from both is out
-    dev = 0.0
-    for c in (1, 2):
-        dev = max(dev, point_segment(p[c, 0], p[c, 1], p[c, 2], p[0, 0], p[0, 1], p[0, 2], p[3, 0], p[3, 1], p[3, 2]))
-    run = np.empty(3)
-    for a in range(3):
-        run[a] = end[a] + tip[a] * extension[k]
-    i0, j0, k0 = cell_of(lo[0], lo[1], lo[2], g_cell, g_dims)
-    i1, j1, k1 = cell_of(hi[0], hi[1], hi[2], g_cell, g_dims)
-    # the obstacles near the path: the others are farther than OBSTACLE_MARGIN from every body point, and the
-    # clearance reported is then at most that margin (enough: what matters is clearance against a small need)
+        lo[a] = low - body_reach
+        hi[a] = high + body_reach
     n_obs = 0
     o_kind = np.empty(kind.shape[0], np.int64)
     o_center = np.empty((kind.shape[0], 3))
     o_half = np.empty((kind.shape[0], 3))
     for o in range(kind.shape[0]):
         gap = 0.0
+        extent = max(half[o, 0], max(half[o, 1], half[o, 2]))
         for a in range(3):
-            box_lo = lo[a] + nb_reach - OBSTACLE_MARGIN
-            box_hi = hi[a] - nb_reach + OBSTACLE_MARGIN
-            extent = max(half[o, 0], max(half[o, 1], half[o, 2]))
-            gap = max(gap, max(box_lo - (center[o, a] + extent), (center[o, a] - extent) - box_hi))
+            gap = max(gap, max(lo[a] - (center[o, a] + extent), (center[o, a] - extent) - hi[a]))
         if gap <= 0.0:
             o_kind[n_obs] = kind[o]
             for a in range(3):
                 o_center[n_obs, a] = center[o, a]
                 o_half[n_obs, a] = half[o, a]
             n_obs += 1
+    # neighbours are tested only at the samples the fish reaches within the horizon, and only those whose head
+    # lies within `around` of one of them can matter: gathered once from the grid cells of those samples' box,
+    # then by distance to their chord (every such sample lies within dev of it)
+    n_rel = 0
+    while n_rel < n_ok and swum[n_rel] / v <= horizon:
+        n_rel += 1
     near = np.empty(MAX_NEAR, np.int64)
     n_near = 0
-    if nb_pos.shape[0] > 0:
+    if nb_pos.shape[0] > 0 and n_rel > 0:
+        for a in range(3):
+            low, high = head[0, a], head[0, a]
+            for m in range(1, n_rel):
+                low = min(low, head[m, a])
+                high = max(high, head[m, a])
+            lo[a] = low - around
+            hi[a] = high + around
+        last = n_rel - 1
+        ax, ay, az = head[0, 0], head[0, 1], head[0, 2]
+        bx, by, bz = head[last, 0], head[last, 1], head[last, 2]
+        dev = 0.0
+        for m in range(1, last):
+            dev = max(dev, point_segment(head[m, 0], head[m, 1], head[m, 2], ax, ay, az, bx, by, bz))
+        i0, j0, k0 = cell_of(lo[0], lo[1], lo[2], g_cell, g_dims)
+        i1, j1, k1 = cell_of(hi[0], hi[1], hi[2], g_cell, g_dims)
         for i in range(i0, i1 + 1):
             for j in range(j0, j1 + 1):
                 for kk in range(k0, k1 + 1):
@@ -289,10 +298,8 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
                         f = g_order[q]
                         if f == self_id[k] or n_near >= MAX_NEAR or (nb_body[f, 2] >= 0.0 and nb_body[f, 2] < rank):
                             continue
-                        x, y, z = nb_pos[f, 0], nb_pos[f, 1], nb_pos[f, 2]
-                        to_path = point_segment(x, y, z, p[0, 0], p[0, 1], p[0, 2], p[3, 0], p[3, 1], p[3, 2]) - dev
-                        to_run = point_segment(x, y, z, end[0], end[1], end[2], run[0], run[1], run[2])
-                        if min(to_path, to_run) <= around:
+                        if point_segment(nb_pos[f, 0], nb_pos[f, 1], nb_pos[f, 2], ax, ay, az, bx, by, bz) - dev \
+                                <= around:
                             near[n_near] = f
                             n_near += 1
     for m in range(n_ok):
