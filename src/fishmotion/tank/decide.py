@@ -145,7 +145,7 @@ class Brain:
         paths = np.where(on[:, None, None], st.path[idx], straight_paths(st.position[idx], st.forward[idx], look))
         t0 = np.where(on, _path_t(st.path_arc[idx], st.path_s[idx]), 0.0)
         ahead_w, ahead_f = sweep(self.world, paths, np.where(on, 0.6 * look, 0.0), L, speed, idx, nb, t0,
-                                 rank=nb.yield_rank[idx])
+                                 rank=nb.yield_rank[idx], world_too=~on)
         resting = nb.yield_rank[idx] >= 0
         # a fish at rest (held still among others, or braked) asks less room of other fish for its way out:
         # whatever it takes, the guard rail keeps its body clear of theirs

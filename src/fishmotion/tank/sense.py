@@ -183,6 +183,7 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
                nb_path, nb_arc, nb_s, nb_on, limits, out_world, out_fish):
     bl, sw = bodies[k, 0], bodies[k, 1]  # m body length, m of extra clearance asked at the tail
     rank = bodies[k, 2]  # a fish at rest looks past the resting neighbours of lower rank (they wait for it)
+    n_world = BODY_SAMPLES if bodies[k, 3] > 0.0 else 0  # body points tested against the world at each sample
     p = paths[k]
     v = max(speed[k], 0.05)
     polygon = extension[k]  # the control polygon and the extension: no shorter than the path swept
@@ -255,7 +256,7 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
     o_kind = np.empty(kind.shape[0], np.int64)
     o_center = np.empty((kind.shape[0], 3))
     o_half = np.empty((kind.shape[0], 3))
-    for o in range(kind.shape[0]):
+    for o in range(kind.shape[0] if n_world else 0):
         gap = 0.0
         extent = max(half[o, 0], max(half[o, 1], half[o, 2]))
         for a in range(3):
@@ -305,7 +306,7 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
     for m in range(n_ok):
         r0, r1, r2 = head[m, 0], head[m, 1], head[m, 2]
         tx, ty, tz = tangent[m, 0], tangent[m, 1], tangent[m, 2]
-        for b in range(BODY_SAMPLES):
+        for b in range(n_world):
             back = bl * b / (BODY_SAMPLES - 1)
             c, _ = clearance_at(r0 - tx * back, r1 - ty * back, r2 - tz * back,
                                 size, heights, dx, dz, o_kind[:n_obs], o_center[:n_obs], o_half[:n_obs])
@@ -396,7 +397,7 @@ class Neighbours:
 
 
 def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start=None, t_end=None,
-          swing=None, margin_lengths=None, rank=None) -> tuple[np.ndarray, np.ndarray]:
+          swing=None, margin_lengths=None, rank=None, world_too=None) -> tuple[np.ndarray, np.ndarray]:
     """Smallest clearance of each path's swept body: (to the world (K,), to other fish (K,)), metres.
 
     paths (K, 4, 3) m, swept from Bezier parameter t_start (K,) (default 0) to t_end (K,) (default 1, the end);
@@ -406,7 +407,8 @@ def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start
     and a turn's bend); margin_lengths: clearances to fish are exact up to this many body lengths (default
     nb.margin_lengths; a farther neighbour is not looked at); rank (K,): for a fish at rest its rank, and the
     resting neighbours of lower rank (nb.yield_rank) are looked past — of two fish at rest in each other's way,
-    one goes first (default −1: no neighbour is looked past).
+    one goes first (default −1: no neighbour is looked past); world_too (K,) bool: sweep against the world too
+    (default all; where False the world clearance reads 1e9: a path chosen clear of the fixed world stays so).
     """
     k = len(paths)
     out_w = np.empty(k)
@@ -423,8 +425,9 @@ def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start
     body = np.ascontiguousarray(body, dtype=float)
     swing = TAIL_SWING * body if swing is None else np.ascontiguousarray(swing, dtype=float)
     rank = np.full(k, -1.0) if rank is None else rank
+    world_too = np.ones(k) if world_too is None else np.asarray(world_too, dtype=float)
     kernel(np.ascontiguousarray(paths), span, np.ascontiguousarray(extension, dtype=float),
-           np.ascontiguousarray(np.stack([body, swing, rank], axis=1)), np.ascontiguousarray(speed, dtype=float),
+           np.ascontiguousarray(np.stack([body, swing, rank, world_too], axis=1)), np.ascontiguousarray(speed, dtype=float),
            np.ascontiguousarray(self_id, dtype=np.int64), *world.arrays, g.start, g.order, g.cell, g.dims,
            nb.position, nb.forward, nb.speed, nb.body, nb.path, nb.arc, nb.path_s, nb.on_path, limits, out_w, out_f)
     return out_w, out_f
