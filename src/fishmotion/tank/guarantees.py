@@ -23,7 +23,7 @@ import numpy as np
 
 from ..kernels import serial_and_parallel
 from ..skeleton import pose_now, pose_points
-from .sense import PARALLEL_FISH, build_grid, cells_around, grid_cell_size
+from .sense import PARALLEL_FISH, build_grid, grid_cell_size, half_cell_range
 from .world import CONSTRAINT_NAMES, _clearance_many
 
 MID = 8  # the middle of the 17 midline points
@@ -33,38 +33,56 @@ GAP_EXACT_M = 0.05
 STEP_REACH_SPEEDS = (1.0, 2.0)  # × cruising speed: the speeds motions are started from when measuring step_reach
 
 
-def _body_gaps(ids, points, species, radius, mid_reach, mids, g_start, g_order, g_cell, g_dims, exact, out):
+GROUP = 2  # the midline points in groups of 2·GROUP + 1 around every 2·GROUP-th point, for the pair test
+GROUP_CENTRES = np.arange(GROUP, 17, 2 * GROUP)  # 2, 6, 10, 14: points 0-4, 4-8, 8-12, 12-16
+
+
+def _body_gaps(ids, points, species, radius, reach, mids, g_start, g_order, g_cell, g_dims, exact, out):
     """out[ids[a]] = smallest surface gap between fish ids[a] and any other fish, where one is nearer than exact m
     (else inf); points (N, 17, 3) of every fish, mids (N, 3) their middle points (MID) sorted into the grid g_*,
-    radius (S, 17) and mid_reach (S,) per species: no body surface point lies farther than mid_reach from the
-    middle point, so two fish whose middle points lie farther apart than their reaches and the gap measured so far
-    cannot come nearer."""
+    radius (S, 17) per species; reach (S, 1 + groups): column 0 the farthest any body surface point lies from
+    the middle point, then the same from each group's centre point for the points of that group (the spine is
+    inextensible: no farther than their arc length). Two fish whose middle points — and then two groups whose
+    centres — lie farther apart than their reaches and the gap found so far cannot come nearer; the rest are
+    measured point by point."""
+    n_groups = reach.shape[1] - 1
     for a in numba.prange(ids.shape[0]):
         f = ids[a]
         sf = species[f]
         best = exact  # no pair farther apart is measured
-        cells = np.empty(27, np.int64)
-        for m in range(cells_around(mids[f, 0], mids[f, 1], mids[f, 2], g_cell, g_dims, cells)):
-            for q in range(g_start[cells[m]], g_start[cells[m] + 1]):
+        i0, i1 = half_cell_range(mids[f, 0], g_cell, g_dims[0])
+        j0, j1 = half_cell_range(mids[f, 1], g_cell, g_dims[1])
+        k0, k1 = half_cell_range(mids[f, 2], g_cell, g_dims[2])
+        for cell in range(8):
+            i, j, k = i0 + (cell >> 2), j0 + ((cell >> 1) & 1), k0 + (cell & 1)
+            if i > i1 or j > j1 or k > k1:
+                continue
+            c = (i * g_dims[1] + j) * g_dims[2] + k
+            for q in range(g_start[c], g_start[c + 1]):
                 o = g_order[q]
                 so = species[o]
                 d2 = (mids[f, 0] - mids[o, 0]) ** 2 + (mids[f, 1] - mids[o, 1]) ** 2 + (mids[f, 2] - mids[o, 2]) ** 2
-                reach = mid_reach[sf] + mid_reach[so] + best
-                if o == f or d2 >= reach * reach:
+                r = reach[sf, 0] + reach[so, 0] + best
+                if o == f or d2 >= r * r:
                     continue
-                for p in range(points.shape[1]):
-                    dx = points[f, p, 0] - mids[o, 0]
-                    dy = points[f, p, 1] - mids[o, 1]
-                    dz = points[f, p, 2] - mids[o, 2]
-                    if np.sqrt(dx * dx + dy * dy + dz * dz) - radius[sf, p] - mid_reach[so] >= best:
-                        continue  # this point is farther than that from all of o's body
-                    for r in range(points.shape[1]):
-                        dx = points[f, p, 0] - points[o, r, 0]
-                        dy = points[f, p, 1] - points[o, r, 1]
-                        dz = points[f, p, 2] - points[o, r, 2]
-                        gap = np.sqrt(dx * dx + dy * dy + dz * dz) - radius[sf, p] - radius[so, r]
-                        if gap < best:
-                            best = gap
+                for gf in range(n_groups):
+                    cf = GROUP + 2 * GROUP * gf
+                    for go in range(n_groups):
+                        co = GROUP + 2 * GROUP * go
+                        dx = points[f, cf, 0] - points[o, co, 0]
+                        dy = points[f, cf, 1] - points[o, co, 1]
+                        dz = points[f, cf, 2] - points[o, co, 2]
+                        r = reach[sf, 1 + gf] + reach[so, 1 + go] + best
+                        if dx * dx + dy * dy + dz * dz >= r * r:
+                            continue  # these two groups lie farther apart than the gap found so far
+                        for p in range(cf - GROUP, cf + GROUP + 1):
+                            for t in range(co - GROUP, co + GROUP + 1):
+                                dx = points[f, p, 0] - points[o, t, 0]
+                                dy = points[f, p, 1] - points[o, t, 1]
+                                dz = points[f, p, 2] - points[o, t, 2]
+                                gap = np.sqrt(dx * dx + dy * dy + dz * dz) - radius[sf, p] - radius[so, t]
+                                if gap < best:
+                                    best = gap
         out[f] = best if best < exact else np.inf
 
 
@@ -117,6 +135,7 @@ class Guard:
     library: object
     radius: np.ndarray  # (S, 17) m, body radius at each midline point per species
     mid_reach: np.ndarray  # (S,) m, arc length from the middle point to the farther end, plus the widest radius
+    reach: np.ndarray  # (S, 1 + groups) m, mid_reach, then the same from each point group's centre (`_body_gaps`)
     tolerance: float
     violations: dict = field(default_factory=lambda: {k: 0 for k in (*CONSTRAINT_NAMES, "overlap")})
     smallest_clearance: float = np.inf  # m, midline point to the world
@@ -146,7 +165,10 @@ class Guard:
         arc = np.concatenate([np.zeros((n_s, 1)), np.linalg.norm(np.diff(rest, axis=1), axis=2).cumsum(1)], 1)
         # the spine is inextensible: every point lies within its arc length of the middle point
         mid_reach = np.maximum(arc[:, MID], arc[:, -1] - arc[:, MID]) + radius.max(axis=1)
-        return cls(world, table, library, radius, mid_reach, tolerance)
+        groups = [np.maximum(arc[:, c] - arc[:, c - GROUP], arc[:, c + GROUP] - arc[:, c]) +
+                  radius[:, c - GROUP:c + GROUP + 1].max(axis=1) for c in GROUP_CENTRES]
+        reach = np.ascontiguousarray(np.stack([mid_reach, *groups], axis=1))
+        return cls(world, table, library, radius, mid_reach, reach, tolerance)
 
     @property
     def total(self) -> int:
@@ -169,13 +191,15 @@ class Guard:
             self.smallest_clearance = min(self.smallest_clearance, float((head_clear - length).min()))
         points = pose_now(self.table, self.library, st)
         self._check_world(st, points, np.flatnonzero(close))
-        # a pair can be nearer than exact_m only if its middle points are within 2·mid_reach + exact_m
+        # a pair can be nearer than exact_m only if its middle points are within 2·mid_reach + exact_m: cells of
+        # twice that (`sense.cells_within_half`)
         mids = np.ascontiguousarray(points[:, MID])
-        grid = build_grid(mids, world.size, grid_cell_size(world.size, 2.0 * self.mid_reach.max() + self.exact_m))
+        grid = build_grid(mids, world.size, grid_cell_size(world.size, 2.0 * (2.0 * self.mid_reach.max() +
+                                                                               self.exact_m)))
         gaps = np.empty(st.n)
         body_gaps = _body_gaps_parallel if st.n >= PARALLEL_FISH else _body_gaps_serial
         # fish in the grid's order: neighbouring fish visit neighbouring cells (the cell table is larger than cache)
-        body_gaps(grid.order, points, st.species, self.radius, self.mid_reach, mids, grid.start, grid.order,
+        body_gaps(grid.order, points, st.species, self.radius, self.reach, mids, grid.start, grid.order,
                   grid.cell, grid.dims, self.exact_m, gaps)
         self.body_gap = gaps
         self.points, self.mids, self.mid_grid = points, mids, grid
@@ -196,7 +220,7 @@ class Guard:
         g = self.mid_grid
         try:
             _body_gaps_serial(np.ascontiguousarray(ids, dtype=np.int64), all_points, species, self.radius,
-                              self.mid_reach, mids, g.start, g.order, g.cell, g.dims, self.exact_m, out)
+                              self.reach, mids, g.start, g.order, g.cell, g.dims, self.exact_m, out)
         finally:
             all_points[ids], mids[ids] = kept, kept_mids
         return out[ids]

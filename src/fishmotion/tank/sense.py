@@ -95,6 +95,17 @@ def cells_around(x, y, z, cell, dims, out):
     return n
 
 
+@numba.njit(cache=True, inline="always")
+def half_cell_range(v, cell, dim):
+    """(first, last) index along one axis of the grid cells that hold every coordinate within cell/2 of v: the
+    cell of v and its neighbour on the side of the nearer face (clamped to 0 … dim − 1). The 2 × 2 × 2 cells
+    of a point hold all points within r of it for cells of 2r, where `cells_around` visits 27 cells of r."""
+    c = min(max(int(v / cell), 0), dim - 1)
+    if v - c * cell >= 0.5 * cell:
+        return c, min(c + 1, dim - 1)
+    return max(c - 1, 0), c
+
+
 def _watch_kernel(ids, heads, reach, size, heights, dx, dz, kind, center, half, n_cell, n_dims, n_start, n_items,
                   g_start, g_order, g_cell, g_dims, out):
     for a in numba.prange(ids.shape[0]):
@@ -427,7 +438,8 @@ def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start
     rank = np.full(k, -1.0) if rank is None else rank
     world_too = np.ones(k) if world_too is None else np.asarray(world_too, dtype=float)
     kernel(np.ascontiguousarray(paths), span, np.ascontiguousarray(extension, dtype=float),
-           np.ascontiguousarray(np.stack([body, swing, rank, world_too], axis=1)), np.ascontiguousarray(speed, dtype=float),
+           np.ascontiguousarray(np.stack([body, swing, rank, world_too], axis=1)),
+           np.ascontiguousarray(speed, dtype=float),
            np.ascontiguousarray(self_id, dtype=np.int64), *world.arrays, g.start, g.order, g.cell, g.dims,
            nb.position, nb.forward, nb.speed, nb.body, nb.path, nb.arc, nb.path_s, nb.on_path, limits, out_w, out_f)
     return out_w, out_f
