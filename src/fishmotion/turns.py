@@ -16,6 +16,7 @@ uniform Bezier parameter for that inversion.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from .errors import FishmotionError
@@ -106,12 +107,33 @@ def bezier_tangent(paths, t):
 
 
 def arc_table(paths, samples: int = ARC_SAMPLES, refine: int = 16):
-    """(K, samples) arc length at uniform Bezier parameter, metres (first 0, last the path length)."""
-    fine = np.linspace(0.0, 1.0, (samples - 1) * refine + 1)
-    pts = bezier(paths, fine)
-    seg = np.linalg.norm(np.diff(pts, axis=1), axis=-1)
-    cum = np.concatenate([np.zeros((len(paths), 1)), np.cumsum(seg, axis=1)], axis=1)
-    return cum[:, ::refine]
+    """(K, samples) arc length at uniform Bezier parameter, metres (first 0, last the path length): the length
+    of the polyline through (samples − 1)·refine + 1 points at uniform parameter, up to each sample."""
+    paths = np.ascontiguousarray(paths, dtype=float)
+    out = np.empty((len(paths), samples))
+    _arc_tables(paths, samples, refine, out)
+    return out
+
+
+@numba.njit(cache=True)
+def _arc_tables(paths, samples, refine, out):
+    fine = (samples - 1) * refine
+    for k in range(paths.shape[0]):
+        p = paths[k]
+        x0, y0, z0 = p[0, 0], p[0, 1], p[0, 2]
+        total = 0.0
+        out[k, 0] = 0.0
+        for i in range(1, fine + 1):
+            t = i / fine
+            u = 1.0 - t
+            b0, b1, b2, b3 = u * u * u, 3.0 * u * u * t, 3.0 * u * t * t, t * t * t
+            x = b0 * p[0, 0] + b1 * p[1, 0] + b2 * p[2, 0] + b3 * p[3, 0]
+            y = b0 * p[0, 1] + b1 * p[1, 1] + b2 * p[2, 1] + b3 * p[3, 1]
+            z = b0 * p[0, 2] + b1 * p[1, 2] + b2 * p[2, 2] + b3 * p[3, 2]
+            total += np.sqrt((x - x0) ** 2 + (y - y0) ** 2 + (z - z0) ** 2)
+            x0, y0, z0 = x, y, z
+            if i % refine == 0:
+                out[k, i // refine] = total
 
 
 def check_params(motion: str, max_turn_deg: float, angle_deg=None, offset_m=None, height_m=None) -> None:
