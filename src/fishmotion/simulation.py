@@ -18,7 +18,7 @@ from .propel import propel
 from .recording import Frame, RecordingInfo
 from .skeleton import pose_points, segment_yaw
 from .species import SpeciesTable
-from .state import FishState, heading_pitch
+from .state import FishState, pitch
 
 MAX_DT = 1.0 / 200.0  # s; the trout's tail beat (0.25 s) takes 50 steps, a C-turn's bend several
 
@@ -73,20 +73,18 @@ class Simulation:
         """Pose every fish now (the only place the pose is computed)."""
         t0 = time.perf_counter()
         st = self.state
-        gesture = current_gesture(self.library, st)
-        points = pose_points(self.table, st.species, st.position, st.rotation, st.phase, st.intensity, gesture)
-        pitch = heading_pitch(st.rotation)[1]
-        frame = Frame(
+        gesture = current_gesture(self.library, st)  # once, for the points and the segment directions
+        frame = Frame(  # copies of the state's arrays: they change in place at the next step
             index=index,
             time=st.time,
             position=st.position.copy(),
             rotation=st.rotation.copy(),
-            points=points,
+            points=pose_points(self.table, st.species, st.position, st.rotation, st.phase, st.intensity, gesture),
             yaw=segment_yaw(self.table, st.species, st.phase, st.intensity, gesture),
             gesture=gesture,
             speed=st.speed.copy(),
             heading_deg=np.degrees(st.heading),
-            pitch_deg=np.degrees(pitch),
+            pitch_deg=np.degrees(pitch(st.rotation)),
             motion=st.motion.copy(),
             stage=st.stage.copy(),
             intensity=st.intensity.copy(),

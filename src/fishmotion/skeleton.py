@@ -15,11 +15,15 @@ Conventions (shapes per fish, N fish):
 `pose_points` is the hot path (a numba kernel: one sin/cos per fish, branch-free and in SIMD over a chunk of fish,
 the 16 segment normalisations of a fish in SIMD); `pose_now` is the same pose with each motion's gesture evaluated
 inside the kernel (bit for bit `pose_points(..., current_gesture(...))`). At 10k cruising fish on our 2-core machine
-about a third of the pose is the normalisation, a third writing the 17×3 doubles per fish. `joint_frames` gives
-every joint's world transform for exporters and the renderer.
+about a third of the pose is the normalisation, a third writing the 17×3 doubles per fish. `segment_yaw` (a frame's
+segment directions) is a kernel too, one sin/cos per fish and vectorised arctangents: 0.7 ms at 10k fish on two
+threads (numpy's sines and arctangents took 9 ms). `joint_frames` gives every joint's world transform for exporters
+and the renderer.
 """
 
 from __future__ import annotations
+
+import math
 
 import numba
 import numpy as np
@@ -67,6 +71,85 @@ def _sincos_scaled(x, scale, sin_out, cos_out):
         if abs(x[k]) > SINCOS_LIMIT:
             sin_out[k] = np.sin(x[k]) * scale[k]
             cos_out[k] = np.cos(x[k]) * scale[k]
+
+
+# Segment directions need 16 atan2 per fish: libm's (scalar calls, ~25 ns each) made `segment_yaw` most of a frame.
+# fdlibm's s_atan.c reduces |y/x| about 0, 1/2, 1, 3/2 or ∞ to within 7/16 and evaluates one odd polynomial; here
+# the interval is picked by selects and y/x is never rounded on its own (one division, of the reduced argument), so
+# the loop vectorises. Within 1 ulp of libm (about 1e-16 rad for our angles).
+_AT0, _AT1, _AT2, _AT3 = 3.33333333333329318027e-01, -1.99999999998764832476e-01, 1.42857142725034663711e-01, \
+    -1.11111104054623557880e-01
+_AT4, _AT5, _AT6, _AT7 = 9.09088713343650656196e-02, -7.69187620504482999495e-02, 6.66107313738753120669e-02, \
+    -5.83357013379057348645e-02
+_AT8, _AT9, _AT10 = 4.97687799461593236017e-02, -3.65315727442169155270e-02, 1.62858201153657823623e-02
+# atan(1/2), atan(1), atan(3/2), π/2 as high and low parts
+_ATH0, _ATH1, _ATH2, _ATH3 = 4.63647609000806093515e-01, 7.85398163397448278999e-01, 9.82793723247329054082e-01, \
+    1.57079632679489655800e00
+_ATL0, _ATL1, _ATL2, _ATL3 = 2.26987774529616870924e-17, 3.06161699786838301793e-17, 1.39033110312309984516e-17, \
+    6.12323399573676603587e-17
+
+
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
+def _atan2_right(y, x, out):
+    """out[k] = atan2(y[k], x[k]) for x[k] > 0 (a direction in the right half plane), k < len(y)."""
+    for k in range(y.shape[0]):
+        a, d = abs(y[k]), x[k]
+        c, hi, lo = 0.0, 0.0, 0.0  # atan(a/d) = hi + atan((a − c·d) / (d + c·a)), hi = atan(c)
+        if a >= 0.4375 * d:
+            c, hi, lo = 0.5, _ATH0, _ATL0
+        if a >= 0.6875 * d:
+            c, hi, lo = 1.0, _ATH1, _ATL1
+        if a >= 1.1875 * d:
+            c, hi, lo = 1.5, _ATH2, _ATL2
+        steep = a >= 2.4375 * d  # atan(a/d) = π/2 + atan(−d/a)
+        if steep:
+            hi, lo = _ATH3, _ATL3
+        r = (-d if steep else a - c * d) / (a if steep else d + c * a)
+        z = r * r
+        w = z * z
+        s1 = z * (_AT0 + w * (_AT2 + w * (_AT4 + w * (_AT6 + w * (_AT8 + w * _AT10)))))
+        s2 = w * (_AT1 + w * (_AT3 + w * (_AT5 + w * (_AT7 + w * _AT9))))
+        out[k] = math.copysign(hi - ((r * (s1 + s2) - lo) - r), y[k])
+
+
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
+def _yaw_chunk(lo, hi, species, phase, intensity, gesture, kx, sin_kx, cos_kx, amp, seg, yaw):
+    """Segment directions of fish lo … hi − 1 into yaw (see `segment_yaw`).
+
+    z = I·A(x)·sin(u) at the 17 points, u = k x − ω t rounded to a double as numpy's formula had it. Not 17 sines:
+    each u's rounding error e is taken exactly (TwoSum) and sin(u) = sin(k x − ω t − e) expanded from one sin/cos
+    of ω t per fish. That stays within a few ulps of the 17 sines at any phase; the pose's expansion (no e) drifts
+    from them by ~1e-16·ω t."""
+    m = hi - lo
+    sphi = np.empty(m)
+    cphi = np.empty(m)
+    _sincos_scaled(phase[lo:hi], np.ones(m), sphi, cphi)
+    z = np.empty(N_POINTS)
+    rise = np.empty((m, N_SEGMENTS))  # −Δz and the segment lengths: atan2's y and x
+    run = np.empty((m, N_SEGMENTS))
+    for k in range(m):
+        f = lo + k
+        s, ph, level = species[f], phase[f], intensity[f]
+        sp, cp = sphi[k], cphi[k]
+        for p in range(N_POINTS):
+            x = kx[s, p]
+            u = x - ph
+            v = u - x
+            e = (x - (u - v)) + (-ph - v)  # x − ph = u + e exactly (no `reassoc` in _FAST, so this stays)
+            sn = sin_kx[s, p] * cp - cos_kx[s, p] * sp  # sin, cos(x − ph)
+            cs = cos_kx[s, p] * cp + sin_kx[s, p] * sp
+            z[p] = (level * amp[s, p]) * (sn - e * cs)  # |e| ≤ ulp(ω t): the e² term is below 1e-20
+        for i in range(N_SEGMENTS):
+            rise[k, i] = -(z[i + 1] - z[i])
+            run[k, i] = seg[s, i]
+    # a separate output: atan2 in place would fail the vectoriser's run-time alias check
+    _atan2_right(rise.reshape(m * N_SEGMENTS), run.reshape(m * N_SEGMENTS), yaw[lo:hi].reshape(m * N_SEGMENTS))
+    for f in range(lo, hi):  # minus the gesture's bend, Σ_{j<i} θ_j summed in order as np.cumsum does
+        bend = gesture[f, 0]
+        yaw[f, 1] -= bend
+        for i in range(2, N_SEGMENTS):
+            bend += gesture[f, i - 1]
+            yaw[f, i] -= bend
 
 
 @numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
@@ -131,6 +214,14 @@ def _pose_kernel(position, rotation, phase, intensity, gesture, species, dsin, d
                     points)
 
 
+def _yaw_kernel(species, phase, intensity, gesture, kx, sin_kx, cos_kx, amp, seg, yaw):
+    n = species.shape[0]
+    for c in numba.prange((n + _CHUNK - 1) // _CHUNK):
+        lo = c * _CHUNK
+        hi = min(n, lo + _CHUNK)
+        _yaw_chunk(lo, hi, species, phase, intensity, gesture, kx, sin_kx, cos_kx, amp, seg, yaw)
+
+
 def _pose_program_kernel(position, rotation, phase, intensity, species, dsin, dcos, seg, motion, stage, key, blend,
                          on_path, gain, start, stage_time, path_s, path_arc, stage_path, points):
     n = position.shape[0]
@@ -167,6 +258,7 @@ def _pose_program_kernel(position, rotation, phase, intensity, species, dsin, dc
 
 _pose_serial, _pose_parallel = serial_and_parallel(_pose_kernel, fastmath=_FAST, error_model="numpy")
 _pose_program_serial, _pose_program_parallel = serial_and_parallel(_pose_program_kernel, error_model="numpy")
+_yaw_serial, _yaw_parallel = serial_and_parallel(_yaw_kernel, error_model="numpy")
 # below this many fish one thread is faster than waking the pool (2 cores: the path kernel breaks even at ~500
 # fish, the pose at ~2,000, the coasting loop at ~10k)
 PARALLEL_MIN_FISH = 2_000
@@ -211,15 +303,27 @@ def _wave_tables(table: SpeciesTable):
     return cached
 
 
+def _yaw_tables(table: SpeciesTable):
+    """(k x, sin k x, cos k x (S, 17), A(x) (S, 17) m, segment lengths (S, 16) m) per species, for `_yaw_kernel`."""
+    cached = getattr(table, "_yaw_tables", None)
+    if cached is None:
+        kx = table.wavenumber[:, None] * table.points_m  # as segment_yaw's numpy formula rounded it
+        cached = (kx, np.sin(kx), np.cos(kx), table.amplitude_m, table.segment_m)
+        object.__setattr__(table, "_yaw_tables", cached)
+    return cached
+
+
 def segment_yaw(table: SpeciesTable, species, phase, intensity, gesture):
-    """(N, 16) segment directions ψ in the body frame, radians, positive to the left (body wave plus gesture)."""
-    k = table.wavenumber[species][:, None]
-    x = table.points_m[species]
-    z = intensity[:, None] * table.amplitude_m[species] * np.sin(k * x - phase[:, None])
-    yaw = np.arctan2(-np.diff(z, axis=1), table.segment_m[species])
-    bend = np.zeros_like(yaw)
-    bend[:, 1:] = np.cumsum(gesture[:, :N_CENTERLINE_JOINTS], axis=1)
-    return yaw - bend
+    """(N, 16) segment directions ψ in the body frame, radians, positive to the left (body wave plus gesture).
+
+    species (N,) int; phase (N,) rad; intensity (N,); gesture (N, 17) rad. The wave's ψ = atan2(−Δz, segment
+    length) with z of Eq. 1 at the 17 points, less Σ_{j<s} θ_j; within a few ulps (~1e-15 rad) of numpy's
+    sin and arctan2 of the same formula (a numba kernel: 16 libm arctangents per fish were most of a frame)."""
+    n = len(species)
+    yaw = np.empty((n, N_SEGMENTS))
+    kernel = _yaw_parallel if n >= PARALLEL_MIN_FISH else _yaw_serial
+    kernel(species, phase, intensity, gesture, *_yaw_tables(table), yaw)
+    return yaw
 
 
 def yaw_matrix(angle):

@@ -110,4 +110,10 @@ def frame_from_forward(forward):
 def heading_pitch(rotation):
     """Heading (left turn positive, wrapped to ±π) and pitch (nose up) in radians of body frames (N, 3, 3)."""
     f = rotation[:, :, 0]
-    return np.arctan2(-f[:, 2], f[:, 0]), np.arcsin(np.clip(f[:, 1], -1.0, 1.0))
+    return np.arctan2(-f[:, 2], f[:, 0]), pitch(rotation)
+
+
+def pitch(rotation):
+    """(N,) pitch (nose up), radians, of body frames (N, 3, 3): `heading_pitch` without the heading's arctangent,
+    which a frame does not need (it records the state's unwrapped heading)."""
+    return np.arcsin(np.clip(rotation[:, 1, 0], -1.0, 1.0))
