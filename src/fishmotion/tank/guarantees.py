@@ -154,6 +154,7 @@ class Guard:
     # which clearances and gaps are measured exactly: a gap that first reads finite is two steps from closing
     step_reach: np.ndarray = None
     exact_m: float = GAP_EXACT_M
+    world_bound: np.ndarray = None  # (N,) m, a lower bound on each fish's body clearance to the world now
 
     @classmethod
     def of(cls, world, table, library, tolerance):
@@ -181,16 +182,28 @@ class Guard:
             self.step_reach = step_reach(self.table, self.library, dt)
             self.exact_m = max(GAP_EXACT_M, 5.0 * float(self.step_reach.max()))
         length = self.table.length_m[st.species]
-        head_clear = np.empty(st.n)
-        what = np.empty(st.n, np.int64)
-        _clearance_many(st.position, world, head_clear, what)
-        close = head_clear < length + self.exact_m  # every point within a length of the head: the others are far
         self.checked_steps += 1
         self.body_clearance = np.full(st.n, np.inf)
-        if not close.any():  # no point can be nearer the world than this
-            self.smallest_clearance = min(self.smallest_clearance, float((head_clear - length).min()))
+        # The world is fixed and no midline point moves farther than step_reach in a step, so a body clearance
+        # measured k steps ago, less k step reaches, bounds it now: a fish is measured only once that bound falls
+        # below recheck (nearer, its clearance is what the rail senses; farther, the rail reads inf as before).
+        # Until some fish has come that near, all are measured, so the smallest clearance reported stays exact.
+        reach = self.step_reach[st.species]
+        recheck = self.exact_m + 2.0 * reach
+        if self.world_bound is None:
+            self.world_bound = np.full(st.n, -np.inf)
+        self.world_bound -= reach
+        due = np.flatnonzero((self.world_bound < recheck) | (self.smallest_clearance >= recheck.min()))
+        head_clear = np.empty(len(due))
+        _clearance_many(np.ascontiguousarray(st.position[due]), world, head_clear, np.empty(len(due), np.int64))
+        # every point lies within a length of the head (the spine is inextensible): the others are far
+        self.world_bound[due] = head_clear - length[due]
+        close = due[head_clear < length[due] + self.exact_m]
+        if len(close) == 0 and len(due):  # no point can be nearer the world than this
+            self.smallest_clearance = min(self.smallest_clearance, float((head_clear - length[due]).min()))
         points = pose_now(self.table, self.library, st)
-        self._check_world(st, points, np.flatnonzero(close))
+        self._check_world(st, points, close)
+        self.world_bound[close] = self.body_clearance[close]
         # a pair can be nearer than exact_m only if its middle points are within 2·mid_reach + exact_m: cells of
         # twice that (`sense.cells_within_half`)
         mids = np.ascontiguousarray(points[:, MID])
