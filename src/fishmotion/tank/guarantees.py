@@ -37,34 +37,36 @@ GROUP = 2  # the midline points in groups of 2·GROUP + 1 around every 2·GROUP-
 GROUP_CENTRES = np.arange(GROUP, 17, 2 * GROUP)  # 2, 6, 10, 14: points 0-4, 4-8, 8-12, 12-16
 
 
-def _body_gaps(ids, points, species, radius, reach, mids, g_start, g_order, g_cell, g_dims, exact, out):
-    """out[ids[a]] = smallest surface gap between fish ids[a] and any other fish, where one is nearer than exact m
-    (else inf); points (N, 17, 3) of every fish, mids (N, 3) their middle points (MID) sorted into the grid g_*,
-    radius (S, 17) per species; reach (S, 1 + groups): column 0 the farthest any body surface point lies from
-    the middle point, then the same from each group's centre point for the points of that group (the spine is
-    inextensible: no farther than their arc length). Two fish whose middle points — and then two groups whose
-    centres — lie farther apart than their reaches and the gap found so far cannot come nearer; the rest are
-    measured point by point."""
+def _body_gaps(ranks, points, order, species, mids, radius, reach, g_start, g_cell, g_dims, exact, out):
+    """out[f] = smallest surface gap between fish f = order[ranks[a]] and any other fish, where one is nearer
+    than exact m (else inf). The fish sorted into the grid g_* of their middle points (MID): order (N,) fish ids
+    by cell, and species (N,) and mids (N, 3) in that order (a cell's fish are read in one sweep of memory; the
+    points (N, 17, 3) of a fish only where its middle point is near). radius (S, 17) per species; reach
+    (S, 1 + groups): column 0 the farthest any body surface point lies from the middle point, then the same from
+    each group's centre point for the points of that group (the spine is inextensible: no farther than their arc
+    length). Two fish whose middle points — and then two groups whose centres — lie farther apart than their
+    reaches and the gap found so far cannot come nearer; the rest are measured point by point."""
     n_groups = reach.shape[1] - 1
-    for a in numba.prange(ids.shape[0]):
-        f = ids[a]
-        sf = species[f]
+    for a in numba.prange(ranks.shape[0]):
+        qf = ranks[a]
+        f, sf = order[qf], species[qf]
         best = exact  # no pair farther apart is measured
-        i0, i1 = half_cell_range(mids[f, 0], g_cell, g_dims[0])
-        j0, j1 = half_cell_range(mids[f, 1], g_cell, g_dims[1])
-        k0, k1 = half_cell_range(mids[f, 2], g_cell, g_dims[2])
+        i0, i1 = half_cell_range(mids[qf, 0], g_cell, g_dims[0])
+        j0, j1 = half_cell_range(mids[qf, 1], g_cell, g_dims[1])
+        k0, k1 = half_cell_range(mids[qf, 2], g_cell, g_dims[2])
         for cell in range(8):
             i, j, k = i0 + (cell >> 2), j0 + ((cell >> 1) & 1), k0 + (cell & 1)
             if i > i1 or j > j1 or k > k1:
                 continue
             c = (i * g_dims[1] + j) * g_dims[2] + k
             for q in range(g_start[c], g_start[c + 1]):
-                o = g_order[q]
-                so = species[o]
-                d2 = (mids[f, 0] - mids[o, 0]) ** 2 + (mids[f, 1] - mids[o, 1]) ** 2 + (mids[f, 2] - mids[o, 2]) ** 2
+                so = species[q]
+                d2 = (mids[qf, 0] - mids[q, 0]) ** 2 + (mids[qf, 1] - mids[q, 1]) ** 2 + \
+                    (mids[qf, 2] - mids[q, 2]) ** 2
                 r = reach[sf, 0] + reach[so, 0] + best
-                if o == f or d2 >= r * r:
+                if q == qf or d2 >= r * r:
                     continue
+                o = order[q]
                 for gf in range(n_groups):
                     cf = GROUP + 2 * GROUP * gf
                     for go in range(n_groups):
@@ -150,6 +152,9 @@ class Guard:
     points: np.ndarray = None  # (N, 17, 3) the midline points checked last, their middle points (N, 3) and grid
     mids: np.ndarray = None
     mid_grid: object = None
+    sorted_mids: np.ndarray = None  # (N, 3) the middle points, species (N,) in the grid's order, and rank (N,)
+    sorted_species: np.ndarray = None  # each fish's place in that order
+    rank: np.ndarray = None
     # (S,) m, the farthest a midline point of each species moves in a step (`step_reach`), and the distance below
     # which clearances and gaps are measured exactly: a gap that first reads finite is two steps from closing
     step_reach: np.ndarray = None
@@ -211,9 +216,12 @@ class Guard:
                                                                                self.exact_m)))
         gaps = np.empty(st.n)
         body_gaps = _body_gaps_parallel if st.n >= PARALLEL_FISH else _body_gaps_serial
-        # fish in the grid's order: neighbouring fish visit neighbouring cells (the cell table is larger than cache)
-        body_gaps(grid.order, points, st.species, self.radius, self.reach, mids, grid.start, grid.order,
-                  grid.cell, grid.dims, self.exact_m, gaps)
+        self.sorted_mids, self.sorted_species = mids[grid.order], st.species[grid.order]
+        self.rank = np.empty(st.n, np.int64)
+        self.rank[grid.order] = np.arange(st.n)
+        # fish in the grid's order: neighbouring fish visit neighbouring cells
+        body_gaps(np.arange(st.n), points, grid.order, self.sorted_species, self.sorted_mids, self.radius,
+                  self.reach, grid.start, grid.cell, grid.dims, self.exact_m, gaps)
         self.body_gap = gaps
         self.points, self.mids, self.mid_grid = points, mids, grid
         self.smallest_gap = min(self.smallest_gap, float(gaps.min(initial=np.inf)))
@@ -226,16 +234,16 @@ class Guard:
         """(K,) body gaps of fish ids (K,) (of species (N,) all fish's) if their midline points were points
         (K, 17, 3) and every other fish's were as checked last (inf: no body within exact_m); for a trial step
         (`rail.Rail`). Exact where the gap is below exact_m − step_reach: the grid is of the points checked last."""
-        all_points, mids = self.points, self.mids
-        kept, kept_mids = all_points[ids].copy(), mids[ids].copy()
-        all_points[ids], mids[ids] = points, points[:, MID]  # in place for the call; the grid stays as it is
+        all_points, mids, ranks = self.points, self.sorted_mids, self.rank[ids]
+        kept, kept_mids = all_points[ids].copy(), mids[ranks].copy()
+        all_points[ids], mids[ranks] = points, points[:, MID]  # in place for the call; the grid stays as it is
         out = np.full(len(all_points), np.inf)
         g = self.mid_grid
         try:
-            _body_gaps_serial(np.ascontiguousarray(ids, dtype=np.int64), all_points, species, self.radius,
-                              self.reach, mids, g.start, g.order, g.cell, g.dims, self.exact_m, out)
+            _body_gaps_serial(ranks, all_points, g.order, self.sorted_species, mids, self.radius, self.reach,
+                              g.start, g.cell, g.dims, self.exact_m, out)
         finally:
-            all_points[ids], mids[ids] = kept, kept_mids
+            all_points[ids], mids[ranks] = kept, kept_mids
         return out[ids]
 
     def world_clearance_of(self, points) -> np.ndarray:
