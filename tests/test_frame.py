@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 
 from fishmotion import FishState, Simulation, default_library, get_species, heading_rotation, start_motion
+from fishmotion.kernels import PARALLEL_MIN_FISH
 from fishmotion.play import current_gesture
-from fishmotion.skeleton import PARALLEL_MIN_FISH, pose_points, segment_yaw
+from fishmotion.skeleton import pose_points, segment_yaw
 from fishmotion.species import N_CENTERLINE_JOINTS, SpeciesTable
 from fishmotion.state import heading_pitch
 

@@ -12,6 +12,10 @@ import types
 
 import numba
 
+# below this many fish one thread is faster than waking the pool (2 cores: the path kernel breaks even at ~500
+# fish, the pose at ~2,000, the coasting loop at ~10k)
+PARALLEL_MIN_FISH = 2_000
+
 
 def _renamed(fn, suffix: str):
     """A copy of the function fn whose qualified name ends in suffix (its code, globals and defaults shared)."""

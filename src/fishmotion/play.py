@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from .kernels import PARALLEL_MIN_FISH, serial_and_parallel
 from .motions import END, MotionLibrary
 from .species import N_CENTERLINE_JOINTS, SpeciesTable
 from .state import FishState
@@ -87,12 +88,11 @@ def current_gesture(lib: MotionLibrary, state: FishState, out: np.ndarray | None
     return out
 
 
-@numba.njit(cache=True, error_model="numpy")
 def _stage_kernel(motion, stage, species, speed, phase, stage_time, stage_phase, path_s, path_arc, on_path_now,
                   end_kind, end_value, intensity, brake, fin_brake, on_path, cruise, threshold, burst, glide_drag,
                   brake_drag, fin, still, done, target, drag, fin_out, follow, wave):
     n_done = 0
-    for f in range(motion.shape[0]):
+    for f in numba.prange(motion.shape[0]):
         m, s, sp = motion[f], stage[f], species[f]
         kind, value = end_kind[m, s], end_value[m, s]
         if kind == SECONDS:
@@ -110,7 +110,7 @@ def _stage_kernel(motion, stage, species, speed, phase, stage_time, stage_phase,
         else:  # never
             d = False
         done[f] = d
-        n_done += d
+        n_done += 1 if d else 0
         level = intensity[m, s]
         target[f] = burst[sp] if np.isnan(level) else level
         drag[f] = brake_drag[sp] if brake[m, s] else glide_drag[sp]
@@ -120,16 +120,20 @@ def _stage_kernel(motion, stage, species, speed, phase, stage_time, stage_phase,
     return n_done
 
 
+_stage_serial, _stage_parallel = serial_and_parallel(_stage_kernel, error_model="numpy")
+
+
 def _stage_controls(lib: MotionLibrary, table: SpeciesTable, state: FishState):
     """(done (N,) bool, how many are done, Controls) for the fish's current stages."""
     n = state.n
     done, follow = np.empty(n, bool), np.empty(n, bool)
     target, drag, fin, wave = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    n_done = _stage_kernel(state.motion, state.stage, state.species, state.speed, state.phase, state.stage_time,
-                           state.stage_phase, state.path_s, state.path_arc, state.on_path, lib.end_kind,
-                           lib.end_value, lib.intensity, lib.brake, lib.fin_brake, lib.on_path,
-                           table.cruise_speed_mps, table.glide_threshold, table.burst_intensity, table.glide_drag,
-                           table.brake_drag, table.fin_brake, lib.still, done, target, drag, fin, follow, wave)
+    kernel = _stage_parallel if n >= PARALLEL_MIN_FISH else _stage_serial
+    n_done = kernel(state.motion, state.stage, state.species, state.speed, state.phase, state.stage_time,
+                    state.stage_phase, state.path_s, state.path_arc, state.on_path, lib.end_kind, lib.end_value,
+                    lib.intensity, lib.brake, lib.fin_brake, lib.on_path, table.cruise_speed_mps,
+                    table.glide_threshold, table.burst_intensity, table.glide_drag, table.brake_drag,
+                    table.fin_brake, lib.still, done, target, drag, fin, follow, wave)
     return done, n_done, Controls(intensity=target, drag=drag, fin_brake=fin, on_path=follow, wave=wave)
 
 

@@ -22,9 +22,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .kernels import serial_and_parallel
+from .kernels import PARALLEL_MIN_FISH, serial_and_parallel
 from .play import Controls
-from .skeleton import PARALLEL_MIN_FISH
 from .species import SpeciesTable
 from .state import ARC_SAMPLES, FishState
 

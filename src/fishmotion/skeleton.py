@@ -28,7 +28,7 @@ import math
 import numba
 import numpy as np
 
-from .kernels import serial_and_parallel
+from .kernels import PARALLEL_MIN_FISH, serial_and_parallel
 from .play import gesture_kernel, gesture_weight
 from .species import N_CENTERLINE_JOINTS, N_POINTS, SpeciesTable
 
@@ -259,9 +259,6 @@ def _pose_program_kernel(position, rotation, phase, intensity, species, dsin, dc
 _pose_serial, _pose_parallel = serial_and_parallel(_pose_kernel, fastmath=_FAST, error_model="numpy")
 _pose_program_serial, _pose_program_parallel = serial_and_parallel(_pose_program_kernel, error_model="numpy")
 _yaw_serial, _yaw_parallel = serial_and_parallel(_yaw_kernel, error_model="numpy")
-# below this many fish one thread is faster than waking the pool (2 cores: the path kernel breaks even at ~500
-# fish, the pose at ~2,000, the coasting loop at ~10k)
-PARALLEL_MIN_FISH = 2_000
 
 
 def pose_points(table: SpeciesTable, species, position, rotation, phase, intensity, gesture, out=None):
