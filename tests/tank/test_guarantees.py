@@ -148,3 +148,27 @@ def test_a_turn_that_would_bend_into_the_wall_is_held_before_its_first_step(tmp_
     assert nearest == before  # held before it moved
     before, nearest, held, sim = _wall_turn(tmp_path, +1.0, trial=True)  # turning away: it may go
     assert held == 0 and sim.guard.total == 0 and nearest >= min(before, SENSE_WORLD_M)
+
+
+def test_world_certificates_skip_only_fish_that_are_far():
+    """The guard measures a fish's clearance again only when its last measurement, less a step reach a step,
+    could have fallen below exact_m + 2 step reaches: at every step of a real run every fish nearer the world
+    than exact_m is still measured exactly, and the smallest clearance reported is the true one."""
+    sim = tank_simulation(load_scenario("paper-fig13", seconds=1.5))
+    g, st = sim.guard, sim.state
+    smallest, skipped = np.inf, 0
+    for _ in range(int(1.5 / DT)):
+        sim.step(DT)
+        flat = np.ascontiguousarray(pose_now(g.table, g.library, st).reshape(-1, 3))
+        c = np.empty(len(flat))
+        _clearance_many(flat, g.world, c, np.empty(len(flat), np.int64))
+        ref = c.reshape(st.n, -1).min(axis=1)
+        measured = np.isfinite(g.body_clearance)
+        assert np.all(measured[ref < g.exact_m])
+        np.testing.assert_allclose(g.body_clearance[measured], ref[measured], rtol=0, atol=1e-12)
+        # the fish not measured lie at least their bound away, and that bound is at least exact_m
+        assert np.all(ref[~measured] >= g.world_bound[~measured] - 1e-12)
+        skipped += int((g.world_bound >= g.exact_m + 2 * g.step_reach[st.species]).sum())
+        smallest = min(smallest, float(ref.min()))
+    assert skipped > 0.5 * st.n * int(1.5 / DT)  # most fish-steps are certified, not measured
+    assert g.smallest_clearance == smallest
