@@ -5,13 +5,15 @@ The fish points are the 17 midline points of the pose (`fishmotion.skeleton.pose
 tail tip). A body is the midline with its cross-section's larger half axis (half width or half height) around
 each point; two bodies overlap where the midlines come closer than the sum of those radii.
 
-Cost: one pose of every fish (`fishmotion.skeleton.pose_now`, cheaper than choosing whom to pose); its points
-are tested only where they could touch something — every midline point lies within one body length of the head
-tip (the spine is inextensible) and clearance is 1-Lipschitz, so a fish whose head has more than a body length
-and exact_m of water around it lies farther than exact_m from the world; every body surface point lies within a
-reach of the middle midline point, so a pair is measured point by point only where the middle points are within
-the two reaches and exact_m (gaps wider than that are reported as inf). The pair test visits 27 cells of a
-uniform grid of middle points: O(N).
+Cost: one pose of every fish (`fishmotion.skeleton.pose_now`, cheaper than choosing whom to pose). A fish is
+measured against the world only when its last measured clearance, less a step reach a step since, could have
+fallen near the exact range (the world is fixed; no point moves farther in a step); then its points only where
+they could touch something — every midline point lies within one body length of the head tip (the spine is
+inextensible) and clearance is 1-Lipschitz, so a fish whose head has more than a body length and exact_m of
+water around it lies farther than exact_m from the world. Every body surface point lies within a reach of the
+middle midline point, so a pair is measured only where the middle points are within the two reaches and exact_m
+(gaps wider than that are reported as inf), group by group of points, then point by point. The pair test
+visits 8 cells of a uniform grid of middle points: O(N).
 """
 
 from __future__ import annotations
