@@ -17,6 +17,7 @@ def test_twins_do_not_share_a_cache(tmp_path):
                 out[i] = x[i] * 2.0
 
         serial, parallel = serial_and_parallel(total)
+        fast_serial, fast_parallel = serial_and_parallel(total, fastmath={"nnan", "ninf", "nsz"})
     """))
     run = textwrap.dedent("""
         import sys, numpy as np, twin_mod
@@ -39,3 +40,5 @@ def test_twins_do_not_share_a_cache(tmp_path):
     assert first_call("parallel") == (0, 1)
     assert first_call("parallel") == (1, 0)  # its own entry, from the run before
     assert first_call("serial") == (1, 0)
+    assert first_call("fast_serial") == (0, 1)  # other options: not the plain twin's entry
+    assert first_call("fast_serial") == (1, 0)  # and its own name is the same in the next process

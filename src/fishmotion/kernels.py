@@ -8,6 +8,7 @@ ran on one thread; numba issue #8085 reports the symptom). `serial_and_parallel`
 
 from __future__ import annotations
 
+import hashlib
 import types
 
 import numba
@@ -26,8 +27,16 @@ def _renamed(fn, suffix: str):
     return twin
 
 
+def _options_tag(options) -> str:
+    """A short name for compile options, the same in every process (sets sorted: their order is not)."""
+    items = sorted((k, sorted(v) if isinstance(v, (set, frozenset)) else v) for k, v in options.items())
+    return hashlib.sha1(repr(items).encode()).hexdigest()[:8]
+
+
 def serial_and_parallel(fn, **options):
     """(serial, parallel) cached numba dispatchers of fn (whose loops over items use numba.prange), compiled
-    with options (fastmath, error_model…); each has its own on-disk cache."""
-    return (numba.njit(cache=True, **options)(_renamed(fn, "serial")),
-            numba.njit(cache=True, parallel=True, **options)(_renamed(fn, "parallel")))
+    with options (fastmath, error_model…); each has its own on-disk cache, named by the options too (one function
+    made into twins twice, with other options, does not share one either)."""
+    tag = _options_tag(options)
+    return (numba.njit(cache=True, **options)(_renamed(fn, f"serial_{tag}")),
+            numba.njit(cache=True, parallel=True, **options)(_renamed(fn, f"parallel_{tag}")))

@@ -33,6 +33,10 @@ MID = 8  # the middle of the 17 midline points
 # farther in a step); a fish with nothing nearer reads inf, and most pairs end at the middle-point test.
 GAP_EXACT_M = 0.05
 STEP_REACH_SPEEDS = (1.0, 2.0)  # × cruising speed: the speeds motions are started from when measuring step_reach
+# step_reach is measured from straight poses at those speeds; a motion started from another pose can exceed it (a
+# C-turn started during a C-turn: 1.10×, an L-turn then a C-turn 1.04×, as a review measured): whatever relies on
+# it as a bound uses this many step reaches
+REACH_MARGIN = 1.5
 
 
 GROUP = 2  # the midline points in groups of 2·GROUP + 1 around every 2·GROUP-th point, for the pair test
@@ -191,11 +195,11 @@ class Guard:
         length = self.table.length_m[st.species]
         self.checked_steps += 1
         self.body_clearance = np.full(st.n, np.inf)
-        # The world is fixed and no midline point moves farther than step_reach in a step, so a body clearance
-        # measured k steps ago, less k step reaches, bounds it now: a fish is measured only once that bound falls
-        # below recheck (nearer, its clearance is what the rail senses; farther, the rail reads inf as before).
-        # Until some fish has come that near, all are measured, so the smallest clearance reported stays exact.
-        reach = self.step_reach[st.species]
+        # The world is fixed and no midline point moves farther than REACH_MARGIN step reaches in a step, so a
+        # body clearance measured k steps ago, less k such reaches, bounds it now: a fish is measured only once that
+        # bound falls below recheck (nearer, its clearance is what the rail senses; farther, the rail reads inf as
+        # before). Until some fish has come that near, all are measured, so the smallest clearance stays exact.
+        reach = REACH_MARGIN * self.step_reach[st.species]
         recheck = self.exact_m + 2.0 * reach
         if self.world_bound is None:
             self.world_bound = np.full(st.n, -np.inf)

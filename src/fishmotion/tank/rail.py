@@ -35,6 +35,7 @@ import numpy as np
 from ..play import enter, play
 from ..propel import arc_lookup, propel
 from ..skeleton import pose_now
+from .guarantees import REACH_MARGIN
 from .sense import cells_around, reach_grid, sweep, watch
 
 HOLD_S = 0.1
@@ -59,7 +60,7 @@ SENSE_FISH_M = 0.0005
 # could reach the sensing margins in one step — within TRIAL_REACH × its step reach of the world, or of the two
 # fastest fish's step reaches of another body — has its next step tried first (on a copy of the fish alone:
 # play, propel, pose) and is held if that step would bring its body below SENSE_*_M and nearer than now.
-TRIAL_REACH = 1.5  # margin on the measured step reach: motions started from other poses and speeds
+TRIAL_REACH = REACH_MARGIN  # margin on the measured step reach: motions started from other poses and speeds
 
 
 @numba.njit(cache=True)
