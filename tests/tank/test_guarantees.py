@@ -173,3 +173,21 @@ def test_world_certificates_skip_only_fish_that_are_far():
         smallest = min(smallest, float(ref.min()))
     assert skipped > 0.25 * st.n * int(1.5 / DT)  # the certificates are in use (43 % of fish-steps here)
     assert g.smallest_clearance == smallest
+
+
+def test_world_certificates_follow_the_points_not_the_model():
+    """The bound is kept with how far each fish's points really moved, so a fish moved by anything else (here
+    set down 5 mm from a wall between two steps) is measured at once, not a certified while later."""
+    sim = tank_simulation(load_scenario("paper-fig13", seconds=2.0))
+    sim.run(1.0, 30.0, [])
+    g, st = sim.guard, sim.state
+    certified = np.flatnonzero(g.world_bound >= g.exact_m + 2 * REACH_MARGIN * g.step_reach[st.species] + 0.1)
+    assert len(certified) and g.smallest_clearance < g.exact_m  # certificates in use, no fallback
+    f = certified[0]
+    st.position[f] = [0.005 + 1e-9, 0.6, 0.75]  # head 5 mm from the wall x = 0
+    st.rotation[f] = np.diag([-1.0, 1.0, -1.0])  # heading away from it: the body lies along +x
+    g(sim, DT)
+    flat = np.ascontiguousarray(g.points[f])
+    c = np.empty(len(flat))
+    _clearance_many(flat, g.world, c, np.empty(len(flat), np.int64))
+    assert g.body_clearance[f] == c.min() and c.min() < 0.006

@@ -6,8 +6,8 @@ tail tip). A body is the midline with its cross-section's larger half axis (half
 each point; two bodies overlap where the midlines come closer than the sum of those radii.
 
 Cost: one pose of every fish (`fishmotion.skeleton.pose_now`, cheaper than choosing whom to pose). A fish is
-measured against the world only when its last measured clearance, less a step reach a step since, could have
-fallen near the exact range (the world is fixed; no point moves farther in a step); then its points only where
+measured against the world only when its last measured clearance, less how far its points have moved since, could
+have fallen near the exact range (the world is fixed, clearance 1-Lipschitz); then its points only where
 they could touch something — every midline point lies within one body length of the head tip (the spine is
 inextensible) and clearance is 1-Lipschitz, so a fish whose head has more than a body length and exact_m of
 water around it lies farther than exact_m from the world. Every body surface point lies within a reach of the
@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from ..kernels import serial_and_parallel
+from ..kernels import PARALLEL_MIN_FISH, serial_and_parallel
 from ..skeleton import pose_now, pose_points
 from .sense import PARALLEL_FISH, build_grid, grid_cell_size, half_cell_range
 from .world import CONSTRAINT_NAMES, _clearance_many
@@ -96,6 +96,20 @@ def _body_gaps(ranks, points, order, species, mids, radius, reach, g_start, g_ce
 
 # small batches run on one thread (see sense.PARALLEL_FISH)
 _body_gaps_serial, _body_gaps_parallel = serial_and_parallel(_body_gaps)
+
+
+def _moved(now, before, out):
+    """out[f] = the farthest any midline point of fish f lies in now (N, 17, 3) from where it lay in before."""
+    for f in numba.prange(now.shape[0]):
+        far = 0.0
+        for p in range(now.shape[1]):
+            d = (now[f, p, 0] - before[f, p, 0]) ** 2 + (now[f, p, 1] - before[f, p, 1]) ** 2 + \
+                (now[f, p, 2] - before[f, p, 2]) ** 2
+            far = max(far, d)
+        out[f] = np.sqrt(far)
+
+
+_moved_serial, _moved_parallel = serial_and_parallel(_moved)
 
 
 _STEP_REACH = {}
@@ -195,15 +209,19 @@ class Guard:
         length = self.table.length_m[st.species]
         self.checked_steps += 1
         self.body_clearance = np.full(st.n, np.inf)
-        # The world is fixed and no midline point moves farther than REACH_MARGIN step reaches in a step, so a
-        # body clearance measured k steps ago, less k such reaches, bounds it now: a fish is measured only once that
-        # bound falls below recheck (nearer, its clearance is what the rail senses; farther, the rail reads inf as
-        # before). Until some fish has come that near, all are measured, so the smallest clearance stays exact.
-        reach = REACH_MARGIN * self.step_reach[st.species]
-        recheck = self.exact_m + 2.0 * reach
-        if self.world_bound is None:
+        # The world is fixed and clearance is 1-Lipschitz, so a body clearance measured some steps ago, less how far
+        # the fish's points have moved since (measured every step from its poses), bounds it now: a fish is measured
+        # only once that bound falls below recheck (nearer, its clearance is what the rail senses; farther, the rail
+        # reads inf as before). Until some fish has come that near, all are measured, so the smallest clearance
+        # stays exact.
+        recheck = self.exact_m + 2.0 * REACH_MARGIN * self.step_reach[st.species]
+        points = pose_now(self.table, self.library, st)
+        if self.world_bound is None or self.points is None or self.points.shape != points.shape:
             self.world_bound = np.full(st.n, -np.inf)
-        self.world_bound -= reach
+        else:
+            moved = np.empty(st.n)
+            (_moved_parallel if st.n >= PARALLEL_MIN_FISH else _moved_serial)(points, self.points, moved)
+            self.world_bound -= moved
         due = np.flatnonzero((self.world_bound < recheck) | (self.smallest_clearance >= recheck.min()))
         head_clear = np.empty(len(due))
         _clearance_many(np.ascontiguousarray(st.position[due]), world, head_clear, np.empty(len(due), np.int64))
@@ -212,7 +230,6 @@ class Guard:
         close = due[head_clear < length[due] + self.exact_m]
         if len(close) == 0 and len(due):  # no point can be nearer the world than this
             self.smallest_clearance = min(self.smallest_clearance, float((head_clear - length[due]).min()))
-        points = pose_now(self.table, self.library, st)
         self._check_world(st, points, close)
         self.world_bound[close] = self.body_clearance[close]
         # a pair can be nearer than exact_m only if its middle points are within 2·mid_reach + exact_m: cells of
