@@ -233,7 +233,7 @@ class Guard:
         self._check_world(st, points, close)
         self.world_bound[close] = self.body_clearance[close]
         # a pair can be nearer than exact_m only if its middle points are within 2·mid_reach + exact_m: cells of
-        # twice that (`sense.cells_within_half`)
+        # twice that (`sense.half_cell_range`)
         mids = np.ascontiguousarray(points[:, MID])
         grid = build_grid(mids, world.size, grid_cell_size(world.size, 2.0 * (2.0 * self.mid_reach.max() +
                                                                                self.exact_m)))
