@@ -98,8 +98,9 @@ def _body_gaps(ranks, points, order, species, mids, radius, reach, g_start, g_ce
 _body_gaps_serial, _body_gaps_parallel = serial_and_parallel(_body_gaps)
 
 
-def _moved(now, before, out):
-    """out[f] = the farthest any midline point of fish f lies in now (N, 17, 3) from where it lay in before."""
+def _moved(now, before, out, mids):
+    """out[f] = the farthest any midline point of fish f lies in now (N, 17, 3) from where it lay in before; and
+    mids[f] its middle point now (read in the same pass: the points are far larger than the cache)."""
     for f in numba.prange(now.shape[0]):
         far = 0.0
         for p in range(now.shape[1]):
@@ -107,9 +108,24 @@ def _moved(now, before, out):
                 (now[f, p, 2] - before[f, p, 2]) ** 2
             far = max(far, d)
         out[f] = np.sqrt(far)
+        for a in range(3):
+            mids[f, a] = now[f, MID, a]
 
 
 _moved_serial, _moved_parallel = serial_and_parallel(_moved)
+
+
+@numba.njit(cache=True)
+def _in_grid_order(order, mids, species, sorted_mids, sorted_species, rank):
+    """The middle points and species of the fish in the grid's order, and each fish's place in it."""
+    for q in range(order.shape[0]):
+        f = order[q]
+        for a in range(3):
+            sorted_mids[q, a] = mids[f, a]
+        sorted_species[q] = species[f]
+        rank[f] = q
+
+
 
 
 _STEP_REACH = {}
@@ -218,9 +234,10 @@ class Guard:
         points = pose_now(self.table, self.library, st)
         if self.world_bound is None or self.points is None or self.points.shape != points.shape:
             self.world_bound = np.full(st.n, -np.inf)
+            mids = np.ascontiguousarray(points[:, MID])
         else:
-            moved = np.empty(st.n)
-            (_moved_parallel if st.n >= PARALLEL_MIN_FISH else _moved_serial)(points, self.points, moved)
+            moved, mids = np.empty(st.n), np.empty((st.n, 3))
+            (_moved_parallel if st.n >= PARALLEL_MIN_FISH else _moved_serial)(points, self.points, moved, mids)
             self.world_bound -= moved
         due = np.flatnonzero((self.world_bound < recheck) | (self.smallest_clearance >= recheck.min()))
         head_clear = np.empty(len(due))
@@ -234,14 +251,13 @@ class Guard:
         self.world_bound[close] = self.body_clearance[close]
         # a pair can be nearer than exact_m only if its middle points are within 2·mid_reach + exact_m: cells of
         # twice that (`sense.half_cell_range`)
-        mids = np.ascontiguousarray(points[:, MID])
         grid = build_grid(mids, world.size, grid_cell_size(world.size, 2.0 * (2.0 * self.mid_reach.max() +
                                                                                self.exact_m)))
         gaps = np.empty(st.n)
         body_gaps = _body_gaps_parallel if st.n >= PARALLEL_FISH else _body_gaps_serial
-        self.sorted_mids, self.sorted_species = mids[grid.order], st.species[grid.order]
+        self.sorted_mids, self.sorted_species = np.empty((st.n, 3)), np.empty(st.n, st.species.dtype)
         self.rank = np.empty(st.n, np.int64)
-        self.rank[grid.order] = np.arange(st.n)
+        _in_grid_order(grid.order, mids, st.species, self.sorted_mids, self.sorted_species, self.rank)
         # fish in the grid's order: neighbouring fish visit neighbouring cells
         body_gaps(np.arange(st.n), points, grid.order, self.sorted_species, self.sorted_mids, self.radius,
                   self.reach, grid.start, grid.cell, grid.dims, self.exact_m, gaps)

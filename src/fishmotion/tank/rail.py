@@ -123,8 +123,8 @@ class Rail:
             self.anchor, self.window = st.position.copy(), np.zeros(st.n)
         held = self._held(st)
         motion_now = (st.motion.copy(), st.stage.copy(), st.on_path.copy(), held.copy())
-        due = (self.next_check <= sim.steps) | \
-            (((st.position - self.anchor) ** 2).sum(axis=1) > (0.5 * self.window) ** 2)
+        moved = st.position - self.anchor
+        due = (self.next_check <= sim.steps) | (np.einsum("ij,ij->i", moved, moved) > (0.5 * self.window) ** 2)
         go = HOLD_SPEEDUP * st.speed * HOLD_S + HOLD_M
         # body points lie within a length of the head (plus the tail's swing), the window reaches go, a neighbour
         # moves at most its speed over the window's time (at most HOLD_SPEEDUP·HOLD_S, see sweep's timing)
