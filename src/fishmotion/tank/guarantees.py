@@ -25,7 +25,7 @@ import numpy as np
 
 from ..kernels import PARALLEL_MIN_FISH, serial_and_parallel
 from ..skeleton import pose_now, pose_points
-from .sense import PARALLEL_FISH, build_grid, grid_cell_size, half_cell_range
+from .sense import build_grid, grid_cell_size, half_cell_range
 from .world import CONSTRAINT_NAMES, _clearance_many
 
 MID = 8  # the middle of the 17 midline points
@@ -94,7 +94,7 @@ def _body_gaps(ranks, points, order, species, mids, radius, reach, g_start, g_ce
         out[f] = best if best < exact else np.inf
 
 
-# small batches run on one thread (see sense.PARALLEL_FISH)
+# small batches run on one thread (see kernels.PARALLEL_MIN_FISH)
 _body_gaps_serial, _body_gaps_parallel = serial_and_parallel(_body_gaps)
 
 
@@ -172,8 +172,9 @@ class Guard:
     table: object
     library: object
     radius: np.ndarray  # (S, 17) m, body radius at each midline point per species
-    mid_reach: np.ndarray  # (S,) m, arc length from the middle point to the farther end, plus the widest radius
-    reach: np.ndarray  # (S, 1 + groups) m, mid_reach, then the same from each point group's centre (`_body_gaps`)
+    # (S, 1 + groups) m: the arc length from the middle point to the farther end plus the widest radius, then the
+    # same from each point group's centre over its group (`_body_gaps`)
+    reach: np.ndarray
     tolerance: float
     violations: dict = field(default_factory=lambda: {k: 0 for k in (*CONSTRAINT_NAMES, "overlap")})
     smallest_clearance: float = np.inf  # m, midline point to the world
@@ -210,7 +211,7 @@ class Guard:
         groups = [np.maximum(arc[:, c] - arc[:, c - GROUP], arc[:, c + GROUP] - arc[:, c]) +
                   radius[:, c - GROUP:c + GROUP + 1].max(axis=1) for c in GROUP_CENTRES]
         reach = np.ascontiguousarray(np.stack([mid_reach, *groups], axis=1))
-        return cls(world, table, library, radius, mid_reach, reach, tolerance)
+        return cls(world, table, library, radius, reach, tolerance)
 
     @property
     def total(self) -> int:
@@ -249,12 +250,12 @@ class Guard:
             self.smallest_clearance = min(self.smallest_clearance, float((head_clear - length[due]).min()))
         self._check_world(st, points, close)
         self.world_bound[close] = self.body_clearance[close]
-        # a pair can be nearer than exact_m only if its middle points are within 2·mid_reach + exact_m: cells of
+        # a pair can be nearer than exact_m only if its middle points are within their reaches + exact_m: cells of
         # twice that (`sense.half_cell_range`)
-        grid = build_grid(mids, world.size, grid_cell_size(world.size, 2.0 * (2.0 * self.mid_reach.max() +
+        grid = build_grid(mids, world.size, grid_cell_size(world.size, 2.0 * (2.0 * self.reach[:, 0].max() +
                                                                                self.exact_m)))
         gaps = np.empty(st.n)
-        body_gaps = _body_gaps_parallel if st.n >= PARALLEL_FISH else _body_gaps_serial
+        body_gaps = _body_gaps_parallel if st.n >= PARALLEL_MIN_FISH else _body_gaps_serial
         self.sorted_mids, self.sorted_species = np.empty((st.n, 3)), np.empty(st.n, st.species.dtype)
         self.rank = np.empty(st.n, np.int64)
         _in_grid_order(grid.order, mids, st.species, self.sorted_mids, self.sorted_species, self.rank)

@@ -22,7 +22,7 @@ from functools import cached_property
 import numba
 import numpy as np
 
-from ..kernels import serial_and_parallel
+from ..kernels import PARALLEL_MIN_FISH, serial_and_parallel
 from ..propel import arc_lookup, bezier_point, bezier_tangent
 from .world import cell_of, clearance_at, clearance_near
 
@@ -127,7 +127,6 @@ def _watch_kernel(ids, heads, reach, size, heights, dx, dz, kind, center, half, 
 
 # small batches run on one thread: waking the pool costs more than it saves (~0.4 ms a launch here)
 _watch_serial, _watch_parallel = serial_and_parallel(_watch_kernel)
-PARALLEL_FISH = 2048
 
 
 def reach_grid(world, heads, reach) -> Grid:
@@ -145,7 +144,7 @@ def watch(world, heads, reach, ids=None, grid=None) -> np.ndarray:
     ids = np.arange(len(heads)) if ids is None else np.ascontiguousarray(ids, dtype=np.int64)
     grid = reach_grid(world, heads, reach) if grid is None else grid
     out = np.empty(len(ids), bool)
-    kernel = _watch_parallel if len(ids) >= PARALLEL_FISH else _watch_serial
+    kernel = _watch_parallel if len(ids) >= PARALLEL_MIN_FISH else _watch_serial
     kernel(ids, heads, reach, *world.arrays, *world.near, grid.start, grid.order, grid.cell, grid.dims, out)
     return out
 
