@@ -38,6 +38,7 @@ OBSTACLE_MARGIN = 0.3  # m; clearances are exact up to this, and reported as at 
 MAX_NEAR = 2048  # neighbours considered per path (the nearest cells fill it first only by chance: keep it large)
 FISH_FROM_SAMPLE = 0  # neighbours are checked from this sample on
 PARALLEL_FROM = 256  # paths; below this one thread is faster than starting the pool
+BOX_SLACK = 0.01  # m added around a fish's box of predicted heads (the arc table's error, far less, and rounding)
 
 
 @dataclass
@@ -187,10 +188,58 @@ def _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, out
             out[3 + a] = nb_fwd[f, a]
 
 
+@numba.njit(cache=True)
+def _prediction_boxes(horizon, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, out):
+    """out (N, 6): lower and upper corner of a box holding every head `_predict` gives for τ in [0, horizon]."""
+    for f in range(nb_pos.shape[0]):
+        go = nb_speed[f] * horizon
+        for a in range(3):
+            out[f, a] = min(nb_pos[f, a], nb_pos[f, a] + nb_fwd[f, a] * go)
+            out[f, 3 + a] = max(nb_pos[f, a], nb_pos[f, a] + nb_fwd[f, a] * go)
+        if nb_on[f]:
+            # on its path: within the control points' hull (a Bezier lies in it), then straight on from the end
+            # along the end tangent; and never farther from the head than it swims (BOX_SLACK covers the
+            # linear arc table's error)
+            p = nb_path[f]
+            over = nb_s[f] + go - nb_arc[f, nb_arc.shape[1] - 1]
+            tx, ty, tz = bezier_tangent(p, 1.0, 0), bezier_tangent(p, 1.0, 1), bezier_tangent(p, 1.0, 2)
+            tn = np.sqrt(tx * tx + ty * ty + tz * tz)
+            tip = (tx / tn, ty / tn, tz / tn) if tn > 0.0 else (nb_fwd[f, 0], nb_fwd[f, 1], nb_fwd[f, 2])
+            for a in range(3):
+                low = min(min(p[0, a], p[1, a]), min(p[2, a], p[3, a]))
+                high = max(max(p[0, a], p[1, a]), max(p[2, a], p[3, a]))
+                if over > 0.0:
+                    low = min(low, p[3, a] + tip[a] * over)
+                    high = max(high, p[3, a] + tip[a] * over)
+                out[f, a] = max(low, nb_pos[f, a] - go - BOX_SLACK) - BOX_SLACK
+                out[f, 3 + a] = min(high, nb_pos[f, a] + go + BOX_SLACK) + BOX_SLACK
+        else:
+            for a in range(3):
+                out[f, a] -= BOX_SLACK
+                out[f, 3 + a] += BOX_SLACK
+
+
+@numba.njit(cache=True, inline="always")
+def _box_segment_far(box, ax, ay, az, bx, by, bz, d):
+    """Is every point of segment a-b farther than d from the box (6,)? (Tested on the segment's own box grown
+    by d, so a False may be wrong, never a True.)"""
+    return (min(ax, bx) - d > box[3] or max(ax, bx) + d < box[0] or min(ay, by) - d > box[4]
+            or max(ay, by) + d < box[1] or min(az, bz) - d > box[5] or max(az, bz) + d < box[2])
+
+
+@numba.njit(cache=True, inline="always")
+def _box_distance(x, y, z, box):
+    """Distance from point (x, y, z) to the box (6,) (0 inside)."""
+    dx = max(box[0] - x, 0.0, x - box[3])
+    dy = max(box[1] - y, 0.0, y - box[4])
+    dz = max(box[2] - z, 0.0, z - box[5])
+    return np.sqrt(dx * dx + dy * dy + dz * dz)
+
+
 @numba.njit(cache=True, inline="always")
 def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
                half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body,
-               nb_path, nb_arc, nb_s, nb_on, limits, out_world, out_fish):
+               nb_path, nb_arc, nb_s, nb_on, nb_box, limits, out_world, out_fish):
     bl, sw = bodies[k, 0], bodies[k, 1]  # m body length, m of extra clearance asked at the tail
     rank = bodies[k, 2]  # a fish at rest looks past the resting neighbours of lower rank (they wait for it)
     n_world = BODY_SAMPLES if bodies[k, 3] > 0.0 else 0  # body points tested against the world at each sample
@@ -285,6 +334,7 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
         n_rel += 1
     near = np.empty(MAX_NEAR, np.int64)
     n_near = 0
+    grown = (1.0 + limits[3]) * bl  # the sweeping body's reach, with the margin to which fish are measured
     if nb_pos.shape[0] > 0 and n_rel > 0:
         for a in range(3):
             low, high = head[0, a], head[0, a]
@@ -303,16 +353,20 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
         i1, j1, k1 = cell_of(hi[0], hi[1], hi[2], g_cell, g_dims)
         for i in range(i0, i1 + 1):
             for j in range(j0, j1 + 1):
-                for kk in range(k0, k1 + 1):
-                    c_id = (i * g_dims[1] + j) * g_dims[2] + kk
-                    for q in range(g_start[c_id], g_start[c_id + 1]):
-                        f = g_order[q]
-                        if f == self_id[k] or n_near >= MAX_NEAR or (nb_body[f, 2] >= 0.0 and nb_body[f, 2] < rank):
-                            continue
-                        if point_segment(nb_pos[f, 0], nb_pos[f, 1], nb_pos[f, 2], ax, ay, az, bx, by, bz) - dev \
-                                <= around:
-                            near[n_near] = f
-                            n_near += 1
+                row = (i * g_dims[1] + j) * g_dims[2]  # cells k0 … k1 of a row hold one run of the grid's order
+                for q in range(g_start[row + k0], g_start[row + k1 + 1]):
+                    f = g_order[q]
+                    if f == self_id[k] or n_near >= MAX_NEAR or (nb_body[f, 2] >= 0.0 and nb_body[f, 2] < rank):
+                        continue
+                    if point_segment(nb_pos[f, 0], nb_pos[f, 1], nb_pos[f, 2], ax, ay, az, bx, by, bz) - dev > around:
+                        continue
+                    # its predicted heads all lie in its box: a box farther than the bodies' margin from every
+                    # sample (each within dev of the chord) cannot come near enough to be measured
+                    if _box_segment_far(nb_box[f], ax, ay, az, bx, by, bz,
+                                        dev + nb_body[f, 0] + grown + nb_body[f, 1] + sw):
+                        continue
+                    near[n_near] = f
+                    n_near += 1
     for m in range(n_ok):
         r0, r1, r2 = head[m, 0], head[m, 1], head[m, 2]
         tx, ty, tz = tangent[m, 0], tangent[m, 1], tangent[m, 2]
@@ -324,28 +378,31 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
             c -= sw * b / (BODY_SAMPLES - 1)
             if c < best_w:
                 best_w = c
-        tau = swum[m] / v
-        # the first sample is where the fish already is, whatever it chooses: it would rank every choice alike
-        if m < FISH_FROM_SAMPLE or tau > horizon or n_near == 0:
-            continue
-        for q in range(n_near):
-            f = near[q]
+    # each neighbour against the samples reached within the horizon (the first n_rel), one neighbour at a time
+    for q in range(n_near):
+        f = near[q]
+        px, py, pz, vf, ln, wf = nb_pos[f, 0], nb_pos[f, 1], nb_pos[f, 2], nb_speed[f], nb_body[f, 0], nb_body[f, 1]
+        for m in range(max(FISH_FROM_SAMPLE, 0), n_rel):
+            r0, r1, r2 = head[m, 0], head[m, 1], head[m, 2]
+            tau = swum[m] / v
             # too far to reach this sample in time: skip the prediction
-            reach = nb_speed[f] * tau + nb_body[f, 0] + (1.0 + limits[3]) * bl + nb_body[f, 1] + sw
-            if (nb_pos[f, 0] - r0) ** 2 + (nb_pos[f, 1] - r1) ** 2 + (nb_pos[f, 2] - r2) ** 2 > reach * reach:
+            reach = vf * tau + ln + grown + wf + sw
+            if (px - r0) ** 2 + (py - r1) ** 2 + (pz - r2) ** 2 > reach * reach:
+                continue
+            reach -= vf * tau
+            if _box_distance(r0, r1, r2, nb_box[f]) > reach:  # its head cannot come within reach in its box
                 continue
             _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, pred)
-            ln = nb_body[f, 0]
             hx, hy, hz = pred[0], pred[1], pred[2]
             # where it will be, the two bodies lie farther apart than the margin: not measured
-            reach -= nb_speed[f] * tau
             if (hx - r0) ** 2 + (hy - r1) ** 2 + (hz - r2) ** 2 > reach * reach:
                 continue
+            tx, ty, tz = tangent[m, 0], tangent[m, 1], tangent[m, 2]
             ex, ey, ez = hx - pred[3] * ln, hy - pred[4] * ln, hz - pred[5] * ln
             for b in range(BODY_SAMPLES):
                 back = bl * b / (BODY_SAMPLES - 1)
                 d = point_segment(r0 - tx * back, r1 - ty * back, r2 - tz * back,
-                                  hx, hy, hz, ex, ey, ez) - nb_body[f, 1]
+                                  hx, hy, hz, ex, ey, ez) - wf
                 d -= sw * b / (BODY_SAMPLES - 1)
                 if d < best_f:
                     best_f = d
@@ -356,21 +413,21 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
 @numba.njit(cache=True, parallel=True)
 def _sweep_parallel(paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center, half,
         g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path, nb_arc, nb_s, nb_on,
-        limits, out_world, out_fish):
+        nb_box, limits, out_world, out_fish):
     for k in numba.prange(paths.shape[0]):
         _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
                    half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path,
-                   nb_arc, nb_s, nb_on, limits, out_world, out_fish)
+                   nb_arc, nb_s, nb_on, nb_box, limits, out_world, out_fish)
 
 
 @numba.njit(cache=True)
 def _sweep_serial(paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center, half,
         g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path, nb_arc, nb_s, nb_on,
-        limits, out_world, out_fish):
+        nb_box, limits, out_world, out_fish):
     for k in range(paths.shape[0]):
         _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
                    half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path,
-                   nb_arc, nb_s, nb_on, limits, out_world, out_fish)
+                   nb_arc, nb_s, nb_on, nb_box, limits, out_world, out_fish)
 
 
 @dataclass
@@ -396,6 +453,14 @@ class Neighbours:
         """(N, 3) length m, width m and yield rank of every fish, as the sweep kernel takes them."""
         rank = np.full(len(self.speed), -1.0) if self.yield_rank is None else self.yield_rank
         return np.ascontiguousarray(np.stack([self.length, self.width, rank], axis=1), dtype=float)
+
+    @cached_property
+    def boxes(self) -> np.ndarray:
+        """(N, 6) lower and upper corners of a box around each fish's predicted heads within the horizon."""
+        out = np.empty((len(self.speed), 6))
+        _prediction_boxes(self.horizon, self.position, self.forward, self.speed, self.path, self.arc, self.path_s,
+                          self.on_path, out)
+        return out
 
     @cached_property
     def limits(self) -> np.ndarray:
@@ -440,7 +505,8 @@ def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start
            np.ascontiguousarray(np.stack([body, swing, rank, world_too], axis=1)),
            np.ascontiguousarray(speed, dtype=float),
            np.ascontiguousarray(self_id, dtype=np.int64), *world.arrays, g.start, g.order, g.cell, g.dims,
-           nb.position, nb.forward, nb.speed, nb.body, nb.path, nb.arc, nb.path_s, nb.on_path, limits, out_w, out_f)
+           nb.position, nb.forward, nb.speed, nb.body, nb.path, nb.arc, nb.path_s, nb.on_path, nb.boxes,
+           limits, out_w, out_f)
     return out_w, out_f
 
 

@@ -1,0 +1,31 @@
+"""The sweep's neighbour pruning: a fish's box of predicted heads holds every head the prediction gives."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fishmotion.tank import load_scenario, tank_simulation
+from fishmotion.tank.decide import NEIGHBOUR_CELL_M
+from fishmotion.tank.sense import BOX_SLACK, Neighbours, _predict, build_grid, grid_cell_size
+
+
+def test_predicted_heads_lie_in_their_boxes():
+    sim = tank_simulation(load_scenario("paper-fig13", seconds=2))
+    sim.run(1.5, 30.0, [])  # fish on turn paths, braking, coasting
+    st = sim.state
+    assert 10 < st.on_path.sum() < st.n  # both kinds of prediction are tested
+    length = sim.table.length_m[st.species]
+    nb = Neighbours(build_grid(st.position, sim.scene.size, grid_cell_size(sim.scene.size, NEIGHBOUR_CELL_M)),
+                    st.position, np.ascontiguousarray(st.forward), st.speed, length, 0.1 * length, 1.0, st.path,
+                    st.path_arc, st.path_s, st.on_path)
+    box = nb.boxes
+    out = np.empty(6)
+    worst = -np.inf  # largest excess of a predicted head over its box, m (≤ 0: inside)
+    for f in range(st.n):
+        for tau in np.linspace(0.0, nb.horizon, 41):
+            _predict(f, tau, nb.position, nb.forward, nb.speed, nb.path, nb.arc, nb.path_s, nb.on_path, out)
+            worst = max(worst, (box[f, :3] - out[:3]).max(), (out[:3] - box[f, 3:]).max())
+    assert worst <= 0.0
+    # and the box is not the whole tank: no wider than the distance swum in the horizon plus twice the slack
+    width = box[:, 3:] - box[:, :3]
+    assert (width <= 2 * (st.speed[:, None] * nb.horizon + 2 * BOX_SLACK) + 1e-9).all()
