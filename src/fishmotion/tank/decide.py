@@ -144,12 +144,13 @@ class Brain:
         # off a path: the straight run ahead; on a path: the rest of the path (neighbours may have moved in)
         paths = np.where(on[:, None, None], st.path[idx], straight_paths(st.position[idx], st.forward[idx], look))
         t0 = np.where(on, _path_t(st.path_arc[idx], st.path_s[idx]), 0.0)
-        ahead_w, ahead_f = sweep(self.world, paths, np.where(on, 0.6 * look, 0.0), L, speed, idx, nb, t0,
-                                 rank=nb.yield_rank[idx], world_too=~on)
         resting = nb.yield_rank[idx] >= 0
         # a fish at rest (held still among others, or braked) asks less room of other fish for its way out:
         # whatever it takes, the guard rail keeps its body clear of theirs
         need_f = np.where(resting, RESTING_ROOM * need_f, need_f)
+        # ahead_f is used only as clear or not, and (as current_f, below) where it is not: exact below need_f
+        ahead_w, ahead_f = sweep(self.world, paths, np.where(on, 0.6 * look, 0.0), L, speed, idx, nb, t0,
+                                 rank=nb.yield_rank[idx], world_too=~on, need_f=need_f)
         # a path was swept against the (fixed) world when it was chosen; on it only other fish can get in the way
         clear = ((ahead_w >= need_w) | on) & (ahead_f >= need_f)
         resume = resting & ~on & (ahead_w >= need_w) & (ahead_f >= need_f)  # at rest, the way ahead free: swim on
@@ -195,8 +196,8 @@ class Brain:
     def _free(self, sim, nb, ids, paths, extension, need_w, need_f):
         L = sim.table.length_m[sim.state.species[ids]]
         speed = np.maximum(sim.state.speed[ids], 0.5 * sim.table.cruise_speed_mps[sim.state.species[ids]])
-        w, f = sweep(self.world, paths, extension, L, speed, ids, nb)
-        return (w >= need_w) & (f >= need_f), w, f
+        w, f = sweep(self.world, paths, extension, L, speed, ids, nb, need_f=need_f)  # only free or not matters
+        return (w >= need_w) & (f >= need_f)
 
     def _start(self, sim, ids, cand, kw, side=None, paths=None):
         """Start cand's motion for fish ids (K,) with parameters kw (K,) each and side (K,) (default cand's);
@@ -334,7 +335,7 @@ class Brain:
                 height = np.minimum(np.abs(error[sel]), 4 * L[sel])
                 cand = Candidate(name, 1.0, 0.0, height_lengths=1.0)
                 paths, kw = self._plan(sim, sub, cand, L[sel], height=height)
-                ok, _, _ = self._free(sim, nb, sub, paths, 0.6 * look[sel], need_w[sel], need_f[sel])
+                ok = self._free(sim, nb, sub, paths, 0.6 * look[sel], need_w[sel], need_f[sel])
                 if ok.any():
                     self._start(sim, sub[ok], cand, {k: v[ok] for k, v in kw.items()}, paths=paths[ok])
                     acted[np.flatnonzero(sel)[ok]] = True
@@ -351,7 +352,7 @@ class Brain:
                 cand = Candidate("c-turn", s, 0.0, angle_deg=0.0)
                 paths = plan_paths(sim.table, st.species[sub[sel]], st.position[sub[sel]], st.rotation[sub[sel]],
                                    "c-turn", np.full(sel.sum(), s), angle_deg=angle[sel])
-                ok, _, _ = self._free(sim, nb, sub[sel], paths, 0.6 * look[turn][sel], need_w[turn][sel],
+                ok = self._free(sim, nb, sub[sel], paths, 0.6 * look[turn][sel], need_w[turn][sel],
                                    need_f[turn][sel])
                 if ok.any():
                     self._start(sim, sub[sel][ok], cand, {"angle_deg": angle[sel][ok]}, paths=paths[ok])

@@ -243,6 +243,9 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
     bl, sw = bodies[k, 0], bodies[k, 1]  # m body length, m of extra clearance asked at the tail
     rank = bodies[k, 2]  # a fish at rest looks past the resting neighbours of lower rank (they wait for it)
     n_world = BODY_SAMPLES if bodies[k, 3] > 0.0 else 0  # body points tested against the world at each sample
+    # the sweeping body's reach (a length), with the margin to which fish are measured: a margin_lengths of the
+    # length, or only the clearance asked (bodies[k, 4]) where the caller needs an exact value only below that
+    grown = min((1.0 + limits[3]) * bl, bl + bodies[k, 4] + 1e-9)
     p = paths[k]
     v = max(speed[k], 0.05)
     polygon = extension[k]  # the control polygon and the extension: no shorter than the path swept
@@ -294,7 +297,7 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
     # asks only of near neighbours
     horizon = min(limits[0], s / v)  # s of neighbour prediction
     nb_reach = limits[1] * horizon + limits[2]  # m a neighbour head can be from the path and still matter
-    around = nb_reach + (1.0 + limits[3]) * bl + sw  # the same from the sampled head points
+    around = nb_reach + grown + sw  # the same from the sampled head points
     best_w = 1e9
     best_f = 1e9
     # the obstacles near the path: the others are farther than OBSTACLE_MARGIN from every body point, and the
@@ -334,7 +337,6 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
         n_rel += 1
     near = np.empty(MAX_NEAR, np.int64)
     n_near = 0
-    grown = (1.0 + limits[3]) * bl  # the sweeping body's reach, with the margin to which fish are measured
     if nb_pos.shape[0] > 0 and n_rel > 0:
         for a in range(3):
             low, high = head[0, a], head[0, a]
@@ -472,7 +474,7 @@ class Neighbours:
 
 
 def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start=None, t_end=None,
-          swing=None, margin_lengths=None, rank=None, world_too=None) -> tuple[np.ndarray, np.ndarray]:
+          swing=None, margin_lengths=None, rank=None, world_too=None, need_f=None) -> tuple[np.ndarray, np.ndarray]:
     """Smallest clearance of each path's swept body: (to the world (K,), to other fish (K,)), metres.
 
     paths (K, 4, 3) m, swept from Bezier parameter t_start (K,) (default 0) to t_end (K,) (default 1, the end);
@@ -483,7 +485,9 @@ def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start
     nb.margin_lengths; a farther neighbour is not looked at); rank (K,): for a fish at rest its rank, and the
     resting neighbours of lower rank (nb.yield_rank) are looked past — of two fish at rest in each other's way,
     one goes first (default −1: no neighbour is looked past); world_too (K,) bool: sweep against the world too
-    (default all; where False the world clearance reads 1e9: a path chosen clear of the fixed world stays so).
+    (default all; where False the world clearance reads 1e9: a path chosen clear of the fixed world stays so);
+    need_f (K,) m: the clearance to fish asked, where only whether it is met matters above it — the clearance to
+    fish is then exact only below need_f, and otherwise reads need_f or more (fewer neighbours measured).
     """
     k = len(paths)
     out_w = np.empty(k)
@@ -501,8 +505,9 @@ def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start
     swing = TAIL_SWING * body if swing is None else np.ascontiguousarray(swing, dtype=float)
     rank = np.full(k, -1.0) if rank is None else rank
     world_too = np.ones(k) if world_too is None else np.asarray(world_too, dtype=float)
+    need_f = np.full(k, np.inf) if need_f is None else np.asarray(need_f, dtype=float)
     kernel(np.ascontiguousarray(paths), span, np.ascontiguousarray(extension, dtype=float),
-           np.ascontiguousarray(np.stack([body, swing, rank, world_too], axis=1)),
+           np.ascontiguousarray(np.stack([body, swing, rank, world_too, need_f], axis=1)),
            np.ascontiguousarray(speed, dtype=float),
            np.ascontiguousarray(self_id, dtype=np.int64), *world.arrays, g.start, g.order, g.cell, g.dims,
            nb.position, nb.forward, nb.speed, nb.body, nb.path, nb.arc, nb.path_s, nb.on_path, nb.boxes,
