@@ -107,23 +107,30 @@ def half_cell_range(v, cell, dim):
     return max(c - 1, 0), c
 
 
+@numba.njit(cache=True, inline="always")
+def _head_near(f, x, y, z, heads, reach, g_start, g_order, g_cell, g_dims):
+    """Is another head within reach[f] + reach[o] of head f at (x, y, z)? The 27 cells around it, read as 9
+    runs of 3 cells (a row of cells holds one run of the grid's order)."""
+    ci, cj, ck = cell_of(x, y, z, g_cell, g_dims)
+    k0, k1 = max(ck - 1, 0), min(ck + 1, g_dims[2] - 1)
+    for i in range(max(ci - 1, 0), min(ci + 2, g_dims[0])):
+        for j in range(max(cj - 1, 0), min(cj + 2, g_dims[1])):
+            row = (i * g_dims[1] + j) * g_dims[2]
+            for q in range(g_start[row + k0], g_start[row + k1 + 1]):
+                o = g_order[q]
+                r = reach[f] + reach[o]
+                if o != f and (heads[o, 0] - x) ** 2 + (heads[o, 1] - y) ** 2 + (heads[o, 2] - z) ** 2 < r * r:
+                    return True
+    return False
+
+
 def _watch_kernel(ids, heads, reach, size, heights, dx, dz, kind, center, half, n_cell, n_dims, n_start, n_items,
                   g_start, g_order, g_cell, g_dims, out):
     for a in numba.prange(ids.shape[0]):
         f = ids[a]
         x, y, z = heads[f, 0], heads[f, 1], heads[f, 2]
         c, _ = clearance_near(x, y, z, size, heights, dx, dz, kind, center, half, n_cell, n_dims, n_start, n_items)
-        hit = c < reach[f]
-        cells = np.empty(27, np.int64)
-        n_cells = 0 if hit else cells_around(x, y, z, g_cell, g_dims, cells)
-        for m in range(n_cells):
-            for q in range(g_start[cells[m]], g_start[cells[m] + 1]):
-                o = g_order[q]
-                r = reach[f] + reach[o]
-                d2 = (heads[o, 0] - x) ** 2 + (heads[o, 1] - y) ** 2 + (heads[o, 2] - z) ** 2
-                if o != f and d2 < r * r:
-                    hit = True
-        out[a] = hit
+        out[a] = c < reach[f] or _head_near(f, x, y, z, heads, reach, g_start, g_order, g_cell, g_dims)
 
 
 # small batches run on one thread: waking the pool costs more than it saves (~0.4 ms a launch here)
@@ -413,21 +420,21 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
 
 
 @numba.njit(cache=True, parallel=True)
-def _sweep_parallel(paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center, half,
-        g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path, nb_arc, nb_s, nb_on,
+def _sweep_parallel(visit, paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
+        half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path, nb_arc, nb_s, nb_on,
         nb_box, limits, out_world, out_fish):
-    for k in numba.prange(paths.shape[0]):
-        _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
+    for a in numba.prange(visit.shape[0]):
+        _sweep_one(visit[a], paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
                    half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path,
                    nb_arc, nb_s, nb_on, nb_box, limits, out_world, out_fish)
 
 
 @numba.njit(cache=True)
-def _sweep_serial(paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center, half,
-        g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path, nb_arc, nb_s, nb_on,
+def _sweep_serial(visit, paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
+        half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path, nb_arc, nb_s, nb_on,
         nb_box, limits, out_world, out_fish):
-    for k in range(paths.shape[0]):
-        _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
+    for a in range(visit.shape[0]):
+        _sweep_one(visit[a], paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
                    half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path,
                    nb_arc, nb_s, nb_on, nb_box, limits, out_world, out_fish)
 
@@ -506,7 +513,13 @@ def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start
     rank = np.full(k, -1.0) if rank is None else rank
     world_too = np.ones(k) if world_too is None else np.asarray(world_too, dtype=float)
     need_f = np.full(k, np.inf) if need_f is None else np.asarray(need_f, dtype=float)
-    kernel(np.ascontiguousarray(paths), span, np.ascontiguousarray(extension, dtype=float),
+    paths = np.ascontiguousarray(paths)
+    if k >= PARALLEL_FROM:  # paths that start in the same grid cell one after another: their neighbours stay cached
+        cell = np.clip((paths[:, 0] / g.cell).astype(np.int64), 0, g.dims - 1)
+        visit = np.argsort((cell[:, 0] * g.dims[1] + cell[:, 1]) * g.dims[2] + cell[:, 2], kind="stable")
+    else:
+        visit = np.arange(k)
+    kernel(visit, paths, span, np.ascontiguousarray(extension, dtype=float),
            np.ascontiguousarray(np.stack([body, swing, rank, world_too, need_f], axis=1)),
            np.ascontiguousarray(speed, dtype=float),
            np.ascontiguousarray(self_id, dtype=np.int64), *world.arrays, g.start, g.order, g.cell, g.dims,
