@@ -266,9 +266,11 @@ class Brain:
         speed = np.maximum(st.speed[ids], 0.5 * table.cruise_speed_mps[st.species[ids]])
         order = np.argsort(bound, axis=1)
 
-        def sweep_pairs(r, c):  # candidate c[j] of fish r[j]: clearances, and the cost where it is free
+        def sweep_pairs(r, c, exact=False):  # candidate c[j] of fish r[j]: clearances, and the cost where free
+            # to choose, only whether a candidate is free of fish matters; the room it leaves them (exact) only
+            # for the last resorts of a fish with no free candidate
             w[r, c], f[r, c] = sweep(self.world, paths[c, r], extension[r], L[r], speed[r], ids[r], nb,
-                                     rank=nb.yield_rank[ids[r]])
+                                     rank=nb.yield_rank[ids[r]], need_f=None if exact else need_f[r])
             free = (w[r, c] >= need_w[r]) & (f[r, c] >= need_f[r])
             cost[r[free], c[free]] = base[r[free], c[free]] - 0.5 * np.minimum(w[r[free], c[free]], L[r[free]])
 
@@ -283,6 +285,9 @@ class Brain:
         found = np.isfinite(cost[np.arange(len(ids)), best])
         stuck = ~found
         self.stuck += int(stuck.sum())
+        if stuck.any():  # every candidate of theirs was swept (none was free): again, to measure the room exactly
+            r, c = np.nonzero(np.broadcast_to(stuck[:, None], (k, n_c)))
+            sweep_pairs(r, c, exact=True)
         # last resorts, the world first (it cannot move out of the way; other fish can): the world-free candidate
         # that leaves other fish most room, if it leaves more than the path the fish is on; else a fish on a path
         # keeps it (it is clear of the world, and the other fish replans too); else brake — and should the brake
