@@ -13,7 +13,7 @@ inextensible) and clearance is 1-Lipschitz, so a fish whose head has more than a
 water around it lies farther than exact_m from the world. Every body surface point lies within a reach of the
 middle midline point, so a pair is measured only where the middle points are within the two reaches and exact_m
 (gaps wider than that are reported as inf), group by group of points, then point by point. The pair test
-visits 8 cells of a uniform grid of middle points: O(N).
+visits the 27 cells around a middle point in a uniform grid of them (cells of that distance): O(N).
 """
 
 from __future__ import annotations
@@ -25,8 +25,8 @@ import numpy as np
 
 from ..kernels import PARALLEL_MIN_FISH, serial_and_parallel
 from ..skeleton import pose_now, pose_points
-from .sense import build_grid, grid_cell_size, half_cell_range
-from .world import CONSTRAINT_NAMES, _clearance_many
+from .sense import build_grid, grid_cell_size
+from .world import CONSTRAINT_NAMES, _clearance_many, cell_of
 
 MID = 8  # the middle of the 17 midline points
 # Clearances and body gaps are measured exactly up to at least this (`Guard.exact_m`, larger where fish move
@@ -57,15 +57,14 @@ def _body_gaps(ranks, points, order, species, mids, radius, reach, g_start, g_ce
         qf = ranks[a]
         f, sf = order[qf], species[qf]
         best = exact  # no pair farther apart is measured
-        i0, i1 = half_cell_range(mids[qf, 0], g_cell, g_dims[0])
-        j0, j1 = half_cell_range(mids[qf, 1], g_cell, g_dims[1])
-        k0, k1 = half_cell_range(mids[qf, 2], g_cell, g_dims[2])
-        for cell in range(8):
-            i, j, k = i0 + (cell >> 2), j0 + ((cell >> 1) & 1), k0 + (cell & 1)
-            if i > i1 or j > j1 or k > k1:
+        ci, cj, ck = cell_of(mids[qf, 0], mids[qf, 1], mids[qf, 2], g_cell, g_dims)
+        k0, k1 = max(ck - 1, 0), min(ck + 1, g_dims[2] - 1)
+        for row in range(9):  # the 27 cells around, as 9 runs of 3 cells along k
+            i, j = ci - 1 + row // 3, cj - 1 + row % 3
+            if i < 0 or j < 0 or i >= g_dims[0] or j >= g_dims[1]:
                 continue
-            c = (i * g_dims[1] + j) * g_dims[2] + k
-            for q in range(g_start[c], g_start[c + 1]):
+            c = (i * g_dims[1] + j) * g_dims[2]
+            for q in range(g_start[c + k0], g_start[c + k1 + 1]):
                 so = species[q]
                 d2 = (mids[qf, 0] - mids[q, 0]) ** 2 + (mids[qf, 1] - mids[q, 1]) ** 2 + \
                     (mids[qf, 2] - mids[q, 2]) ** 2
@@ -251,9 +250,8 @@ class Guard:
         self._check_world(st, points, close)
         self.world_bound[close] = self.body_clearance[close]
         # a pair can be nearer than exact_m only if its middle points are within their reaches + exact_m: cells of
-        # twice that (`sense.half_cell_range`)
-        grid = build_grid(mids, world.size, grid_cell_size(world.size, 2.0 * (2.0 * self.reach[:, 0].max() +
-                                                                               self.exact_m)))
+        # that, and the 27 around each
+        grid = build_grid(mids, world.size, grid_cell_size(world.size, 2.0 * self.reach[:, 0].max() + self.exact_m))
         gaps = np.empty(st.n)
         body_gaps = _body_gaps_parallel if st.n >= PARALLEL_MIN_FISH else _body_gaps_serial
         self.sorted_mids, self.sorted_species = np.empty((st.n, 3)), np.empty(st.n, st.species.dtype)

@@ -97,17 +97,6 @@ def cells_around(x, y, z, cell, dims, out):
 
 
 @numba.njit(cache=True, inline="always")
-def half_cell_range(v, cell, dim):
-    """(first, last) index along one axis of the grid cells that hold every coordinate within cell/2 of v: the
-    cell of v and its neighbour on the side of the nearer face (clamped to 0 … dim − 1). The 2 × 2 × 2 cells
-    of a point hold all points within r of it for cells of 2r, where `cells_around` visits 27 cells of r."""
-    c = min(max(int(v / cell), 0), dim - 1)
-    if v - c * cell >= 0.5 * cell:
-        return c, min(c + 1, dim - 1)
-    return max(c - 1, 0), c
-
-
-@numba.njit(cache=True, inline="always")
 def _head_near(f, x, y, z, heads, reach, g_start, g_order, g_cell, g_dims):
     """Is another head within reach[f] + reach[o] of head f at (x, y, z)? The 27 cells around it, read as 9
     runs of 3 cells (a row of cells holds one run of the grid's order)."""
@@ -195,10 +184,9 @@ def _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, out
             out[3 + a] = nb_fwd[f, a]
 
 
-@numba.njit(cache=True)
 def _prediction_boxes(horizon, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, out):
     """out (N, 6): lower and upper corner of a box holding every head `_predict` gives for τ in [0, horizon]."""
-    for f in range(nb_pos.shape[0]):
+    for f in numba.prange(nb_pos.shape[0]):
         go = nb_speed[f] * horizon
         for a in range(3):
             out[f, a] = min(nb_pos[f, a], nb_pos[f, a] + nb_fwd[f, a] * go)
@@ -224,6 +212,9 @@ def _prediction_boxes(horizon, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, 
             for a in range(3):
                 out[f, a] -= BOX_SLACK
                 out[f, 3 + a] += BOX_SLACK
+
+
+_boxes_serial, _boxes_parallel = serial_and_parallel(_prediction_boxes)
 
 
 @numba.njit(cache=True, inline="always")
@@ -467,7 +458,8 @@ class Neighbours:
     def boxes(self) -> np.ndarray:
         """(N, 6) lower and upper corners of a box around each fish's predicted heads within the horizon."""
         out = np.empty((len(self.speed), 6))
-        _prediction_boxes(self.horizon, self.position, self.forward, self.speed, self.path, self.arc, self.path_s,
+        kernel = _boxes_parallel if len(out) >= PARALLEL_MIN_FISH else _boxes_serial
+        kernel(self.horizon, self.position, self.forward, self.speed, self.path, self.arc, self.path_s,
                           self.on_path, out)
         return out
 
