@@ -89,6 +89,7 @@ class Brain:
     altitude: np.ndarray = None
     dt: float = 0.0
     width: np.ndarray = None  # (S,) m, widest half axis of each species' body
+    grid: object = None  # `sense.Grid` of the heads at this step's decisions
 
     def setup(self, sim, dt):
         n = sim.state.n
@@ -119,7 +120,8 @@ class Brain:
         width = self.width[st.species]
         cell = grid_cell_size(self.world.size, NEIGHBOUR_CELL_M)
         resting = (st.motion == self.ids["brake"]) & (st.speed <= 0.05 * table.cruise_speed_mps[st.species])
-        nb = Neighbours(build_grid(st.position, self.world.size, cell), st.position,
+        self.grid = build_grid(st.position, self.world.size, cell, self.grid)  # last step's arrays, refilled
+        nb = Neighbours(self.grid, st.position,
                         np.ascontiguousarray(st.forward), st.speed, length, width, p.neighbour_horizon_s,
                         st.path, st.path_arc, st.path_s, st.on_path, max(1.0, p.fish_clearance_lengths),
                         np.where(resting, self.rank, -1.0))

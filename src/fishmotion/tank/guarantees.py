@@ -186,6 +186,7 @@ class Guard:
     body_clearance: np.ndarray = None
     body_gap: np.ndarray = None
     points: np.ndarray = None  # (N, 17, 3) the midline points checked last, their middle points (N, 3) and grid
+    spare: np.ndarray = None  # (N, 17, 3) the points checked before, overwritten by the next check's
     mids: np.ndarray = None
     mid_grid: object = None
     sorted_mids: np.ndarray = None  # (N, 3) the middle points, species (N,) in the grid's order, and rank (N,)
@@ -231,7 +232,9 @@ class Guard:
         # reads inf as before). Until some fish has come that near, all are measured, so the smallest clearance
         # stays exact.
         recheck = self.exact_m + 2.0 * REACH_MARGIN * self.step_reach[st.species]
-        points = pose_now(self.table, self.library, st)
+        # into the array of the check before last: a fresh 40 MB array for 100k fish costs as much as the pose
+        spare = self.spare if self.spare is not None and self.spare.shape == (st.n, 17, 3) else None
+        points = pose_now(self.table, self.library, st, out=spare)
         if self.world_bound is None or self.points is None or self.points.shape != points.shape:
             self.world_bound = np.full(st.n, -np.inf)
             mids = np.ascontiguousarray(points[:, MID])
@@ -251,7 +254,8 @@ class Guard:
         self.world_bound[close] = self.body_clearance[close]
         # a pair can be nearer than exact_m only if its middle points are within their reaches + exact_m: cells of
         # that, and the 27 around each
-        grid = build_grid(mids, world.size, grid_cell_size(world.size, 2.0 * self.reach[:, 0].max() + self.exact_m))
+        grid = build_grid(mids, world.size, grid_cell_size(world.size, 2.0 * self.reach[:, 0].max() + self.exact_m),
+                          self.mid_grid)
         gaps = np.empty(st.n)
         body_gaps = _body_gaps_parallel if st.n >= PARALLEL_MIN_FISH else _body_gaps_serial
         self.sorted_mids, self.sorted_species = np.empty((st.n, 3)), np.empty(st.n, st.species.dtype)
@@ -261,7 +265,7 @@ class Guard:
         body_gaps(np.arange(st.n), points, grid.order, self.sorted_species, self.sorted_mids, self.radius,
                   self.reach, grid.start, grid.cell, grid.dims, self.exact_m, gaps)
         self.body_gap = gaps
-        self.points, self.mids, self.mid_grid = points, mids, grid
+        self.spare, self.points, self.mids, self.mid_grid = self.points, points, mids, grid
         self.smallest_gap = min(self.smallest_gap, float(gaps.min(initial=np.inf)))
         overlap = np.flatnonzero(gaps < -self.tolerance)
         if len(overlap):  # each overlapping pair is seen from both fish: count pairs

@@ -114,6 +114,7 @@ class Rail:
     window: np.ndarray = None  # (N,) m of motion ahead checked then
     seen: tuple = ()  # (motion, stage, on_path, held) at the last call: what changed since
     sensed: tuple = ()  # (body clearance, body gap) (N,) of the guard's check before last
+    grid: object = None  # `sense.Grid` of the heads by reach, this step's
 
     def __call__(self, sim, nb, length, width, dt) -> None:
         st = sim.state
@@ -130,7 +131,7 @@ class Rail:
         # moves at most its speed over the window's time (at most HOLD_SPEEDUP·HOLD_S, see sweep's timing)
         reach = (1.0 + HOLD_SWING) * length + go + width + max(HOLD_WORLD_M, HOLD_FISH_M) + 0.01 + \
             st.speed.max(initial=0.0) * HOLD_SPEEDUP * HOLD_S
-        grid = reach_grid(self.world, st.position, reach)
+        grid = self.grid = reach_grid(self.world, st.position, reach, self.grid)
         if self.seen:
             due |= (st.motion != self.seen[0]) | (st.stage != self.seen[1]) | (st.on_path != self.seen[2])
             stopped = np.flatnonzero(held & ~self.seen[3])

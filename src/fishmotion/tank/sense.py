@@ -58,11 +58,17 @@ def grid_cell_size(size, wanted: float) -> float:
     return max(wanted, (volume / MAX_CELLS) ** (1 / 3))
 
 
-def build_grid(points, size, cell: float) -> Grid:
-    """A uniform grid over the tank ``size`` (3,) holding ``points`` (N, 3) (fish heads)."""
+def build_grid(points, size, cell: float, reuse: Grid | None = None) -> Grid:
+    """A uniform grid over the tank ``size`` (3,) holding ``points`` (N, 3) (fish heads); into the arrays of
+    ``reuse`` (a grid of as many points and cells, which it replaces) if given: for 100k fish a fresh array of
+    cells costs more than filling it."""
     dims = np.maximum(1, np.ceil(np.asarray(size) / cell).astype(np.int64))
-    start = np.zeros(int(np.prod(dims)) + 1, np.int64)
-    order = np.empty(len(points), np.int64)
+    n_cells = int(np.prod(dims))
+    if reuse is not None and len(reuse.start) == n_cells + 1 and len(reuse.order) == len(points):
+        start, order = reuse.start, reuse.order
+        start[:] = 0
+    else:
+        start, order = np.zeros(n_cells + 1, np.int64), np.empty(len(points), np.int64)
     _fill_grid(np.ascontiguousarray(points), cell, dims, start, order)
     return Grid(np.zeros(3), cell, dims, start, order)
 
@@ -126,9 +132,9 @@ def _watch_kernel(ids, heads, reach, size, heights, dx, dz, kind, center, half, 
 _watch_serial, _watch_parallel = serial_and_parallel(_watch_kernel)
 
 
-def reach_grid(world, heads, reach) -> Grid:
-    """A grid of heads (N, 3) whose cells are large enough for `watch` with reach (N,) m."""
-    return build_grid(heads, world.size, grid_cell_size(world.size, 2.0 * float(reach.max(initial=0.0))))
+def reach_grid(world, heads, reach, reuse: Grid | None = None) -> Grid:
+    """A grid of heads (N, 3) whose cells are large enough for `watch` with reach (N,) m (`build_grid`'s reuse)."""
+    return build_grid(heads, world.size, grid_cell_size(world.size, 2.0 * float(reach.max(initial=0.0))), reuse)
 
 
 def watch(world, heads, reach, ids=None, grid=None) -> np.ndarray:
