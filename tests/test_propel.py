@@ -126,3 +126,18 @@ def test_skip_lead_in_brakes_at_once(trout):
     for _ in range(int(0.3 * 200)):
         sim.step(1 / 200)
     assert sim.state.speed[0] < 0.8 * trout.cruise_speed_mps  # without the lead-in the fish is already slowing
+
+
+def test_walking_the_arc_table_from_any_index_finds_what_bisection_finds():
+    """`arc_walk` (from a fish's last sample index) returns bit for bit what `arc_lookup` returns, whatever the
+    start index, on tables with repeated samples (a path that pauses) and at both ends."""
+    from fishmotion.propel import arc_lookup, arc_walk
+
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        steps = rng.uniform(0.0, 0.02, 64) * (rng.random(64) > 0.2)  # some zero-length pieces
+        arc = np.concatenate([[0.0], np.cumsum(steps)])
+        for s in np.concatenate([rng.uniform(-0.01, arc[-1] + 0.01, 20), arc[::7], [0.0, arc[-1]]]):
+            want = arc_lookup(arc, s)
+            for hint in (0, 64, int(rng.integers(0, 65)), -3, 99):
+                assert arc_walk(arc, s, hint) == want

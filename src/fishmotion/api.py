@@ -77,6 +77,7 @@ def start_motion(lib: MotionLibrary, table: SpeciesTable, state: FishState, whic
         state.path[which] = paths
         state.path_arc[which] = arc_table(paths)
         state.path_s[which] = 0.0
+        state.path_lo[which] = 0
         state.on_path[which] = True
         state.stage_path[which] = 0.0
 

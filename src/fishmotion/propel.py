@@ -73,20 +73,39 @@ def arc_lookup(arc, s):
 
 
 @numba.njit(cache=True, inline="always")
-def arc_to_t(arc, s, p):
-    """Bezier parameter at arc length s: `arc_lookup`, then one Newton step on the arc length (Simpson's rule for
-    the piece from the sample below), so speed along the curve is exact to ~1e-4 even where |r'(t)| changes fast
-    (the short first edge of a C-turn)."""
+def arc_walk(arc, s, lo):
+    """`arc_lookup` by walking from the sample index lo (any; a fish's last one, which a step moves by at most
+    one or two samples) instead of bisecting: the same (t, index), reading one or two cache lines of the
+    table instead of six."""
     n = arc.shape[0]
-    t, lo = arc_lookup(arc, s)
+    if s <= 0.0:
+        return 0.0, 0
+    if s >= arc[n - 1]:
+        return 1.0, n - 1
+    lo = min(max(lo, 0), n - 2)
+    while lo > 0 and arc[lo] > s:
+        lo -= 1
+    while arc[lo + 1] <= s:  # stops before n - 1: arc[n - 1] > s
+        lo += 1
+    return (lo + (s - arc[lo]) / (arc[lo + 1] - arc[lo])) / (n - 1), lo
+
+
+@numba.njit(cache=True, inline="always")
+def arc_to_t(arc, s, p, hint=-1):
+    """Bezier parameter at arc length s: `arc_lookup` (or `arc_walk` from the index hint ≥ 0), then one Newton
+    step on the arc length (Simpson's rule for the piece from the sample below), so speed along the curve is
+    exact to ~1e-4 even where |r'(t)| changes fast (the short first edge of a C-turn). Returns (t, the index of
+    the sample below s)."""
+    n = arc.shape[0]
+    t, lo = arc_lookup(arc, s) if hint < 0 else arc_walk(arc, s, hint)
     if s <= 0.0 or s >= arc[n - 1]:
-        return t
+        return t, lo
     t_lo = lo / (n - 1)
     piece = (t - t_lo) / 6.0 * (_speed(p, t_lo) + 4.0 * _speed(p, 0.5 * (t_lo + t)) + _speed(p, t))
     speed = _speed(p, t)
     if speed > 0.0:
         t += (s - arc[lo] - piece) / speed
-    return min(max(t, 0.0), 1.0)
+    return min(max(t, 0.0), 1.0), lo
 
 
 @numba.njit(cache=True, inline="always")
@@ -150,14 +169,14 @@ def _advance_kernel(dt, one_species, species, position, rotation, speed, phase, 
             position[f, a] += rotation[f, a, 0] * ds
 
 
-def _path_kernel(dt, position, rotation, heading, speed, path, path_arc, path_s, on_path, follow):
+def _path_kernel(dt, position, rotation, heading, speed, path, path_arc, path_s, path_lo, on_path, follow):
     """The fish on a path (few, and branchy): the head tip advances by arc length along its Bezier."""
     for f in numba.prange(position.shape[0]):
         if follow[f]:
             path_s[f] += speed[f] * dt
             total = path_arc[f, ARC_SAMPLES - 1]
             p = path[f]
-            t = arc_to_t(path_arc[f], path_s[f], p)
+            t, path_lo[f] = arc_to_t(path_arc[f], path_s[f], p, path_lo[f])
             bezier_point(p, t, position[f])
             set_frame(rotation, f, bezier_tangent(p, t, 0), bezier_tangent(p, t, 1), bezier_tangent(p, t, 2))
             if path_s[f] > total:  # past the end: go on straight along the end tangent
@@ -185,6 +204,6 @@ def propel(table: SpeciesTable, state: FishState, controls: Controls, dt: float)
             table.length_m, table.angular_frequency, table.cruise_speed_mps)
     on_path = _path_parallel if parallel else _path_serial
     on_path(dt, state.position, state.rotation, state.heading, state.speed, state.path, state.path_arc,
-            state.path_s, state.on_path, controls.on_path)
+            state.path_s, state.path_lo, state.on_path, controls.on_path)
     state.stage_time += dt
     state.time += dt

@@ -21,8 +21,9 @@ class FishState:
     motion library; stage_time (N,) s since the stage began; stage_phase (N,) rad, phase at stage entry;
     stage_path (N,) path fraction at stage entry; gesture_from (N, 17) rad, joint angles at stage entry;
     gesture_gain (N,) signed scale of the motion's key frames (side and angle); path (N, 4, 3) m, Bezier control
-    points; path_arc (N, 65) m, arc length at uniform t; path_s (N,) m travelled along the path; on_path (N,)
-    bool; species (N,) int.
+    points; path_arc (N, 65) m, arc length at uniform t; path_s (N,) m travelled along the path; path_lo (N,)
+    int, the index of path_arc's sample below path_s at the last step (where the next step looks first);
+    on_path (N,) bool; species (N,) int.
     """
 
     species: np.ndarray
@@ -42,6 +43,7 @@ class FishState:
     path: np.ndarray = None
     path_arc: np.ndarray = None
     path_s: np.ndarray = None
+    path_lo: np.ndarray = None
     on_path: np.ndarray = None
     time: float = field(default=0.0)
 
@@ -60,6 +62,7 @@ class FishState:
             path=np.zeros((n, 4, 3)),
             path_arc=np.zeros((n, ARC_SAMPLES)),
             path_s=np.zeros(n),
+            path_lo=np.zeros(n, np.int64),
             on_path=np.zeros(n, bool),
         )
         for key, value in defaults.items():
