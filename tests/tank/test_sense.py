@@ -29,3 +29,21 @@ def test_predicted_heads_lie_in_their_boxes():
     # and the box is not the whole tank: no wider than the distance swum in the horizon plus twice the slack
     width = box[:, 3:] - box[:, :3]
     assert (width <= 2 * (st.speed[:, None] * nb.horizon + 2 * BOX_SLACK) + 1e-9).all()
+
+
+def test_grid_is_a_stable_sort_of_points_by_cell_and_reuse_refills_it():
+    rng = np.random.default_rng(2)
+    size = np.array([3.0, 1.2, 1.5])
+    points = rng.uniform(-0.1, 1.1, (500, 3)) * size  # some outside the tank: clamped to its edge cells
+    for cell in (0.1, 0.25, 2.0):
+        grid = build_grid(points, size, cell)
+        ijk = np.clip((points / cell).astype(np.int64), 0, grid.dims - 1)
+        ids = (ijk[:, 0] * grid.dims[1] + ijk[:, 1]) * grid.dims[2] + ijk[:, 2]
+        order = np.argsort(ids, kind="stable")
+        np.testing.assert_array_equal(grid.order, order)
+        np.testing.assert_array_equal(grid.start, np.searchsorted(ids[order], np.arange(np.prod(grid.dims) + 1)))
+        fresh = build_grid(points[::-1], size, cell)
+        again = build_grid(points[::-1], size, cell, reuse=grid)
+        assert again.order is grid.order  # the same arrays, refilled
+        np.testing.assert_array_equal(again.order, fresh.order)
+        np.testing.assert_array_equal(again.start, fresh.start)

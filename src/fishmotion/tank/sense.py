@@ -64,29 +64,32 @@ def build_grid(points, size, cell: float, reuse: Grid | None = None) -> Grid:
     cells costs more than filling it."""
     dims = np.maximum(1, np.ceil(np.asarray(size) / cell).astype(np.int64))
     n_cells = int(np.prod(dims))
-    if reuse is not None and len(reuse.start) == n_cells + 1 and len(reuse.order) == len(points):
-        start, order = reuse.start, reuse.order
-        start[:] = 0
+    counts = None if reuse is None else reuse.start.base  # start is a view of the counting array
+    if counts is not None and len(counts) == n_cells + 2 and len(reuse.order) == len(points):
+        order = reuse.order
+        counts[:] = 0
     else:
-        start, order = np.zeros(n_cells + 1, np.int64), np.empty(len(points), np.int64)
-    _fill_grid(np.ascontiguousarray(points), cell, dims, start, order)
-    return Grid(np.zeros(3), cell, dims, start, order)
+        counts, order = np.zeros(n_cells + 2, np.int64), np.empty(len(points), np.int64)
+    _fill_grid(np.ascontiguousarray(points), cell, dims, counts, order)
+    return Grid(np.zeros(3), cell, dims, counts[:n_cells + 1], order)
 
 
 @numba.njit(cache=True)
-def _fill_grid(points, cell, dims, start, order):
+def _fill_grid(points, cell, dims, counts, order):
+    """Counting sort of the points by cell into order; counts (cells + 2,) zeros on entry, its first cells + 1
+    the cells' start offsets on return (each cell's count sits two places on, so that filling moves every
+    offset onto the next cell's start: no copy of the offsets is needed)."""
     n = points.shape[0]
     ids = np.empty(n, np.int64)
     for f in range(n):
         i, j, k = cell_of(points[f, 0], points[f, 1], points[f, 2], cell, dims)
         ids[f] = (i * dims[1] + j) * dims[2] + k
-        start[ids[f] + 1] += 1
-    for c in range(1, start.shape[0]):
-        start[c] += start[c - 1]
-    fill = start[:-1].copy()
-    for f in range(n):
-        order[fill[ids[f]]] = f
-        fill[ids[f]] += 1
+        counts[ids[f] + 2] += 1
+    for c in range(1, counts.shape[0]):
+        counts[c] += counts[c - 1]
+    for f in range(n):  # counts[c + 1] is cell c's next free place, and ends at cell c + 1's start
+        order[counts[ids[f] + 1]] = f
+        counts[ids[f] + 1] += 1
 
 
 @numba.njit(cache=True, inline="always")
