@@ -84,6 +84,25 @@ def _windows(ids, go, position, forward, on_path, path, arc, path_s, paths, span
 
 
 @numba.njit(cache=True)
+def _due(step, next_check, position, anchor, window, speed, length, width, motion, stage, on_path, held,
+         seen_motion, seen_stage, seen_on_path, seen_held, others, due, go, reach, stopped):
+    """Per fish, in one pass: due (its check is due: RECHECK_S passed, half its window swum, or its motion,
+    stage or path changed since the last call), go (m of window), reach (m, `watch`'s) and stopped (held since
+    the last call); others: m the fastest neighbour swims over a window."""
+    for f in range(position.shape[0]):
+        d2 = 0.0
+        for a in range(3):
+            d = position[f, a] - anchor[f, a]
+            d2 += d * d
+        half = 0.5 * window[f]
+        due[f] = (next_check[f] <= step or d2 > half * half or motion[f] != seen_motion[f]
+                  or stage[f] != seen_stage[f] or on_path[f] != seen_on_path[f])
+        go[f] = HOLD_SPEEDUP * speed[f] * HOLD_S + HOLD_M
+        reach[f] = (1.0 + HOLD_SWING) * length[f] + go[f] + width[f] + max(HOLD_WORLD_M, HOLD_FISH_M) + 0.01 + others
+        stopped[f] = held[f] and not seen_held[f]
+
+
+@numba.njit(cache=True)
 def _mark_near(fish, heads, reach, g_start, g_order, g_cell, g_dims, due):
     """due[o] = True for every fish o whose head is within reach[c] + reach[o] of the head of a fish c in fish."""
     cells = np.empty(27, np.int64)
@@ -124,19 +143,18 @@ class Rail:
             self.anchor, self.window = st.position.copy(), np.zeros(st.n)
         held = self._held(st)
         motion_now = (st.motion.copy(), st.stage.copy(), st.on_path.copy(), held.copy())
-        moved = st.position - self.anchor
-        due = (self.next_check <= sim.steps) | (np.einsum("ij,ij->i", moved, moved) > (0.5 * self.window) ** 2)
-        go = HOLD_SPEEDUP * st.speed * HOLD_S + HOLD_M
+        n = st.n
+        due, go, reach, stopped = np.empty(n, bool), np.empty(n), np.empty(n), np.empty(n, bool)
+        seen = self.seen or (st.motion, st.stage, st.on_path, held)  # nothing seen yet: nothing changed
         # body points lie within a length of the head (plus the tail's swing), the window reaches go, a neighbour
         # moves at most its speed over the window's time (at most HOLD_SPEEDUP·HOLD_S, see sweep's timing)
-        reach = (1.0 + HOLD_SWING) * length + go + width + max(HOLD_WORLD_M, HOLD_FISH_M) + 0.01 + \
-            st.speed.max(initial=0.0) * HOLD_SPEEDUP * HOLD_S
+        _due(sim.steps, self.next_check, st.position, self.anchor, self.window, st.speed, length, width, st.motion,
+             st.stage, st.on_path, held, *seen, st.speed.max(initial=0.0) * HOLD_SPEEDUP * HOLD_S, due, go, reach,
+             stopped)
         grid = self.grid = reach_grid(self.world, st.position, reach, self.grid)
-        if self.seen:
-            due |= (st.motion != self.seen[0]) | (st.stage != self.seen[1]) | (st.on_path != self.seen[2])
-            stopped = np.flatnonzero(held & ~self.seen[3])
-            if len(stopped):
-                _mark_near(stopped, st.position, reach, grid.start, grid.order, grid.cell, grid.dims, due)
+        stopped = np.flatnonzero(stopped)
+        if len(stopped):
+            _mark_near(stopped, st.position, reach, grid.start, grid.order, grid.cell, grid.dims, due)
         held[self._sense(sim, held)] = True
         ids = np.flatnonzero(due & ~held)
         self.next_check[ids] = sim.steps + self.every
