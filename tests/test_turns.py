@@ -190,3 +190,32 @@ def test_bad_turn_parameters_exit_2(tmp_path, capsys, args):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "error" in err
     assert not out.exists() and not list(tmp_path.iterdir())
+
+
+def test_starting_motions_by_ids_is_starting_them_by_mask():
+    """`start_motion_of` (fish ids in any order, one parameter per listed fish) leaves every field of the state
+    exactly as `start_motion` (a mask, one parameter per fish of the state) does."""
+    from dataclasses import fields
+
+    from fishmotion import FishState, default_library, heading_rotation
+    from fishmotion.api import start_motion, start_motion_of
+    from fishmotion.species import SpeciesTable
+
+    rng = np.random.default_rng(3)
+    n = 40
+    table = SpeciesTable.of((get_species("rainbow-trout"), get_species("goldfish")))
+    lib = default_library()
+    base = FishState(species=rng.integers(0, 2, n), position=rng.uniform(0, 2, (n, 3)),
+                     rotation=heading_rotation(rng.uniform(-np.pi, np.pi, n)), speed=rng.uniform(0.1, 0.3, n))
+    for name, extra in (("c-turn", {"angle": rng.uniform(30, 180, n)}),
+                        ("s-turn", {"offset": rng.uniform(0.1, 0.3, n)}),
+                        ("ascend", {"height": rng.uniform(0.1, 0.4, n)}), ("brake", {})):
+        ids = rng.permutation(n)[:15]
+        side = np.where(rng.random(n) < 0.5, 1.0, -1.0)
+        by_mask, by_ids = base.copy(), base.copy()
+        which = np.zeros(n, bool)
+        which[ids] = True
+        start_motion(lib, table, by_mask, which, lib.id(name), side=side, **extra)
+        start_motion_of(lib, table, by_ids, ids, lib.id(name), side=side[ids], **{k: v[ids] for k, v in extra.items()})
+        for f in fields(FishState):
+            np.testing.assert_array_equal(getattr(by_ids, f.name), getattr(by_mask, f.name), err_msg=f"{name} {f.name}")

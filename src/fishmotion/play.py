@@ -138,10 +138,12 @@ def _stage_controls(lib: MotionLibrary, table: SpeciesTable, state: FishState):
 
 
 def enter(lib: MotionLibrary, state: FishState, which: np.ndarray, motion, stage) -> None:
-    """Start ``stage`` of ``motion`` for the fish selected by ``which`` (bool (N,)), blending from their pose now.
+    """Start ``stage`` of ``motion`` for the fish selected by ``which`` (bool (N,), or their ids (K,)), blending from
+    their pose now.
 
     ``motion`` and ``stage``: scalars, or one value per selected fish. Only the selected fish are visited."""
-    ids = np.flatnonzero(which)
+    which = np.asarray(which)
+    ids = np.flatnonzero(which) if which.dtype == np.bool_ else which
     if len(ids) == 0:
         return
     now = np.empty((len(ids), state.gesture_from.shape[1]))

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..api import start_motion
+from ..api import start_motion_of
 from ..play import enter
 from ..turns import plan_paths
 from .rail import Rail
@@ -157,9 +157,7 @@ class Brain:
         clear = ((ahead_w >= need_w) | on) & (ahead_f >= need_f)
         resume = resting & ~on & (ahead_w >= need_w) & (ahead_f >= need_f)  # at rest, the way ahead free: swim on
         if resume.any():
-            which = np.zeros(st.n, bool)
-            which[idx[resume]] = True
-            start_motion(sim.library, table, st, which, self.ids["cruise"])
+            start_motion_of(sim.library, table, st, idx[resume], self.ids["cruise"])
             self.chosen["cruise"] += int(resume.sum())
         blocked = ~clear | (resting & ~resume)
         u = self.rng.random((len(idx), 4))  # drawn for every due fish, so the stream does not depend on outcomes
@@ -204,20 +202,17 @@ class Brain:
     def _start(self, sim, ids, cand, kw, side=None, paths=None):
         """Start cand's motion for fish ids (K,) with parameters kw (K,) each and side (K,) (default cand's);
         paths (K, 4, 3): theirs as planned with those parameters, if planned already."""
-        st = sim.state
-        which = np.zeros(st.n, bool)
-        which[ids] = True
-        params = {}
-        for key, name in (("angle_deg", "angle"), ("offset_m", "offset"), ("height_m", "height"), ("side", "side")):
-            if key in kw or (key == "side" and side is not None):
-                full = np.zeros(st.n)
-                full[ids] = side if key == "side" else kw[key]
-                params[name] = full
-        params.setdefault("side", cand.side)
-        if paths is not None:
-            params["paths"] = paths[np.argsort(ids)]  # start_motion takes the selected fish in id order
-        start_motion(sim.library, sim.table, st, which, self.ids[cand.motion], **params)
+        names = {"angle_deg": "angle", "offset_m": "offset", "height_m": "height"}
+        params = {names[key]: value for key, value in kw.items()}
+        start_motion_of(sim.library, sim.table, sim.state, ids, self.ids[cand.motion],
+                        cand.side if side is None else side, paths=paths, **params)
         self.chosen[cand.motion] += len(ids)
+
+    def _begin(self, sim, ids, name):
+        """Start the pathless motion name for fish ids (K,) at once (past its lead-in)."""
+        start_motion_of(sim.library, sim.table, sim.state, ids, self.ids[name])
+        _skip_lead_in(sim.library, sim.state, ids, self.ids[name])
+        self.chosen[name] += len(ids)
 
     def _start_choices(self, sim, ids, choice, plans, paths):
         """Start candidate choice[k] (−1: none) for fish ids[k], one start per motion kind; plans[c] holds the
@@ -314,12 +309,7 @@ class Brain:
         pick_of = np.where(switch, best_ok.argmax(axis=1), (room_w + 0.05 * L[:, None] * jitter).argmax(axis=1))
         self._start_choices(sim, ids, np.where(found, best, np.where(switch | last, pick_of, -1)), plans, paths)
         if brake.any() and "brake" in self.ids:
-            which = np.zeros(st.n, bool)
-            which[ids[brake]] = True
-            start_motion(sim.library, table, st, which, self.ids["brake"])
-            _skip_lead_in(sim.library, st, which, self.ids["brake"])
-            st.on_path[which] = False  # a brake has no path: the fish leaves the one it was on
-            self.chosen["brake"] += int(brake.sum())
+            self._begin(sim, ids[brake], "brake")  # a brake has no path: the fish leaves the one it was on
 
     def _cruise(self, sim, nb, ids, look, need_w, need_f, u):
         """Free fish: follow the sea bed, and now and then burst, glide or turn unprompted."""
@@ -374,12 +364,7 @@ class Brain:
         end_glide = ~acted & gliding & (u[:, 3] < p.glide_end_per_s * interval)
         for name, sel in (("burst", start_burst), ("glide", start_glide), ("cruise", end_glide)):
             if sel.any() and name in self.ids:
-                which = np.zeros(st.n, bool)
-                which[ids[sel]] = True
-                start_motion(lib, sim.table, st, which, self.ids[name])
-                _skip_lead_in(lib, st, which, self.ids[name])
-                st.on_path[which] = False
-                self.chosen[name] += int(sel.sum())
+                self._begin(sim, ids[sel], name)
 
 
 def _path_t(arc, s):
@@ -394,7 +379,7 @@ def _path_t(arc, s):
 
 def _skip_lead_in(lib, state, which, motion_id) -> None:
     """Motions made for single clips open with half a second of cruising (so a clip shows the change); a fish in
-    the tank that has decided acts at once."""
+    the tank that has decided acts at once. which: bool (N,) or ids (K,) of the fish."""
     from ..motions import END
 
     first = lib.motions[motion_id].stages[0]

@@ -238,11 +238,9 @@ class Rail:
         st = sim.state
         self.held_for["world"] += int(near_world.sum())
         self.held_for["fish"] += int((near_fish & ~near_world).sum())
-        which = np.zeros(st.n, bool)
-        which[ids] = True
-        enter(sim.library, st, which, self.brake, self.rest)
-        st.speed[which] = 0.0
-        st.on_path[which] = False
+        enter(sim.library, st, ids, self.brake, self.rest)
+        st.speed[ids] = 0.0
+        st.on_path[ids] = False
         self.held += len(ids)
 
     def _check(self, sim, nb, ids, go, length, width):
