@@ -10,7 +10,7 @@ from fishmotion.skeleton import pose_now
 from fishmotion.tank import load_scenario, tank_simulation
 from fishmotion.tank.guarantees import REACH_MARGIN
 from fishmotion.tank.rail import SENSE_WORLD_M, TRIAL_REACH
-from fishmotion.tank.world import _clearance_many
+from fishmotion.tank.world import CONSTRAINT_NAMES, _clearance_many
 
 DT = 1 / 210  # the tank's step at 30 fps
 
@@ -191,3 +191,28 @@ def test_world_certificates_follow_the_points_not_the_model():
     c = np.empty(len(flat))
     _clearance_many(flat, g.world, c, np.empty(len(flat), np.int64))
     assert g.body_clearance[f] == c.min() and c.min() < 0.006
+
+
+def test_world_clearance_is_1_lipschitz_as_the_certificates_assume():
+    """The guard bounds a fish's clearance now by the one measured before less how far its points moved: that needs
+    |c(p) − c(q)| ≤ |p − q|. Sampled over paper-fig13's water near its mounds and cubes, across the bed grid's cell
+    edges (where a bed term normalised by the local slope jumped: 13.6 × the distance moved, before the bed's
+    clearance took the steepest slope of the whole bed)."""
+    world = load_scenario("paper-fig13", seconds=1).world
+    rng = np.random.default_rng(11)
+    n = 200_000
+    x, z = rng.uniform(0, world.size[0], n), rng.uniform(0, world.size[2], n)
+    p = np.stack([x, world.seabed.height_at(x, z) + rng.uniform(-0.02, 0.4, n), z], axis=1)
+    near_cubes = world.center[rng.integers(0, len(world.center), n // 4)] + rng.uniform(-0.4, 0.4, (n // 4, 3))
+    p = np.concatenate([p, near_cubes])
+    d = rng.normal(size=p.shape)
+    step = rng.uniform(1e-5, 0.02, len(p))
+    q = p + d / np.linalg.norm(d, axis=1, keepdims=True) * step[:, None]
+    ratio = np.abs(world.clearance(p) - world.clearance(q)) / step
+    assert ratio.max() <= 1.0 + 1e-9
+    # the bed's clearance is negative exactly below the bed
+    c, kind = world.nearest(p)
+    bed = kind == CONSTRAINT_NAMES.index("seabed")
+    under = p[:, 1] < world.seabed.height_at(p[:, 0], p[:, 2])
+    assert bed.sum() > 1000 and under.sum() > 100
+    assert (c[under] < 0).all() and (c[bed & ~under] >= 0).all()

@@ -122,12 +122,12 @@ def _head_near(f, x, y, z, heads, reach, g_start, g_order, g_cell, g_dims):
     return False
 
 
-def _watch_kernel(ids, heads, reach, size, heights, dx, dz, kind, center, half, n_cell, n_dims, n_start, n_items,
+def _watch_kernel(ids, heads, reach, size, heights, bed, kind, center, half, n_cell, n_dims, n_start, n_items,
                   g_start, g_order, g_cell, g_dims, out):
     for a in numba.prange(ids.shape[0]):
         f = ids[a]
         x, y, z = heads[f, 0], heads[f, 1], heads[f, 2]
-        c, _ = clearance_near(x, y, z, size, heights, dx, dz, kind, center, half, n_cell, n_dims, n_start, n_items)
+        c, _ = clearance_near(x, y, z, size, heights, bed, kind, center, half, n_cell, n_dims, n_start, n_items)
         out[a] = c < reach[f] or _head_near(f, x, y, z, heads, reach, g_start, g_order, g_cell, g_dims)
 
 
@@ -244,7 +244,7 @@ def _box_distance(x, y, z, box):
 
 
 @numba.njit(cache=True, inline="always")
-def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
+def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights, bed, kind, center,
                half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body,
                nb_path, nb_arc, nb_s, nb_on, nb_box, limits, out_world, out_fish):
     bl, sw = bodies[k, 0], bodies[k, 1]  # m body length, m of extra clearance asked at the tail
@@ -382,7 +382,7 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
         for b in range(n_world):
             back = bl * b / (BODY_SAMPLES - 1)
             c, _ = clearance_at(r0 - tx * back, r1 - ty * back, r2 - tz * back,
-                                size, heights, dx, dz, o_kind[:n_obs], o_center[:n_obs], o_half[:n_obs])
+                                size, heights, bed, o_kind[:n_obs], o_center[:n_obs], o_half[:n_obs])
             c = min(c, OBSTACLE_MARGIN)
             c -= sw * b / (BODY_SAMPLES - 1)
             if c < best_w:
@@ -420,21 +420,21 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
 
 
 @numba.njit(cache=True, parallel=True)
-def _sweep_parallel(visit, paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
+def _sweep_parallel(visit, paths, span, extension, bodies, speed, self_id, size, heights, bed, kind, center,
         half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path, nb_arc, nb_s, nb_on,
         nb_box, limits, out_world, out_fish):
     for a in numba.prange(visit.shape[0]):
-        _sweep_one(visit[a], paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
+        _sweep_one(visit[a], paths, span, extension, bodies, speed, self_id, size, heights, bed, kind, center,
                    half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path,
                    nb_arc, nb_s, nb_on, nb_box, limits, out_world, out_fish)
 
 
 @numba.njit(cache=True)
-def _sweep_serial(visit, paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
+def _sweep_serial(visit, paths, span, extension, bodies, speed, self_id, size, heights, bed, kind, center,
         half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path, nb_arc, nb_s, nb_on,
         nb_box, limits, out_world, out_fish):
     for a in range(visit.shape[0]):
-        _sweep_one(visit[a], paths, span, extension, bodies, speed, self_id, size, heights, dx, dz, kind, center,
+        _sweep_one(visit[a], paths, span, extension, bodies, speed, self_id, size, heights, bed, kind, center,
                    half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path,
                    nb_arc, nb_s, nb_on, nb_box, limits, out_world, out_fish)
 

@@ -12,6 +12,7 @@ interpolated bilinearly (mounds are rasterised into it once when the world is bu
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numba
 import numpy as np
@@ -57,6 +58,21 @@ class Seabed:
     heights: np.ndarray
     dx: float
     dz: float
+
+    @cached_property
+    def steepest(self) -> float:
+        """G, the largest |∇h| of the bilinear bed: in each cell at a corner (dh/dx is linear in z and dh/dz in x
+        there, so |∇h|² is largest where both are)."""
+        h = self.heights
+        gx, gz = np.diff(h, axis=0) / self.dx, np.diff(h, axis=1) / self.dz  # (nx−1, nz), (nx, nz−1)
+        across = np.maximum(gx[:, :-1] ** 2, gx[:, 1:] ** 2)  # per cell, the larger of its two x edges
+        along = np.maximum(gz[:-1, :] ** 2, gz[1:, :] ** 2)
+        return float(np.sqrt((across + along).max(initial=0.0)))
+
+    @cached_property
+    def kernel_params(self) -> np.ndarray:
+        """(dx, dz, 1/√(1 + G²)) for the clearance kernels."""
+        return np.array([self.dx, self.dz, 1.0 / np.sqrt(1.0 + self.steepest**2)])
 
     def height_at(self, x, z):
         """Height of the bed (same shape as x and z), metres; bilinear between grid nodes, clamped at the walls."""
@@ -113,8 +129,8 @@ class World:
 
     @property
     def arrays(self) -> tuple:
-        """The world as the numba kernels take it."""
-        return self.size, self.seabed.heights, self.seabed.dx, self.seabed.dz, self.kind, self.center, self.half
+        """The world as the numba kernels take it: size, the bed's heights and (dx, dz, slope factor), obstacles."""
+        return self.size, self.seabed.heights, self.seabed.kernel_params, self.kind, self.center, self.half
 
     def clearance(self, points) -> np.ndarray:
         """Signed clearance (...,) metres of points (..., 3), world frame: > 0 in the water."""
@@ -156,17 +172,14 @@ def _obstacle_distance_np(p, kind, center, half):
 
 @numba.njit(cache=True, inline="always")
 def bed_height(heights, dx, dz, x, z):
-    """(height, dh/dx, dh/dz) of the bed at (x, z), bilinear, clamped to the grid."""
+    """Height of the bed at (x, z), bilinear, clamped to the grid."""
     nx, nz = heights.shape
     fx = min(max(x / dx, 0.0), nx - 1.000001)
     fz = min(max(z / dz, 0.0), nz - 1.000001)
     i, j = int(fx), int(fz)
     u, v = fx - i, fz - j
     h00, h10, h01, h11 = heights[i, j], heights[i + 1, j], heights[i, j + 1], heights[i + 1, j + 1]
-    h = (1 - u) * (1 - v) * h00 + u * (1 - v) * h10 + (1 - u) * v * h01 + u * v * h11
-    gx = ((1 - v) * (h10 - h00) + v * (h11 - h01)) / dx
-    gz = ((1 - u) * (h01 - h00) + u * (h11 - h10)) / dz
-    return h, gx, gz
+    return (1 - u) * (1 - v) * h00 + u * (1 - v) * h10 + (1 - u) * v * h01 + u * v * h11
 
 
 @numba.njit(cache=True, inline="always")
@@ -179,7 +192,7 @@ def cell_of(x, y, z, cell, dims):
 
 
 @numba.njit(cache=True, inline="always")
-def bounds_clearance(x, y, z, size, heights, dx, dz):
+def bounds_clearance(x, y, z, size, heights, bed):
     """(clearance, what) of one point to the walls, the surface and the sea bed."""
     best, what = x, WALL
     for d in (size[0] - x, z, size[2] - z):
@@ -188,10 +201,12 @@ def bounds_clearance(x, y, z, size, heights, dx, dz):
     surface = size[1] - y
     if surface < best:
         best, what = surface, SURFACE
-    h, gx, gz = bed_height(heights, dx, dz, x, z)
-    bed = (y - h) / np.sqrt(1.0 + gx * gx + gz * gz)
-    if bed < best:
-        best, what = bed, SEABED
+    # the height over the bed times 1/√(1 + G²), G the bed's steepest slope: no more than the distance to the bed
+    # (a surface no steeper than G lies outside the cone of slope G below the point), and 1-Lipschitz like every
+    # other clearance here (|∇| = √(1 + |∇h|²)/√(1 + G²) ≤ 1), which the guard's certificates rely on
+    over = (y - bed_height(heights, bed[0], bed[1], x, z)) * bed[2]
+    if over < best:
+        best, what = over, SEABED
     return best, what
 
 
@@ -211,10 +226,10 @@ def obstacle_distance(x, y, z, kind, center, half, k):
 
 
 @numba.njit(cache=True, inline="always")
-def clearance_at(x, y, z, size, heights, dx, dz, kind, center, half):
+def clearance_at(x, y, z, size, heights, bed, kind, center, half):
     """(clearance, what) of one point: signed distance to the nearest non-water (every obstacle given), and its
     CONSTRAINT kind."""
-    best, what = bounds_clearance(x, y, z, size, heights, dx, dz)
+    best, what = bounds_clearance(x, y, z, size, heights, bed)
     for k in range(kind.shape[0]):
         d = obstacle_distance(x, y, z, kind, center, half, k)
         if d < best:
@@ -223,10 +238,10 @@ def clearance_at(x, y, z, size, heights, dx, dz, kind, center, half):
 
 
 @numba.njit(cache=True, inline="always")
-def clearance_near(x, y, z, size, heights, dx, dz, kind, center, half, n_cell, n_dims, n_start, n_items):
+def clearance_near(x, y, z, size, heights, bed, kind, center, half, n_cell, n_dims, n_start, n_items):
     """`clearance_at` with only the obstacles listed for the point's cell of the world's near grid: exact below
     NEAR_RANGE, at least NEAR_RANGE otherwise (an unlisted obstacle is farther)."""
-    best, what = bounds_clearance(x, y, z, size, heights, dx, dz)
+    best, what = bounds_clearance(x, y, z, size, heights, bed)
     i, j, k = cell_of(x, y, z, n_cell, n_dims)
     c = (i * n_dims[1] + j) * n_dims[2] + k
     near = NEAR_RANGE
@@ -238,18 +253,18 @@ def clearance_near(x, y, z, size, heights, dx, dz, kind, center, half, n_cell, n
 
 
 @numba.njit(cache=True, parallel=True)
-def _clearance_parallel(points, size, heights, dx, dz, kind, center, half, n_cell, n_dims, n_start, n_items, out,
+def _clearance_parallel(points, size, heights, bed, kind, center, half, n_cell, n_dims, n_start, n_items, out,
                         what):
     for m in numba.prange(points.shape[0]):
-        out[m], what[m] = clearance_near(points[m, 0], points[m, 1], points[m, 2], size, heights, dx, dz,
+        out[m], what[m] = clearance_near(points[m, 0], points[m, 1], points[m, 2], size, heights, bed,
                                          kind, center, half, n_cell, n_dims, n_start, n_items)
 
 
 @numba.njit(cache=True)
-def _clearance_serial(points, size, heights, dx, dz, kind, center, half, n_cell, n_dims, n_start, n_items, out,
+def _clearance_serial(points, size, heights, bed, kind, center, half, n_cell, n_dims, n_start, n_items, out,
                       what):
     for m in range(points.shape[0]):
-        out[m], what[m] = clearance_near(points[m, 0], points[m, 1], points[m, 2], size, heights, dx, dz,
+        out[m], what[m] = clearance_near(points[m, 0], points[m, 1], points[m, 2], size, heights, bed,
                                          kind, center, half, n_cell, n_dims, n_start, n_items)
 
 
@@ -277,4 +292,4 @@ def near_grid(size, kind, center, half, cell=NEAR_CELL):
 @numba.njit(cache=True)
 def _bed_heights(heights, dx, dz, x, z, out):
     for m in range(x.shape[0]):
-        out[m] = bed_height(heights, dx, dz, x[m], z[m])[0]
+        out[m] = bed_height(heights, dx, dz, x[m], z[m])
