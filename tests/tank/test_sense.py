@@ -47,3 +47,27 @@ def test_grid_is_a_stable_sort_of_points_by_cell_and_reuse_refills_it():
         assert again.order is grid.order  # the same arrays, refilled
         np.testing.assert_array_equal(again.order, fresh.order)
         np.testing.assert_array_equal(again.start, fresh.start)
+
+
+def test_prediction_boxes_follow_motions_started_during_a_step(monkeypatch):
+    """Fish start new paths between the sweeps of one step (a decision, then the climbs, dives and turns of others,
+    then the rail): every sweep must see boxes made from the state as it is then, or it skips neighbours that
+    turned toward it (a review found 1,252 of 4,769 sweeps in 10 s of paper-fig13 with boxes gone stale)."""
+    import dataclasses
+
+    from fishmotion.tank import decide, rail, sense
+
+    sweeps, stale = [0], [0]
+    real = sense.sweep
+
+    def checked(world, paths, extension, body, speed, self_id, nb, *args, **kw):
+        sweeps[0] += 1
+        stale[0] += not np.array_equal(nb.boxes, dataclasses.replace(nb).boxes)  # a fresh copy makes its own
+        return real(world, paths, extension, body, speed, self_id, nb, *args, **kw)
+
+    monkeypatch.setattr(decide, "sweep", checked)
+    monkeypatch.setattr(rail, "sweep", checked)
+    sim = tank_simulation(load_scenario("paper-fig13", seconds=3))
+    sim.run(3.0, 30.0, [])
+    assert sweeps[0] > 500 and sim.brain.chosen.total() > 100
+    assert stale[0] == 0

@@ -90,6 +90,7 @@ class Brain:
     dt: float = 0.0
     width: np.ndarray = None  # (S,) m, widest half axis of each species' body
     grid: object = None  # `sense.Grid` of the heads at this step's decisions
+    nb: object = None  # this step's `sense.Neighbours`
 
     def setup(self, sim, dt):
         n = sim.state.n
@@ -121,7 +122,7 @@ class Brain:
         cell = grid_cell_size(self.world.size, NEIGHBOUR_CELL_M)
         resting = (st.motion == self.ids["brake"]) & (st.speed <= 0.05 * table.cruise_speed_mps[st.species])
         self.grid = build_grid(st.position, self.world.size, cell, self.grid)  # last step's arrays, refilled
-        nb = Neighbours(self.grid, st.position,
+        nb = self.nb = Neighbours(self.grid, st.position,
                         np.ascontiguousarray(st.forward), st.speed, length, width, p.neighbour_horizon_s,
                         st.path, st.path_arc, st.path_s, st.on_path, max(1.0, p.fish_clearance_lengths),
                         np.where(resting, self.rank, -1.0))
@@ -136,7 +137,7 @@ class Brain:
         self.timings["rail"] += time.perf_counter() - t1
 
     def _decide(self, sim, nb, idx, length, p):
-        st, table = sim.state, sim.table
+        st = sim.state
         L = length[idx]
         speed = st.speed[idx]
         need_w = p.clearance_lengths * L + p.clearance_m
@@ -157,7 +158,7 @@ class Brain:
         clear = ((ahead_w >= need_w) | on) & (ahead_f >= need_f)
         resume = resting & ~on & (ahead_w >= need_w) & (ahead_f >= need_f)  # at rest, the way ahead free: swim on
         if resume.any():
-            start_motion_of(sim.library, table, st, idx[resume], self.ids["cruise"])
+            self._start_motion(sim, idx[resume], self.ids["cruise"])
             self.chosen["cruise"] += int(resume.sum())
         blocked = ~clear | (resting & ~resume)
         u = self.rng.random((len(idx), 4))  # drawn for every due fish, so the stream does not depend on outcomes
@@ -204,13 +205,19 @@ class Brain:
         paths (K, 4, 3): theirs as planned with those parameters, if planned already."""
         names = {"angle_deg": "angle", "offset_m": "offset", "height_m": "height"}
         params = {names[key]: value for key, value in kw.items()}
-        start_motion_of(sim.library, sim.table, sim.state, ids, self.ids[cand.motion],
-                        cand.side if side is None else side, paths=paths, **params)
+        self._start_motion(sim, ids, self.ids[cand.motion], cand.side if side is None else side, paths=paths,
+                           **params)
         self.chosen[cand.motion] += len(ids)
+
+    def _start_motion(self, sim, ids, motion_id, *args, **kw):
+        """`start_motion_of`, and the neighbours' boxes of predicted heads made again for those fish: later sweeps
+        of this step predict them along their new paths."""
+        start_motion_of(sim.library, sim.table, sim.state, ids, motion_id, *args, **kw)
+        self.nb.restarted(ids)
 
     def _begin(self, sim, ids, name):
         """Start the pathless motion name for fish ids (K,) at once (past its lead-in)."""
-        start_motion_of(sim.library, sim.table, sim.state, ids, self.ids[name])
+        self._start_motion(sim, ids, self.ids[name])
         _skip_lead_in(sim.library, sim.state, ids, self.ids[name])
         self.chosen[name] += len(ids)
 
@@ -263,11 +270,11 @@ class Brain:
         speed = np.maximum(st.speed[ids], 0.5 * table.cruise_speed_mps[st.species[ids]])
         order = np.argsort(bound, axis=1)
 
-        def sweep_pairs(r, c, exact=False):  # candidate c[j] of fish r[j]: clearances, and the cost where free
-            # to choose, only whether a candidate is free of fish matters; the room it leaves them (exact) only
-            # for the last resorts of a fish with no free candidate
+        def sweep_pairs(r, c):  # candidate c[j] of fish r[j]: clearances, and the cost where it is free
+            # the clearance to fish is exact below need_f only: enough to choose, and for the last resorts, which
+            # read it only for candidates clear of the world (not free, so below need_f)
             w[r, c], f[r, c] = sweep(self.world, paths[c, r], extension[r], L[r], speed[r], ids[r], nb,
-                                     rank=nb.yield_rank[ids[r]], need_f=None if exact else need_f[r])
+                                     rank=nb.yield_rank[ids[r]], need_f=need_f[r])
             free = (w[r, c] >= need_w[r]) & (f[r, c] >= need_f[r])
             cost[r[free], c[free]] = base[r[free], c[free]] - 0.5 * np.minimum(w[r[free], c[free]], L[r[free]])
 
@@ -282,9 +289,6 @@ class Brain:
         found = np.isfinite(cost[np.arange(len(ids)), best])
         stuck = ~found
         self.stuck += int(stuck.sum())
-        if stuck.any():  # every candidate of theirs was swept (none was free): again, to measure the room exactly
-            r, c = np.nonzero(np.broadcast_to(stuck[:, None], (k, n_c)))
-            sweep_pairs(r, c, exact=True)
         # last resorts, the world first (it cannot move out of the way; other fish can): the world-free candidate
         # that leaves other fish most room, if it leaves more than the path the fish is on; else a fish on a path
         # keeps it (it is clear of the world, and the other fish replans too); else brake — and should the brake

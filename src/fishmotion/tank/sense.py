@@ -193,9 +193,11 @@ def _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, out
             out[3 + a] = nb_fwd[f, a]
 
 
-def _prediction_boxes(horizon, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, out):
-    """out (N, 6): lower and upper corner of a box holding every head `_predict` gives for τ in [0, horizon]."""
-    for f in numba.prange(nb_pos.shape[0]):
+def _prediction_boxes(ids, horizon, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, out):
+    """out[f] (6,) for f in ids: lower and upper corner of a box holding every head `_predict` gives for fish f
+    and τ in [0, horizon], as its state is now."""
+    for q in numba.prange(ids.shape[0]):
+        f = ids[q]
         go = nb_speed[f] * horizon
         for a in range(3):
             out[f, a] = min(nb_pos[f, a], nb_pos[f, a] + nb_fwd[f, a] * go)
@@ -465,12 +467,22 @@ class Neighbours:
 
     @cached_property
     def boxes(self) -> np.ndarray:
-        """(N, 6) lower and upper corners of a box around each fish's predicted heads within the horizon."""
+        """(N, 6) lower and upper corners of a box around each fish's predicted heads within the horizon. The
+        prediction reads the fish's state as it is (its path arrays are the state's): whoever starts a motion
+        while these are in use calls `restarted`."""
         out = np.empty((len(self.speed), 6))
-        kernel = _boxes_parallel if len(out) >= PARALLEL_MIN_FISH else _boxes_serial
-        kernel(self.horizon, self.position, self.forward, self.speed, self.path, self.arc, self.path_s,
-                          self.on_path, out)
+        self._fill_boxes(np.arange(len(out)), out)
         return out
+
+    def restarted(self, ids) -> None:
+        """Fish ids (K,) started a motion (a new path, or none): their boxes again, if made already."""
+        if "boxes" in self.__dict__ and len(ids):
+            self._fill_boxes(np.ascontiguousarray(ids, dtype=np.int64), self.boxes)
+
+    def _fill_boxes(self, ids, out):
+        kernel = _boxes_parallel if len(ids) >= PARALLEL_MIN_FISH else _boxes_serial
+        kernel(ids, self.horizon, self.position, self.forward, self.speed, self.path, self.arc, self.path_s,
+               self.on_path, out)
 
     @cached_property
     def limits(self) -> np.ndarray:

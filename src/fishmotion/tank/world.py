@@ -2,8 +2,10 @@
 
 Clearance of a point is its distance to the nearest thing that is not water (positive in the water, negative
 inside an obstacle, the sea bed or beyond a wall or the surface). Walls, surface and obstacles give exact
-Euclidean distances (box, sphere, upright cylinder); the sea bed gives its height above the bed scaled by the
-local slope, (y − h) / √(1 + |∇h|²), which is exact on a plane and close on the gentle mounds of a tank.
+Euclidean distances (box, sphere, upright cylinder); the sea bed gives its height above the bed times
+1/√(1 + G²), G the steepest slope anywhere on the bed: never more than the distance to the bed, and
+1-Lipschitz, as the guard's certificates need. One steep cell lowers it everywhere: a bed that somewhere rises
+1 in 1 scales it by 1/√2 (the shipped tanks: 0.93–0.99).
 
 Cost: one numba kernel, parallel over points, O(points × obstacles); the sea bed is a regular grid of heights,
 interpolated bilinearly (mounds are rasterised into it once when the world is built).
