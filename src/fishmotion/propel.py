@@ -91,13 +91,12 @@ def arc_walk(arc, s, lo):
 
 
 @numba.njit(cache=True, inline="always")
-def arc_to_t(arc, s, p, hint=-1):
-    """Bezier parameter at arc length s: `arc_lookup` (or `arc_walk` from the index hint ≥ 0), then one Newton
-    step on the arc length (Simpson's rule for the piece from the sample below), so speed along the curve is
-    exact to ~1e-4 even where |r'(t)| changes fast (the short first edge of a C-turn). Returns (t, the index of
-    the sample below s)."""
+def arc_to_t(arc, s, p, lo):
+    """Bezier parameter at arc length s: `arc_walk` from the sample index lo, then one Newton step on the arc
+    length (Simpson's rule for the piece from the sample below), so speed along the curve is exact to ~1e-4 even
+    where |r'(t)| changes fast (the short first edge of a C-turn). Returns (t, the index of the sample below s)."""
     n = arc.shape[0]
-    t, lo = arc_lookup(arc, s) if hint < 0 else arc_walk(arc, s, hint)
+    t, lo = arc_walk(arc, s, lo)
     if s <= 0.0 or s >= arc[n - 1]:
         return t, lo
     t_lo = lo / (n - 1)

@@ -354,7 +354,7 @@ class Brain:
                 paths = plan_paths(sim.table, st.species[sub[sel]], st.position[sub[sel]], st.rotation[sub[sel]],
                                    "c-turn", np.full(sel.sum(), s), angle_deg=angle[sel])
                 ok = self._free(sim, nb, sub[sel], paths, 0.6 * look[turn][sel], need_w[turn][sel],
-                                   need_f[turn][sel])
+                                need_f[turn][sel])
                 if ok.any():
                     self._start(sim, sub[sel][ok], cand, {"angle_deg": angle[sel][ok]}, paths=paths[ok])
                     acted[np.flatnonzero(turn)[np.flatnonzero(sel)[ok]]] = True

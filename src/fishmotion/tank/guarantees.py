@@ -25,8 +25,8 @@ import numpy as np
 
 from ..kernels import PARALLEL_MIN_FISH, serial_and_parallel
 from ..skeleton import pose_now, pose_points
-from .sense import build_grid, grid_cell_size
-from .world import CONSTRAINT_NAMES, _clearance_many, cell_of
+from .sense import build_grid, cells_around, grid_cell_size
+from .world import CONSTRAINT_NAMES, _clearance_many
 
 MID = 8  # the middle of the 17 midline points
 # Clearances and body gaps are measured exactly up to at least this (`Guard.exact_m`, larger where fish move
@@ -57,39 +57,36 @@ def _body_gaps(ranks, points, order, species, mids, radius, reach, g_start, g_ce
         qf = ranks[a]
         f, sf = order[qf], species[qf]
         best = exact  # no pair farther apart is measured
-        ci, cj, ck = cell_of(mids[qf, 0], mids[qf, 1], mids[qf, 2], g_cell, g_dims)
-        k0, k1 = max(ck - 1, 0), min(ck + 1, g_dims[2] - 1)
-        for row in range(9):  # the 27 cells around, as 9 runs of 3 cells along k
-            i, j = ci - 1 + row // 3, cj - 1 + row % 3
-            if i < 0 or j < 0 or i >= g_dims[0] or j >= g_dims[1]:
-                continue
-            c = (i * g_dims[1] + j) * g_dims[2]
-            for q in range(g_start[c + k0], g_start[c + k1 + 1]):
-                so = species[q]
-                d2 = (mids[qf, 0] - mids[q, 0]) ** 2 + (mids[qf, 1] - mids[q, 1]) ** 2 + \
-                    (mids[qf, 2] - mids[q, 2]) ** 2
-                r = reach[sf, 0] + reach[so, 0] + best
-                if q == qf or d2 >= r * r:
-                    continue
-                o = order[q]
-                for gf in range(n_groups):
-                    cf = GROUP + 2 * GROUP * gf
-                    for go in range(n_groups):
-                        co = GROUP + 2 * GROUP * go
-                        dx = points[f, cf, 0] - points[o, co, 0]
-                        dy = points[f, cf, 1] - points[o, co, 1]
-                        dz = points[f, cf, 2] - points[o, co, 2]
-                        r = reach[sf, 1 + gf] + reach[so, 1 + go] + best
-                        if dx * dx + dy * dy + dz * dz >= r * r:
-                            continue  # these two groups lie farther apart than the gap found so far
-                        for p in range(cf - GROUP, cf + GROUP + 1):
-                            for t in range(co - GROUP, co + GROUP + 1):
-                                dx = points[f, p, 0] - points[o, t, 0]
-                                dy = points[f, p, 1] - points[o, t, 1]
-                                dz = points[f, p, 2] - points[o, t, 2]
-                                gap = np.sqrt(dx * dx + dy * dy + dz * dz) - radius[sf, p] - radius[so, t]
-                                if gap < best:
-                                    best = gap
+        i0, i1, j0, j1, k0, k1 = cells_around(mids[qf, 0], mids[qf, 1], mids[qf, 2], g_cell, g_dims)
+        for i in range(i0, i1):  # the 27 cells around, a run of cells along k per row
+            for j in range(j0, j1):
+                c = (i * g_dims[1] + j) * g_dims[2]
+                for q in range(g_start[c + k0], g_start[c + k1]):
+                    so = species[q]
+                    d2 = (mids[qf, 0] - mids[q, 0]) ** 2 + (mids[qf, 1] - mids[q, 1]) ** 2 + \
+                        (mids[qf, 2] - mids[q, 2]) ** 2
+                    r = reach[sf, 0] + reach[so, 0] + best
+                    if q == qf or d2 >= r * r:
+                        continue
+                    o = order[q]
+                    for gf in range(n_groups):
+                        cf = GROUP + 2 * GROUP * gf
+                        for go in range(n_groups):
+                            co = GROUP + 2 * GROUP * go
+                            dx = points[f, cf, 0] - points[o, co, 0]
+                            dy = points[f, cf, 1] - points[o, co, 1]
+                            dz = points[f, cf, 2] - points[o, co, 2]
+                            r = reach[sf, 1 + gf] + reach[so, 1 + go] + best
+                            if dx * dx + dy * dy + dz * dz >= r * r:
+                                continue  # these two groups lie farther apart than the gap found so far
+                            for p in range(cf - GROUP, cf + GROUP + 1):
+                                for t in range(co - GROUP, co + GROUP + 1):
+                                    dx = points[f, p, 0] - points[o, t, 0]
+                                    dy = points[f, p, 1] - points[o, t, 1]
+                                    dz = points[f, p, 2] - points[o, t, 2]
+                                    gap = np.sqrt(dx * dx + dy * dy + dz * dz) - radius[sf, p] - radius[so, t]
+                                    if gap < best:
+                                        best = gap
         out[f] = best if best < exact else np.inf
 
 

@@ -34,22 +34,24 @@ def _crowded(heads, tails, length, earlier, g_start, g_order, g_cell, g_dims, ga
     n = heads.shape[0]
     for f in numba.prange(n):
         out[f] = False
-        cells = np.empty(27, np.int64)
-        for m in range(cells_around(heads[f, 0], heads[f, 1], heads[f, 2], g_cell, g_dims, cells)):
-            for q in range(g_start[cells[m]], g_start[cells[m] + 1]):
-                o = g_order[q]
-                if o == f or earlier[o] >= earlier[f]:
-                    continue
-                d = 1e9
-                for s in range(5):
-                    w = s / 4.0
-                    px = heads[f, 0] + (tails[f, 0] - heads[f, 0]) * w
-                    py = heads[f, 1] + (tails[f, 1] - heads[f, 1]) * w
-                    pz = heads[f, 2] + (tails[f, 2] - heads[f, 2]) * w
-                    d = min(d, point_segment(px, py, pz, heads[o, 0], heads[o, 1], heads[o, 2],
-                                             tails[o, 0], tails[o, 1], tails[o, 2]))
-                if d < gap[f]:
-                    out[f] = True
+        i0, i1, j0, j1, k0, k1 = cells_around(heads[f, 0], heads[f, 1], heads[f, 2], g_cell, g_dims)
+        for i in range(i0, i1):
+            for j in range(j0, j1):
+                row = (i * g_dims[1] + j) * g_dims[2]
+                for q in range(g_start[row + k0], g_start[row + k1]):
+                    o = g_order[q]
+                    if o == f or earlier[o] >= earlier[f]:
+                        continue
+                    d = 1e9
+                    for s in range(5):
+                        w = s / 4.0
+                        px = heads[f, 0] + (tails[f, 0] - heads[f, 0]) * w
+                        py = heads[f, 1] + (tails[f, 1] - heads[f, 1]) * w
+                        pz = heads[f, 2] + (tails[f, 2] - heads[f, 2]) * w
+                        d = min(d, point_segment(px, py, pz, heads[o, 0], heads[o, 1], heads[o, 2],
+                                                 tails[o, 0], tails[o, 1], tails[o, 2]))
+                    if d < gap[f]:
+                        out[f] = True
 
 
 def place_fish(world, groups, names, seed, origin):

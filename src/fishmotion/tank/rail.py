@@ -36,7 +36,7 @@ from ..play import enter, play
 from ..propel import arc_lookup, propel
 from ..skeleton import pose_now
 from .guarantees import REACH_MARGIN
-from .sense import cells_around, reach_grid, sweep, watch
+from .sense import heads_within, reach_grid, sweep, watch
 
 HOLD_S = 0.1
 RECHECK_S = 0.05  # s between checks of a fish whose motion and neighbours stay as they were
@@ -104,16 +104,9 @@ def _due(step, next_check, position, anchor, window, speed, length, width, motio
 
 @numba.njit(cache=True)
 def _mark_near(fish, heads, reach, g_start, g_order, g_cell, g_dims, due):
-    """due[o] = True for every fish o whose head is within reach[c] + reach[o] of the head of a fish c in fish."""
-    cells = np.empty(27, np.int64)
+    """due[o] = True for every other fish o whose head is within reach[c] + reach[o] of the head of a fish c in fish."""
     for c in fish:
-        x, y, z = heads[c, 0], heads[c, 1], heads[c, 2]
-        for m in range(cells_around(x, y, z, g_cell, g_dims, cells)):
-            for q in range(g_start[cells[m]], g_start[cells[m] + 1]):
-                o = g_order[q]
-                r = reach[c] + reach[o]
-                if (heads[o, 0] - x) ** 2 + (heads[o, 1] - y) ** 2 + (heads[o, 2] - z) ** 2 < r * r:
-                    due[o] = True
+        heads_within(c, heads, reach, g_start, g_order, g_cell, g_dims, due)
 
 
 @dataclass

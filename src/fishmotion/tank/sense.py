@@ -93,42 +93,43 @@ def _fill_grid(points, cell, dims, counts, order):
 
 
 @numba.njit(cache=True, inline="always")
-def cells_around(x, y, z, cell, dims, out):
-    """Fill out (27,) with the ids of the grid cells around point (x, y, z) (fewer at the tank's edges); count."""
+def cells_around(x, y, z, cell, dims):
+    """The 27 grid cells around point (x, y, z) (fewer at the tank's edges) as (i0, i1, j0, j1, k0, k1), ends
+    excluded. Read them row by row: cells k0 … k1 − 1 of row (i, j) hold one run of the grid's order,
+    ``start[row + k0]`` to ``start[row + k1]`` with ``row = (i * dims[1] + j) * dims[2]``."""
     ci, cj, ck = cell_of(x, y, z, cell, dims)
-    n = 0
-    for i in range(max(ci - 1, 0), min(ci + 2, dims[0])):
-        for j in range(max(cj - 1, 0), min(cj + 2, dims[1])):
-            for k in range(max(ck - 1, 0), min(ck + 2, dims[2])):
-                out[n] = (i * dims[1] + j) * dims[2] + k
-                n += 1
-    return n
+    return (max(ci - 1, 0), min(ci + 2, dims[0]), max(cj - 1, 0), min(cj + 2, dims[1]), max(ck - 1, 0),
+            min(ck + 2, dims[2]))
 
 
 @numba.njit(cache=True, inline="always")
-def _head_near(f, x, y, z, heads, reach, g_start, g_order, g_cell, g_dims):
-    """Is another head within reach[f] + reach[o] of head f at (x, y, z)? The 27 cells around it, read as 9
-    runs of 3 cells (a row of cells holds one run of the grid's order)."""
-    ci, cj, ck = cell_of(x, y, z, g_cell, g_dims)
-    k0, k1 = max(ck - 1, 0), min(ck + 1, g_dims[2] - 1)
-    for i in range(max(ci - 1, 0), min(ci + 2, g_dims[0])):
-        for j in range(max(cj - 1, 0), min(cj + 2, g_dims[1])):
+def heads_within(f, heads, reach, g_start, g_order, g_cell, g_dims, mark):
+    """Is another head o within reach[f] + reach[o] of head f (the 27 grid cells around it)? With mark (N,) bool,
+    mark every such o and say whether there was one; with a zero-length mark, stop at the first."""
+    x, y, z = heads[f, 0], heads[f, 1], heads[f, 2]
+    found = False
+    i0, i1, j0, j1, k0, k1 = cells_around(x, y, z, g_cell, g_dims)
+    for i in range(i0, i1):
+        for j in range(j0, j1):
             row = (i * g_dims[1] + j) * g_dims[2]
-            for q in range(g_start[row + k0], g_start[row + k1 + 1]):
+            for q in range(g_start[row + k0], g_start[row + k1]):
                 o = g_order[q]
                 r = reach[f] + reach[o]
                 if o != f and (heads[o, 0] - x) ** 2 + (heads[o, 1] - y) ** 2 + (heads[o, 2] - z) ** 2 < r * r:
-                    return True
-    return False
+                    if mark.shape[0] == 0:
+                        return True
+                    mark[o] = found = True
+    return found
 
 
 def _watch_kernel(ids, heads, reach, size, heights, bed, kind, center, half, n_cell, n_dims, n_start, n_items,
                   g_start, g_order, g_cell, g_dims, out):
+    no_mark = np.zeros(0, np.bool_)
     for a in numba.prange(ids.shape[0]):
         f = ids[a]
         x, y, z = heads[f, 0], heads[f, 1], heads[f, 2]
         c, _ = clearance_near(x, y, z, size, heights, bed, kind, center, half, n_cell, n_dims, n_start, n_items)
-        out[a] = c < reach[f] or _head_near(f, x, y, z, heads, reach, g_start, g_order, g_cell, g_dims)
+        out[a] = c < reach[f] or heads_within(f, heads, reach, g_start, g_order, g_cell, g_dims, no_mark)
 
 
 # small batches run on one thread: waking the pool costs more than it saves (~0.4 ms a launch here)
