@@ -141,3 +141,43 @@ def test_walking_the_arc_table_from_any_index_finds_what_bisection_finds():
             want = arc_lookup(arc, s)
             for hint in (0, 64, int(rng.integers(0, 65)), -3, 99):
                 assert arc_walk(arc, s, hint) == want
+
+
+def test_backing_off_reaches_the_asked_speed_backward_then_stops(trout):
+    """The brake's back stage (our addition): the fins drive the fish to `reverse` × cruising speed backward — a
+    trout's fins (3 L/s²) beat its brake drag there (b·u² = 0.13 L/s² at 0.38 L/s), so it gets there in
+    ~0.13 s — along −X_b with no turn; after the stage's second the stop stage brings it to exactly 0 and it rests."""
+    from fishmotion.motions import default_library
+    from fishmotion.play import enter
+    from fishmotion.simulation import Simulation
+
+    lib = default_library()
+    table = SpeciesTable.of((trout,))
+    brake = lib.id("brake")
+    stages = lib.stage_names(brake)
+    back = lib.motions[brake].stages[stages.index("back")]
+    state = FishState(species=np.zeros(1, int), position=np.array([[1.0, 0.5, 0.5]]),
+                      rotation=heading_rotation(np.array([0.3])), speed=np.zeros(1))
+    enter(lib, state, np.array([0]), brake, stages.index("back"))
+    forward = state.forward[0].copy()
+    sim = Simulation(table, lib, state)
+    dt = 1 / 200
+    target = -back.reverse * trout.cruise_speed_mps
+    speeds, stage_names = [], []
+    for _ in range(int(round(1.5 / dt))):
+        sim.step(dt)
+        speeds.append(state.speed[0])
+        stage_names.append(stages[state.stage[0]])
+    speeds = np.array(speeds)
+    assert speeds.min() == pytest.approx(target, rel=1e-12)  # never faster backward than asked
+    first = int(np.argmax(speeds == speeds.min()))
+    assert first * dt == pytest.approx(0.13, abs=0.02)
+    moved = state.position[0] - np.array([1.0, 0.5, 0.5])
+    along = moved @ forward
+    # backward about the asked speed for the stage's second (less the ramp), then a short stop
+    assert -back.value * back.reverse * trout.cruise_speed_mps < along < -0.9 * back.value * back.reverse * \
+        trout.cruise_speed_mps
+    assert np.linalg.norm(moved - along * forward) < 1e-12  # straight back, no turn
+    np.testing.assert_allclose(state.forward[0], forward, atol=1e-12)
+    assert stage_names[-1] == "rest" and state.speed[0] == 0.0
+    assert "stop" in stage_names and stage_names.index("stop") * dt == pytest.approx(back.value, abs=2 * dt)

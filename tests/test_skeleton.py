@@ -163,7 +163,7 @@ def test_a_still_stage_does_not_move_the_fish(trout_table):
     for _ in range(40):
         sim.step(1 / 200)
     brake = lib.id("brake")
-    enter(lib, state, np.ones(1, bool), brake, lib.n_stages[brake] - 1)
+    enter(lib, state, np.ones(1, bool), brake, lib.stage_names(brake).index("rest"))
     kept = state.position.copy(), state.speed.copy(), state.phase.copy(), state.intensity.copy()
     for _ in range(200):
         sim.step(1 / 200)
@@ -174,6 +174,9 @@ def test_a_still_stage_does_not_move_the_fish(trout_table):
 @pytest.mark.parametrize("stage, message", [
     ('gesture = "keep"\nblend = 0.2', "takes no blend"),
     ('still = true\nend = "beats"\nvalue = 1', "can end only after"),
+    ('fin_brake = true\nreverse = 0.8', "reverse must be a number from 0 to 0.5"),
+    ('reverse = 0.1', "reverse needs fin_brake"),
+    ('fin_brake = true\npath = true\nreverse = 0.1', "reverse needs fin_brake"),
 ])
 def test_keep_and_still_are_checked_when_read(stage, message):
     import tomllib

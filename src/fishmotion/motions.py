@@ -30,8 +30,9 @@ END_KINDS = ("never", "seconds", "beats", "speed_below", "glide_threshold", "at_
 END = {name: i for i, name in enumerate(END_KINDS)}
 DRAG_KINDS = ("glide", "brake")
 MOTION_NAMES = ("cruise", "burst", "glide", "brake", "c-turn", "l-turn", "s-turn", "ascend", "descend")
-STAGE_KEYS = {"name", "intensity", "drag", "fin_brake", "gesture", "blend", "end", "value", "next", "path", "lead_in",
-              "still"}
+STAGE_KEYS = {"name", "intensity", "drag", "fin_brake", "reverse", "gesture", "blend", "end", "value", "next", "path",
+              "lead_in", "still"}
+MAX_REVERSE = 0.5  # × cruising speed: the fastest the pectoral fins may back a fish (`Stage.reverse`)
 MOTION_KEYS = {"name", "description", "reference_angle_deg", "sided", "path", "gestures", "stages"}
 
 
@@ -49,6 +50,10 @@ class Stage:
     path: bool  # the head tip follows the motion's Bezier path during this stage
     lead_in: bool  # a stage that only shows the fish before the motion (skipped by `start_motion(skip_lead_in=True)`)
     still: bool = False  # the fish holds still: it does not move, and its wave, their level and its speed stay
+    # with fin_brake: the fins drive the fish to this fraction of its cruising speed backward instead of to rest (not
+    # in the paper, whose thrust ∝ I² has no reverse: a fish at rest nose-on to a wall backs off with its pectoral
+    # fins before it turns)
+    reverse: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -108,6 +113,12 @@ def parse_motion(raw: dict, origin: str) -> Motion:
         value = st.get("value", 0.0)
         if not (_is_number(blend) and blend >= 0 and _is_number(value) and value >= 0):
             raise FishmotionError(f"{where}: blend and value must be numbers ≥ 0")
+        reverse = st.get("reverse", 0.0)
+        if not (_is_number(reverse) and 0 <= reverse <= MAX_REVERSE):
+            raise FishmotionError(f"{where}: reverse must be a number from 0 to {MAX_REVERSE:g} (× cruising speed)")
+        if reverse > 0 and not (st.get("fin_brake", False) and not st.get("path", False) and not st.get("still", False)):
+            raise FishmotionError(f"{where}: reverse needs fin_brake = true, and no path and no still (the fins back "
+                                  f"the fish along its heading)")
         stages.append(
             Stage(
                 name=str(st.get("name", f"stage{i + 1}")),
@@ -122,6 +133,7 @@ def parse_motion(raw: dict, origin: str) -> Motion:
                 path=bool(st.get("path", False)),
                 lead_in=bool(st.get("lead_in", False)),
                 still=bool(st.get("still", False)),
+                reverse=float(reverse),
             )
         )
     names = [s.name for s in stages]
@@ -195,6 +207,7 @@ class MotionLibrary:
     intensity: np.ndarray  # (M, S) target I; NaN means the species' burst intensity
     brake: np.ndarray  # (M, S) bool: drag is the species' brake drag
     fin_brake: np.ndarray  # (M, S) bool
+    reverse: np.ndarray  # (M, S) × cruising speed backward that the fins drive toward (0: to rest)
     gesture: np.ndarray  # (M, S, 17) radians
     blend: np.ndarray  # (M, S)
     end_kind: np.ndarray  # (M, S) int, index into END_KINDS
@@ -214,6 +227,7 @@ class MotionLibrary:
             intensity=np.zeros((m, s)),
             brake=np.zeros((m, s), bool),
             fin_brake=np.zeros((m, s), bool),
+            reverse=np.zeros((m, s)),
             gesture=np.zeros((m, s, N_JOINTS)),
             blend=np.zeros((m, s)),
             end_kind=np.zeros((m, s), np.int64),
@@ -228,6 +242,7 @@ class MotionLibrary:
                 lib["intensity"][i, j] = np.nan if st.intensity == "burst" else st.intensity
                 lib["brake"][i, j] = st.drag == "brake"
                 lib["fin_brake"][i, j] = st.fin_brake
+                lib["reverse"][i, j] = st.reverse
                 lib["still"][i, j] = st.still
                 if st.gesture == "keep":  # no key frame: a blend that never starts holds the entry pose
                     lib["blend"][i, j] = np.inf

@@ -27,6 +27,7 @@ class Controls:
     fin_brake: np.ndarray  # L/s^2 of active pectoral braking (0 when off)
     on_path: np.ndarray  # bool: the head tip follows the motion's path
     wave: np.ndarray | None = None  # 1.0, or 0.0 where the fish holds still (no motion; phase, level, speed stay)
+    fin_to: np.ndarray | None = None  # m/s the fin braking drives toward: 0 (rest), or below 0 (backing off)
 
 
 def path_fraction(state: FishState) -> np.ndarray:
@@ -89,8 +90,8 @@ def current_gesture(lib: MotionLibrary, state: FishState, out: np.ndarray | None
 
 
 def _stage_kernel(motion, stage, species, speed, phase, stage_time, stage_phase, path_s, path_arc, on_path_now,
-                  end_kind, end_value, intensity, brake, fin_brake, on_path, cruise, threshold, burst, glide_drag,
-                  brake_drag, fin, still, done, target, drag, fin_out, follow, wave):
+                  end_kind, end_value, intensity, brake, fin_brake, reverse, on_path, cruise, threshold, burst,
+                  glide_drag, brake_drag, fin, still, done, target, drag, fin_out, fin_to, follow, wave):
     n_done = 0
     for f in numba.prange(motion.shape[0]):
         m, s, sp = motion[f], stage[f], species[f]
@@ -103,8 +104,8 @@ def _stage_kernel(motion, stage, species, speed, phase, stage_time, stage_phase,
             d = speed[f] < value * cruise[sp]
         elif kind == GLIDE_THRESHOLD:
             d = speed[f] < threshold[sp] * cruise[sp]
-        elif kind == AT_REST:
-            d = speed[f] <= 0.0
+        elif kind == AT_REST:  # fin braking stops a fish at exactly 0, from either way
+            d = speed[f] == 0.0
         elif kind == PATH:  # fraction of the path travelled
             d = _fraction(path_s, path_arc, f) >= value
         else:  # never
@@ -115,6 +116,7 @@ def _stage_kernel(motion, stage, species, speed, phase, stage_time, stage_phase,
         target[f] = burst[sp] if np.isnan(level) else level
         drag[f] = brake_drag[sp] if brake[m, s] else glide_drag[sp]
         fin_out[f] = fin[sp] if fin_brake[m, s] else 0.0
+        fin_to[f] = 0.0 - reverse[m, s] * cruise[sp]  # never −0.0
         follow[f] = on_path[m, s] and on_path_now[f]
         wave[f] = 0.0 if still[m, s] else 1.0
     return n_done
@@ -127,14 +129,15 @@ def _stage_controls(lib: MotionLibrary, table: SpeciesTable, state: FishState):
     """(done (N,) bool, how many are done, Controls) for the fish's current stages."""
     n = state.n
     done, follow = np.empty(n, bool), np.empty(n, bool)
-    target, drag, fin, wave = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    target, drag, fin, fin_to, wave = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     kernel = _stage_parallel if n >= PARALLEL_MIN_FISH else _stage_serial
     n_done = kernel(state.motion, state.stage, state.species, state.speed, state.phase, state.stage_time,
                     state.stage_phase, state.path_s, state.path_arc, state.on_path, lib.end_kind, lib.end_value,
-                    lib.intensity, lib.brake, lib.fin_brake, lib.on_path, table.cruise_speed_mps,
+                    lib.intensity, lib.brake, lib.fin_brake, lib.reverse, lib.on_path, table.cruise_speed_mps,
                     table.glide_threshold, table.burst_intensity, table.glide_drag, table.brake_drag,
-                    table.fin_brake, lib.still, done, target, drag, fin, follow, wave)
-    return done, n_done, Controls(intensity=target, drag=drag, fin_brake=fin, on_path=follow, wave=wave)
+                    table.fin_brake, lib.still, done, target, drag, fin, fin_to, follow, wave)
+    return done, n_done, Controls(intensity=target, drag=drag, fin_brake=fin, on_path=follow, wave=wave,
+                                  fin_to=fin_to)
 
 
 def enter(lib: MotionLibrary, state: FishState, which: np.ndarray, motion, stage) -> None:

@@ -6,7 +6,9 @@ Speed (DESIGN.md; Eq. 3–4 with b per body length): with u in body lengths per 
 
 integrated by explicit Euler. With I = 0 and no fin braking this is exactly Eq. 4, u ← u − Δt·b·u²; with I = 1 the
 speed settles at u_c (Sec. IV.1); with I > 1 (a burst) it rises toward I·u_c. Fin braking (the last brake step)
-adds a constant deceleration and the fish stops at u = 0, never swimming backward.
+adds a constant deceleration and the fish stops at u = 0. A stage with ``reverse`` (our addition, not the paper's)
+lets the fins go on to a slow backward speed (a fish at rest nose-on to a wall backs off); fin braking from there
+drives u back up to 0 at the same rate.
 
 I(t) is a square wave (Eq. 2, Fig. 4) whose level is set by the motion's stage: stages that make waves last whole
 tail beats (glide's "one normal wave" is a one-beat stage), and each edge ramps over a fifth of a tail beat so the
@@ -129,19 +131,24 @@ def _edge(level, target, omega, dt):
 
 
 @numba.njit(cache=True, inline="always")
-def _speed_after(speed, level, drag, fin_brake, length, cruise, dt):
-    """Speed (m/s) after dt: Euler on du/dt = b·((I·u_c)² − u·|u|) − a_fin in body lengths per second."""
+def _speed_after(speed, level, drag, fin_brake, fin_to, length, cruise, dt):
+    """Speed (m/s) after dt: Euler on du/dt = b·((I·u_c)² − u·|u|) ∓ a_fin in body lengths per second, the fins
+    driving u toward fin_to (m/s, ≤ 0) and stopping there."""
     u = speed / length
     uc = cruise / length
+    to = fin_to / length
+    if fin_brake > 0.0 and u < to:  # backing faster than the fins now ask (stopping a back-off): they push forward
+        u += dt * (drag * (level * level * uc * uc - u * abs(u)) + fin_brake)
+        return min(u, to) * length
     accel = drag * (level * level * uc * uc - u * abs(u)) - fin_brake
     u += dt * accel
-    if fin_brake > 0.0 and u < 0.0:
-        u = 0.0
+    if fin_brake > 0.0 and u < to:
+        u = to
     return u * length
 
 
 def _advance_kernel(dt, one_species, species, position, rotation, speed, phase, intensity, target, drag, fin_brake,
-                    wave, follow, length, omega, cruise):
+                    fin_to, wave, follow, length, omega, cruise):
     """Every fish: wave phase, the square wave's edge, speed, and coasting when off a path.
 
     Three short loops without calls or branches, each over few arrays, so that each vectorises (one long loop
@@ -155,13 +162,14 @@ def _advance_kernel(dt, one_species, species, position, rotation, speed, phase, 
             phase[f] += om * dt * wave[f]
             intensity[f] = _edge(intensity[f], target[f], om, dt * wave[f])
         for f in numba.prange(n):
-            speed[f] = _speed_after(speed[f], intensity[f], drag[f], fin_brake[f], ln, cr, dt * wave[f])
+            speed[f] = _speed_after(speed[f], intensity[f], drag[f], fin_brake[f], fin_to[f], ln, cr, dt * wave[f])
     else:
         for f in numba.prange(n):
             s = species[f]
             phase[f] += omega[s] * dt * wave[f]
             intensity[f] = _edge(intensity[f], target[f], omega[s], dt * wave[f])
-            speed[f] = _speed_after(speed[f], intensity[f], drag[f], fin_brake[f], length[s], cruise[s], dt * wave[f])
+            speed[f] = _speed_after(speed[f], intensity[f], drag[f], fin_brake[f], fin_to[f], length[s], cruise[s],
+                                    dt * wave[f])
     for f in numba.prange(n):
         ds = 0.0 if follow[f] else speed[f] * dt * wave[f]
         for a in range(3):
@@ -199,6 +207,7 @@ def propel(table: SpeciesTable, state: FishState, controls: Controls, dt: float)
     one_species = 0 if len(table.length_m) == 1 else -1
     advance(dt, one_species, state.species, state.position, state.rotation, state.speed, state.phase,
             state.intensity, controls.intensity, controls.drag, controls.fin_brake,
+            np.zeros(state.n) if controls.fin_to is None else controls.fin_to,
             np.ones(state.n) if controls.wave is None else controls.wave, controls.on_path,
             table.length_m, table.angular_frequency, table.cruise_speed_mps)
     on_path = _path_parallel if parallel else _path_serial

@@ -65,6 +65,13 @@ JITTER = 0.4  # random spread added to costs: fish of one kind in one place do n
 BED_BONUS = 1.0  # climbing is cheaper when it is the sea bed that blocks (and diving when it is the surface)
 WALL_BONUS = 0.8  # L-turns are cheaper at a wall
 RESTING_ROOM = 0.2  # a fish at rest asks this fraction of fish_clearance_lengths of other fish
+# A fish at rest hemmed in by the world tries its roomiest candidate where that leaves TRY_ROOM_M of water (the
+# sweep's body is laid straight and asks 0.2 L more at the tail: the real one keeps more, and the guard rail holds
+# it should it not); with less it backs off with its pectoral fins (the brake's "back" stage; not in the paper)
+# where BACK_LENGTHS body lengths behind its tail are clear of the world by clearance_m: tries that tight would be
+# held a little nearer the wall each time
+TRY_ROOM_M = 0.01
+BACK_LENGTHS = 0.5
 # Fish decide in batches about this far apart (each fish still once per decision interval): a decision pass costs
 # ~100 NumPy calls whatever the number of fish, which at 100 fish was most of a step's time when 10 fish decided
 # in every step
@@ -110,6 +117,7 @@ class Brain:
         self.candidates = tuple(c for c in CANDIDATES if c.motion in self.ids)
         brake = lib.motions[self.ids["brake"]]
         self.rest_stage = next(i for i, stage in enumerate(brake.stages) if stage.end == "never")
+        self.back_stage = next((i for i, stage in enumerate(brake.stages) if stage.reverse > 0), None)
         self.rail = Rail(self.world, self.ids["brake"], self.rest_stage)
 
     def __call__(self, sim, dt) -> None:
@@ -142,12 +150,15 @@ class Brain:
         speed = st.speed[idx]
         need_w = p.clearance_lengths * L + p.clearance_m
         need_f = p.fish_clearance_lengths * L
-        look = p.look_ahead_lengths * L + p.look_ahead_s * speed
+        resting = nb.yield_rank[idx] >= 0
+        # a fish at rest looks as far as it will once under way (at least half cruising speed, as its candidates
+        # are swept): else it swims on, is blocked at once and brakes again
+        cruise = sim.table.cruise_speed_mps[st.species[idx]]
+        look = p.look_ahead_lengths * L + p.look_ahead_s * np.where(resting, np.maximum(speed, 0.5 * cruise), speed)
         on = st.on_path[idx]
         # off a path: the straight run ahead; on a path: the rest of the path (neighbours may have moved in)
         paths = np.where(on[:, None, None], st.path[idx], straight_paths(st.position[idx], st.forward[idx], look))
         t0 = np.where(on, _path_t(st.path_arc[idx], st.path_s[idx]), 0.0)
-        resting = nb.yield_rank[idx] >= 0
         # a fish at rest (held still among others, or braked) asks less room of other fish for its way out:
         # whatever it takes, the guard rail keeps its body clear of theirs
         need_f = np.where(resting, RESTING_ROOM * need_f, need_f)
@@ -308,12 +319,32 @@ class Brain:
         braking = st.motion[ids] == self.ids.get("brake", -1)  # already braking: let the brake go on
         brake = stuck & ~switch & ~keep & ~braking
         # a fish at rest hemmed in by the world tries the roomiest candidate (a different one now and then, by the
-        # jitter): the guard rail holds it again before that path comes too near anything
+        # jitter), and the guard rail holds it again before that path comes too near anything; or, where that
+        # leaves less than TRY_ROOM_M, backs off if the water behind it is clear
         last = stuck & ~switch & ~keep & resting
+        back = np.zeros(len(ids), bool)
+        tight = last & ((room_w + need_w[:, None]).max(axis=1) < TRY_ROOM_M)
+        if tight.any() and self.back_stage is not None:
+            back[tight] = self._room_behind(sim, nb, ids[tight], L[tight])
+            last &= ~back
         pick_of = np.where(switch, best_ok.argmax(axis=1), (room_w + 0.05 * L[:, None] * jitter).argmax(axis=1))
         self._start_choices(sim, ids, np.where(found, best, np.where(switch | last, pick_of, -1)), plans, paths)
         if brake.any() and "brake" in self.ids:
             self._begin(sim, ids[brake], "brake")  # a brake has no path: the fish leaves the one it was on
+        if back.any():
+            enter(sim.library, st, ids[back], self.ids["brake"], self.back_stage)
+            self.chosen["back-off"] += int(back.sum())
+
+    def _room_behind(self, sim, nb, ids, L):
+        """(K,) bool: BACK_LENGTHS·L behind the tails of fish ids (K,) (straight bodies) is clear of the world by
+        clearance_m."""
+        st = sim.state
+        tail = st.position[ids] - st.forward[ids] * L[:, None]
+        paths = straight_paths(tail, -st.forward[ids], BACK_LENGTHS * L)
+        zero = np.zeros(len(ids))
+        # swept from the tail backward, the body laid behind each point along the run lies toward the head
+        w, _ = sweep(self.world, paths, zero, L, np.full(len(ids), 0.05), ids, nb, swing=zero, need_f=zero)
+        return w >= self.params.clearance_m
 
     def _cruise(self, sim, nb, ids, look, need_w, need_f, u):
         """Free fish: follow the sea bed, and now and then burst, glide or turn unprompted."""

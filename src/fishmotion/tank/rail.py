@@ -64,8 +64,10 @@ TRIAL_REACH = REACH_MARGIN  # margin on the measured step reach: motions started
 
 
 @numba.njit(cache=True)
-def _windows(ids, go, position, forward, on_path, path, arc, path_s, paths, span, extension):
-    """Control points (K, 4, 3), Bezier span (K, 2) and straight extension (K,) of the next go (K,) m of fish ids."""
+def _windows(ids, go, position, forward, speed, length, on_path, path, arc, path_s, paths, span, extension):
+    """Control points (K, 4, 3), Bezier span (K, 2) and straight extension (K,) of the next go (K,) m of fish ids.
+    A fish backing off (speed below 0) sweeps its body the other way: a run from its tail tip backward, the body
+    laid behind that along the run's tangent (toward its head), as long as it is."""
     for a in range(ids.shape[0]):
         f = ids[a]
         if on_path[f]:
@@ -76,9 +78,11 @@ def _windows(ids, go, position, forward, on_path, path, arc, path_s, paths, span
             span[a, 1] = max(arc_lookup(arc[f], min(s1, total))[0], span[a, 0])
             extension[a] = max(s1 - total, 0.0)
         else:
+            way = -1.0 if speed[f] < 0.0 else 1.0
+            back = length[f] if speed[f] < 0.0 else 0.0
             for c in range(4):
                 for d in range(3):
-                    paths[a, c, d] = position[f, d] + forward[f, d] * go[a] * c / 3.0
+                    paths[a, c, d] = position[f, d] - forward[f, d] * back + way * forward[f, d] * go[a] * c / 3.0
             span[a, 0], span[a, 1] = 0.0, 1.0
             extension[a] = 0.0
 
@@ -97,7 +101,7 @@ def _due(step, next_check, position, anchor, window, speed, length, width, motio
         half = 0.5 * window[f]
         due[f] = (next_check[f] <= step or d2 > half * half or motion[f] != seen_motion[f]
                   or stage[f] != seen_stage[f] or on_path[f] != seen_on_path[f])
-        go[f] = HOLD_SPEEDUP * speed[f] * HOLD_S + HOLD_M
+        go[f] = HOLD_SPEEDUP * abs(speed[f]) * HOLD_S + HOLD_M  # backward for a fish backing off
         reach[f] = (1.0 + HOLD_SWING) * length[f] + go[f] + width[f] + max(HOLD_WORLD_M, HOLD_FISH_M) + 0.01 + others
         stopped[f] = held[f] and not seen_held[f]
 
@@ -142,7 +146,8 @@ class Rail:
         # body points lie within a length of the head (plus the tail's swing), the window reaches go, a neighbour
         # moves at most its speed over the window's time (at most HOLD_SPEEDUP·HOLD_S, see sweep's timing)
         _due(sim.steps, self.next_check, st.position, self.anchor, self.window, st.speed, length, width, st.motion,
-             st.stage, st.on_path, held, *seen, st.speed.max(initial=0.0) * HOLD_SPEEDUP * HOLD_S, due, go, reach,
+             st.stage, st.on_path, held, *seen, np.abs(st.speed).max(initial=0.0) * HOLD_SPEEDUP * HOLD_S, due, go,
+             reach,
              stopped)
         grid = self.grid = reach_grid(self.world, st.position, reach, self.grid)
         stopped = np.flatnonzero(stopped)
@@ -167,9 +172,9 @@ class Rail:
         """Smallest clearance (to the world, to fish) (K,) of the next go (K,) m of fish ids (K,)."""
         k = len(ids)
         paths, span, extension = np.empty((k, 4, 3)), np.empty((k, 2)), np.empty(k)
-        _windows(ids, go, st.position, np.ascontiguousarray(st.forward), st.on_path, st.path, st.path_arc,
-                 st.path_s, paths, span, extension)
-        return sweep(self.world, paths, extension, length[ids], np.maximum(st.speed[ids], 1e-3), ids, nb,
+        _windows(ids, go, st.position, np.ascontiguousarray(st.forward), st.speed, length, st.on_path, st.path,
+                 st.path_arc, st.path_s, paths, span, extension)
+        return sweep(self.world, paths, extension, length[ids], np.maximum(np.abs(st.speed[ids]), 1e-3), ids, nb,
                      t_start=span[:, 0], t_end=span[:, 1], swing=swing, margin_lengths=MARGIN_LENGTHS)
 
     def _sense(self, sim, held):

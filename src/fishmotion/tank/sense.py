@@ -199,7 +199,7 @@ def _prediction_boxes(ids, horizon, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, n
     and τ in [0, horizon], as its state is now."""
     for q in numba.prange(ids.shape[0]):
         f = ids[q]
-        go = nb_speed[f] * horizon
+        go = nb_speed[f] * horizon  # below 0 for a fish backing off
         for a in range(3):
             out[f, a] = min(nb_pos[f, a], nb_pos[f, a] + nb_fwd[f, a] * go)
             out[f, 3 + a] = max(nb_pos[f, a], nb_pos[f, a] + nb_fwd[f, a] * go)
@@ -218,8 +218,8 @@ def _prediction_boxes(ids, horizon, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, n
                 if over > 0.0:
                     low = min(low, p[3, a] + tip[a] * over)
                     high = max(high, p[3, a] + tip[a] * over)
-                out[f, a] = max(low, nb_pos[f, a] - go - BOX_SLACK) - BOX_SLACK
-                out[f, 3 + a] = min(high, nb_pos[f, a] + go + BOX_SLACK) + BOX_SLACK
+                out[f, a] = max(low, nb_pos[f, a] - abs(go) - BOX_SLACK) - BOX_SLACK
+                out[f, 3 + a] = min(high, nb_pos[f, a] + abs(go) + BOX_SLACK) + BOX_SLACK
         else:
             for a in range(3):
                 out[f, a] -= BOX_SLACK
@@ -393,7 +393,9 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
     # each neighbour against the samples reached within the horizon (the first n_rel), one neighbour at a time
     for q in range(n_near):
         f = near[q]
-        px, py, pz, vf, ln, wf = nb_pos[f, 0], nb_pos[f, 1], nb_pos[f, 2], nb_speed[f], nb_body[f, 0], nb_body[f, 1]
+        # |speed|: a fish backing off (rail.py) coasts backward
+        px, py, pz, vf = nb_pos[f, 0], nb_pos[f, 1], nb_pos[f, 2], abs(nb_speed[f])
+        ln, wf = nb_body[f, 0], nb_body[f, 1]
         for m in range(max(FISH_FROM_SAMPLE, 0), n_rel):
             r0, r1, r2 = head[m, 0], head[m, 1], head[m, 2]
             tau = swum[m] / v
@@ -491,7 +493,8 @@ class Neighbours:
         farther than fastest·τ + body from a path's body (grown by the margin) can matter within τ ≤ horizon."""
         if len(self.speed) == 0:
             return np.array([self.horizon, 0.0, 0.0, self.margin_lengths])
-        return np.array([self.horizon, self.speed.max(), self.length.max() + self.width.max(), self.margin_lengths])
+        fastest = np.abs(self.speed).max()  # a fish backing off has a speed below 0
+        return np.array([self.horizon, fastest, self.length.max() + self.width.max(), self.margin_lengths])
 
 
 def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start=None, t_end=None,
