@@ -116,7 +116,8 @@ def parse_motion(raw: dict, origin: str) -> Motion:
         reverse = st.get("reverse", 0.0)
         if not (_is_number(reverse) and 0 <= reverse <= MAX_REVERSE):
             raise FishmotionError(f"{where}: reverse must be a number from 0 to {MAX_REVERSE:g} (× cruising speed)")
-        if reverse > 0 and not (st.get("fin_brake", False) and not st.get("path", False) and not st.get("still", False)):
+        backs = st.get("fin_brake", False) and not st.get("path", False) and not st.get("still", False)
+        if reverse > 0 and not backs:
             raise FishmotionError(f"{where}: reverse needs fin_brake = true, and no path and no still (the fins back "
                                   f"the fish along its heading)")
         stages.append(
