@@ -137,6 +137,8 @@ def _speed_after(speed, level, drag, fin_brake, fin_to, length, cruise, dt):
     u = speed / length
     uc = cruise / length
     to = fin_to / length
+    if to < 0.0:  # backing off: the fins scull; the fading body wave makes no thrust
+        level = 0.0
     if fin_brake > 0.0 and u < to:  # backing faster than the fins now ask (stopping a back-off): they push forward
         u += dt * (drag * (level * level * uc * uc - u * abs(u)) + fin_brake)
         return min(u, to) * length

@@ -98,9 +98,10 @@ def test_every_fish_decides_once_per_interval_in_batches(monkeypatch):
 
 
 def test_fish_at_rest_nose_on_to_a_wall_backs_off_and_turns_away(tank_run):
-    """Nose 1 cm from a wall and at rest, no turn has room (each path's first part runs into the wall): the fish
-    backs off with its fins (the brake's back stage), then turns away and swims off. Without the back-off, every
-    try is held a little nearer the wall, and the fish stays pinned there."""
+    """Nose 1 mm from a wall and at rest, held mid-cruise (its wave level still 1), no turn has room (each path's
+    first part runs into the wall): the fish backs off with its fins (the brake's back stage), then turns away and
+    swims off, never held. Without the back-off every try is held a little nearer the wall, and the fish stays
+    pinned there; with the wave's thrust left on while backing, it creeps forward and is held at every try."""
     from fishmotion.play import enter
 
     def at_rest(sim):
@@ -108,10 +109,11 @@ def test_fish_at_rest_nose_on_to_a_wall_backs_off_and_turns_away(tank_run):
         brake = lib.id("brake")
         enter(lib, st, np.array([0]), brake, lib.stage_names(brake).index("rest"))
         st.speed[:] = 0.0
+        st.intensity[:] = 1.0
 
     sim, track = tank_run("""
 [[fish]]
-positions = [[2.99, 0.6, 0.75]]
+positions = [[2.999, 0.6, 0.75]]
 headings_deg = [0.0]
 """, seconds=8.0, setup=at_rest)
     speed, head = track["speed"][:, 0], track["position"][:, 0]
@@ -120,4 +122,5 @@ headings_deg = [0.0]
     # …then turned and swam away from the wall (+x)
     assert track["forward"][-1, 0, 0] < 0.0 and head[-1, 0] < 2.8
     assert speed[-1] > 0.5 * sim.table.cruise_speed_mps[0]
+    assert sim.brain.rail.held == 0
     _no_violations(sim)

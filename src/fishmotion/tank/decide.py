@@ -118,7 +118,7 @@ class Brain:
         brake = lib.motions[self.ids["brake"]]
         self.rest_stage = next(i for i, stage in enumerate(brake.stages) if stage.end == "never")
         self.back_stage = next((i for i, stage in enumerate(brake.stages) if stage.reverse > 0), None)
-        self.rail = Rail(self.world, self.ids["brake"], self.rest_stage)
+        self.rail = Rail(self.world, self.ids["brake"], self.rest_stage, lib.reverse)
 
     def __call__(self, sim, dt) -> None:
         if self.rng is None:
@@ -128,13 +128,16 @@ class Brain:
         length = table.length_m[st.species]
         width = self.width[st.species]
         cell = grid_cell_size(self.world.size, NEIGHBOUR_CELL_M)
-        resting = (st.motion == self.ids["brake"]) & (st.speed <= 0.05 * table.cruise_speed_mps[st.species])
+        brake = st.motion == self.ids["brake"]
+        # backing off: it decides again once it is at rest
+        backing = brake & (st.stage == (-1 if self.back_stage is None else self.back_stage))
+        resting = brake & ~backing & (st.speed <= 0.05 * table.cruise_speed_mps[st.species])
         self.grid = build_grid(st.position, self.world.size, cell, self.grid)  # last step's arrays, refilled
         nb = self.nb = Neighbours(self.grid, st.position,
                         np.ascontiguousarray(st.forward), st.speed, length, width, p.neighbour_horizon_s,
                         st.path, st.path_arc, st.path_s, st.on_path, max(1.0, p.fish_clearance_lengths),
                         np.where(resting, self.rank, -1.0))
-        due = self.slot == sim.steps % self.every
+        due = (self.slot == sim.steps % self.every) & ~backing
         idx = np.flatnonzero(due)
         t0 = time.perf_counter()
         if len(idx):
@@ -222,8 +225,11 @@ class Brain:
 
     def _start_motion(self, sim, ids, motion_id, *args, **kw):
         """`start_motion_of`, and the neighbours' boxes of predicted heads made again for those fish: later sweeps
-        of this step predict them along their new paths."""
-        start_motion_of(sim.library, sim.table, sim.state, ids, motion_id, *args, **kw)
+        of this step predict them along their new paths. A fish still backing (the stop after a back-off) starts
+        from rest: the fins end the backward glide, and a path is never followed backward."""
+        st = sim.state
+        st.speed[ids[st.speed[ids] < 0.0]] = 0.0
+        start_motion_of(sim.library, sim.table, st, ids, motion_id, *args, **kw)
         self.nb.restarted(ids)
 
     def _begin(self, sim, ids, name):

@@ -64,9 +64,9 @@ TRIAL_REACH = REACH_MARGIN  # margin on the measured step reach: motions started
 
 
 @numba.njit(cache=True)
-def _windows(ids, go, position, forward, speed, length, on_path, path, arc, path_s, paths, span, extension):
+def _windows(ids, go, position, forward, backing, length, on_path, path, arc, path_s, paths, span, extension):
     """Control points (K, 4, 3), Bezier span (K, 2) and straight extension (K,) of the next go (K,) m of fish ids.
-    A fish backing off (speed below 0) sweeps its body the other way: a run from its tail tip backward, the body
+    A fish backing off (backing (N,) bool) sweeps its body the other way: a run from its tail tip backward, the body
     laid behind that along the run's tangent (toward its head), as long as it is."""
     for a in range(ids.shape[0]):
         f = ids[a]
@@ -78,8 +78,8 @@ def _windows(ids, go, position, forward, speed, length, on_path, path, arc, path
             span[a, 1] = max(arc_lookup(arc[f], min(s1, total))[0], span[a, 0])
             extension[a] = max(s1 - total, 0.0)
         else:
-            way = -1.0 if speed[f] < 0.0 else 1.0
-            back = length[f] if speed[f] < 0.0 else 0.0
+            way = -1.0 if backing[f] else 1.0
+            back = length[f] if backing[f] else 0.0
             for c in range(4):
                 for d in range(3):
                     paths[a, c, d] = position[f, d] - forward[f, d] * back + way * forward[f, d] * go[a] * c / 3.0
@@ -120,6 +120,7 @@ class Rail:
     world: object
     brake: int  # motion id of the brake, whose rest stage holds a fish
     rest: int
+    reverse: np.ndarray  # (M, S) the library's `reverse`: stages whose fins drive a fish backward
     every: int = 1  # steps between checks of an unchanged fish
     held: int = 0  # holds begun
     held_for: Counter = field(default_factory=Counter)  # what the held fish would have come too near
@@ -172,7 +173,9 @@ class Rail:
         """Smallest clearance (to the world, to fish) (K,) of the next go (K,) m of fish ids (K,)."""
         k = len(ids)
         paths, span, extension = np.empty((k, 4, 3)), np.empty((k, 2)), np.empty(k)
-        _windows(ids, go, st.position, np.ascontiguousarray(st.forward), st.speed, length, st.on_path, st.path,
+        # backing: moving backward, or in a stage whose fins drive it backward (from rest, at its first check)
+        backing = (st.speed < 0.0) | (self.reverse[st.motion, st.stage] > 0.0)
+        _windows(ids, go, st.position, np.ascontiguousarray(st.forward), backing, length, st.on_path, st.path,
                  st.path_arc, st.path_s, paths, span, extension)
         return sweep(self.world, paths, extension, length[ids], np.maximum(np.abs(st.speed[ids]), 1e-3), ids, nb,
                      t_start=span[:, 0], t_end=span[:, 1], swing=swing, margin_lengths=MARGIN_LENGTHS)
