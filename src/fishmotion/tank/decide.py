@@ -72,6 +72,10 @@ RESTING_ROOM = 0.2  # a fish at rest asks this fraction of fish_clearance_length
 # held a little nearer the wall each time
 TRY_ROOM_M = 0.01
 BACK_LENGTHS = 0.5
+# A fish at rest whose tries (of candidates leaving too little room, to the world or to fish) were all held again at
+# once — its real, bent body lies against something the sweep's straight one clears, or two fish lie across each
+# other — backs off after this many of them, where it can
+MAX_TRIES = 3
 # Fish decide in batches about this far apart (each fish still once per decision interval): a decision pass costs
 # ~100 NumPy calls whatever the number of fish, which at 100 fish was most of a step's time when 10 fish decided
 # in every step
@@ -118,6 +122,7 @@ class Brain:
         brake = lib.motions[self.ids["brake"]]
         self.rest_stage = next(i for i, stage in enumerate(brake.stages) if stage.end == "never")
         self.back_stage = next((i for i, stage in enumerate(brake.stages) if stage.reverse > 0), None)
+        self.tries = np.zeros(n, np.int64)  # last-resort tries of each fish at rest since it last found a way
         self.rail = Rail(self.world, self.ids["brake"], self.rest_stage, lib.reverse)
 
     def __call__(self, sim, dt) -> None:
@@ -172,6 +177,7 @@ class Brain:
         clear = ((ahead_w >= need_w) | on) & (ahead_f >= need_f)
         resume = resting & ~on & (ahead_w >= need_w) & (ahead_f >= need_f)  # at rest, the way ahead free: swim on
         if resume.any():
+            self.tries[idx[resume]] = 0
             self._start_motion(sim, idx[resume], self.ids["cruise"])
             self.chosen["cruise"] += int(resume.sum())
         blocked = ~clear | (resting & ~resume)
@@ -328,11 +334,16 @@ class Brain:
         # jitter), and the guard rail holds it again before that path comes too near anything; or, where that
         # leaves less than TRY_ROOM_M, backs off if the water behind it is clear
         last = stuck & ~switch & ~keep & resting
+        retry = resting & (switch | last)  # a fish at rest that tries a candidate with too little room
         back = np.zeros(len(ids), bool)
-        tight = last & ((room_w + need_w[:, None]).max(axis=1) < TRY_ROOM_M)
+        tight = (last & ((room_w + need_w[:, None]).max(axis=1) < TRY_ROOM_M)) | \
+            (retry & (self.tries[ids] >= MAX_TRIES))
         if tight.any() and self.back_stage is not None:
             back[tight] = self._room_behind(sim, nb, ids[tight], L[tight])
             last &= ~back
+            switch &= ~back
+        self.tries[ids[retry & ~back]] += 1
+        self.tries[ids[found | back]] = 0
         pick_of = np.where(switch, best_ok.argmax(axis=1), (room_w + 0.05 * L[:, None] * jitter).argmax(axis=1))
         self._start_choices(sim, ids, np.where(found, best, np.where(switch | last, pick_of, -1)), plans, paths)
         if brake.any() and "brake" in self.ids:
