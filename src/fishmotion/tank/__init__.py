@@ -64,8 +64,9 @@ def summary(sim: Simulation, wall_s: float | None = None) -> str:
         f"fish {sim.state.n}, steps {sim.steps}, simulated {sim.state.time:.2f} s, {rate:.0f} steps/s",
         f"violations {g.total}: " + ", ".join(f"{k} {v}" for k, v in g.violations.items()),
         "motions chosen: " + (", ".join(f"{k} {v}" for k, v in sorted(b.chosen.items())) or "none")
-        + f"; no free candidate {b.stuck} times; held still {b.rail.held} times ("
-        + ", ".join(f"{k} {v}" for k, v in sorted(b.rail.held_for.items())) + ")",
+        + f"; no free candidate {b.stuck} times; held still {b.rail.held} times"
+        + (" (" + ", ".join(f"{k} {v}" for k, v in sorted(b.rail.held_for.items())) + ")"
+           if b.rail.held_for else ""),
         f"smallest clearance to the world {g.smallest_clearance * 1000:.1f} mm, "
         + (f"between bodies {g.smallest_gap * 1000:.1f} mm" if np.isfinite(g.smallest_gap)
            else f"no two bodies within {g.exact_m * 1000:.0f} mm"),
