@@ -41,6 +41,32 @@ def test_random_placement_is_clear_and_fish_option_scales():
     assert sc.world.inside_obstacle(sc.position).max() < 0
 
 
+def _segment_distance(a0, a1, b0, b1, samples=201):
+    """Smallest distance between segments a0-a1 and b0-b1 (3,) each, by dense sampling of the first: within
+    |a1 − a0| / (samples − 1) / 2 of the exact value."""
+    t = np.linspace(0.0, 1.0, samples)[:, None]
+    p = a0 + t * (a1 - a0)
+    u = b1 - b0
+    w = np.clip(((p - b0) @ u) / (u @ u), 0.0, 1.0)[:, None]
+    return np.linalg.norm(p - (b0 + w * u), axis=1).min()
+
+
+@pytest.mark.parametrize("name, seed", [("paper-50", 3), ("paper-50", 1), ("paper-fig13", 2)])
+def test_random_placement_keeps_every_pair_apart(name, seed):
+    """Every pair of randomly placed fish: the body with the 2 L of water ahead of each keeps 1 L from the other's
+    (place.py). paper-50 seed 3 once placed two trout with their heads 22 mm apart: two fish redrawn in different
+    rounds could get the same rank, and then neither checked the other."""
+    from fishmotion.tank.place import FRONT_LENGTHS, GAP_LENGTHS
+
+    sc = load_scenario(name, seed=seed)
+    L = 0.105  # rainbow trout, the only species of both scenarios
+    forward = np.stack([np.cos(sc.heading), np.zeros_like(sc.heading), -np.sin(sc.heading)], axis=1)
+    fronts, tails = sc.position + FRONT_LENGTHS * L * forward, sc.position - L * forward
+    closest = min(_segment_distance(fronts[a], tails[a], fronts[b], tails[b])
+                  for a in range(sc.n_fish) for b in range(a + 1, sc.n_fish))
+    assert closest >= GAP_LENGTHS * L - 3 * L / 200  # the sampling's error
+
+
 BAD = {
     "unknown key": (GOOD.replace("seed = 1", "seed = 1\ncolour = 'red'"), "colour: unknown key"),
     "unknown nested key": (GOOD.replace('shape = "box"', 'shape = "box"\nweight = 3'),

@@ -126,6 +126,7 @@ def _separate(world, rng, species, position, heading, lengths, fixed, origin, ro
         return species, position, heading
     cell = grid_cell_size(world.size, (2 * FRONT_LENGTHS + 2 + GAP_LENGTHS) * lengths.max())
     earlier = np.where(fixed, -1, np.arange(n))  # given fish always win
+    rank = n  # the next redrawn fish's place: every fish's is its own, so of two that meet one always yields
     for _ in range(rounds):
         _, f = _body(position, heading, lengths)
         tails = position - f * lengths[:, None]
@@ -145,5 +146,6 @@ def _separate(world, rng, species, position, heading, lengths, fixed, origin, ro
             idx = redo[species[redo] == sp]
             p, h = _draw(world, rng, len(idx), lengths[idx[0]], f"scenario {origin}: fish")
             position[idx], heading[idx] = p, h
-        earlier[redo] = n + np.arange(len(redo))  # redrawn fish yield to those kept
+        earlier[redo] = rank + np.arange(len(redo))  # redrawn fish yield to those kept
+        rank += len(redo)
     raise FishmotionError(f"scenario {origin}: fish: too many fish for the tank; no room to keep them apart")
