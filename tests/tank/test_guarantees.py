@@ -178,10 +178,16 @@ def test_world_certificates_skip_only_fish_that_are_far():
 def test_world_certificates_follow_the_points_not_the_model():
     """The bound is kept with how far each fish's points really moved, so a fish moved by anything else (here
     set down 5 mm from a wall between two steps) is measured at once, not a certified while later."""
-    sim = tank_simulation(load_scenario("paper-fig13", seconds=2.0))
-    sim.run(1.0, 30.0, [])
+    sim = tank_simulation(load_scenario("paper-fig13", seconds=5.0))
     g, st = sim.guard, sim.state
-    certified = np.flatnonzero(g.world_bound >= g.exact_m + 2 * REACH_MARGIN * g.step_reach[st.species] + 0.1)
+
+    def far():
+        return np.flatnonzero(g.world_bound >= g.exact_m + 2 * REACH_MARGIN * g.step_reach[st.species] + 0.1)
+
+    sim.run(0.5, 30.0, [])
+    while st.time < 5.0 and not (len(far()) and g.smallest_clearance < g.exact_m):  # some fish came near the world
+        sim.run(0.25, 30.0, [])
+    certified = far()
     assert len(certified) and g.smallest_clearance < g.exact_m  # certificates in use, no fallback
     f = certified[0]
     st.position[f] = [0.005 + 1e-9, 0.6, 0.75]  # head 5 mm from the wall x = 0

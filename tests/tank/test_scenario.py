@@ -42,8 +42,8 @@ def test_random_placement_is_clear_and_fish_option_scales():
 
 
 def _segment_distance(a0, a1, b0, b1, samples=201):
-    """Smallest distance between segments a0-a1 and b0-b1 (3,) each, by dense sampling of the first: within
-    |a1 − a0| / (samples − 1) / 2 of the exact value."""
+    """Distance between segments a0-a1 and b0-b1 (3,) each, by dense sampling of the first against the second:
+    never below the exact value."""
     t = np.linspace(0.0, 1.0, samples)[:, None]
     p = a0 + t * (a1 - a0)
     u = b1 - b0
@@ -55,7 +55,8 @@ def _segment_distance(a0, a1, b0, b1, samples=201):
 def test_random_placement_keeps_every_pair_apart(name, seed):
     """Every pair of randomly placed fish: the body with the 2 L of water ahead of each keeps 1 L from the other's
     (place.py). paper-50 seed 3 once placed two trout with their heads 22 mm apart: two fish redrawn in different
-    rounds could get the same rank, and then neither checked the other."""
+    rounds could get the same rank, and then neither checked the other; and the check sampled 5 points of a
+    segment, passing pairs down to ~0.93 L."""
     from fishmotion.tank.place import FRONT_LENGTHS, GAP_LENGTHS
 
     sc = load_scenario(name, seed=seed)
@@ -64,7 +65,7 @@ def test_random_placement_keeps_every_pair_apart(name, seed):
     fronts, tails = sc.position + FRONT_LENGTHS * L * forward, sc.position - L * forward
     closest = min(_segment_distance(fronts[a], tails[a], fronts[b], tails[b])
                   for a in range(sc.n_fish) for b in range(a + 1, sc.n_fish))
-    assert closest >= GAP_LENGTHS * L - 3 * L / 200  # the sampling's error
+    assert closest >= GAP_LENGTHS * L  # the sampled distance is never below the exact one
 
 
 BAD = {

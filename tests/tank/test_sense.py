@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from fishmotion.tank import load_scenario, tank_simulation
 from fishmotion.tank.decide import NEIGHBOUR_CELL_M
@@ -71,3 +72,25 @@ def test_prediction_boxes_follow_motions_started_during_a_step(monkeypatch):
     sim.run(3.0, 30.0, [])
     assert sweeps[0] > 500 and sim.brain.chosen.total() > 100
     assert stale[0] == 0
+
+
+def test_segment_segment_is_the_exact_distance_between_segments():
+    """Against dense sampling of both segments (an upper bound within 1/800 of a segment's length): never above it,
+    and within that; crossing, parallel, collinear and point cases included."""
+    from fishmotion.tank.sense import segment_segment
+
+    rng = np.random.default_rng(7)
+    t = np.linspace(0.0, 1.0, 801)[:, None]
+    for k in range(400):
+        a, b, c, d = rng.normal(size=(4, 3))
+        if k % 5 == 0:
+            d = c + (b - a) * rng.uniform(-2, 2)  # parallel
+        if k % 11 == 0:
+            c, d = a + 0.3 * (b - a), a + 1.7 * (b - a)  # collinear, overlapping
+        if k % 7 == 0:
+            b = a.copy()  # a point
+        exact = segment_segment(*a, *b, *c, *d)
+        dense = np.linalg.norm((a + t * (b - a))[:, None] - (c + t * (d - c))[None], axis=2).min()
+        step = (np.linalg.norm(b - a) + np.linalg.norm(d - c)) / 800
+        assert dense - step - 1e-12 <= exact <= dense + 1e-12
+    assert segment_segment(0, 0, 0, 1, 0, 0, 0.5, -1, 2, 0.5, 1, 2) == pytest.approx(2.0)  # crossing, 2 apart

@@ -72,9 +72,9 @@ RESTING_ROOM = 0.2  # a fish at rest asks this fraction of fish_clearance_length
 # held a little nearer the wall each time
 TRY_ROOM_M = 0.01
 BACK_LENGTHS = 0.5
-# A fish at rest whose tries (of candidates leaving too little room, to the world or to fish) were all held again at
-# once — its real, bent body lies against something the sweep's straight one clears, or two fish lie across each
-# other — backs off after this many of them, where it can
+# A fish at rest that has tried this many candidates leaving too little room (to the world or to fish), each held
+# again at once (a try that works sets it swimming, and the count starts again) — its real, bent body lies against
+# something the sweep's straight one clears, or two fish lie across each other — backs off next, where it can
 MAX_TRIES = 3
 # Fish decide in batches about this far apart (each fish still once per decision interval): a decision pass costs
 # ~100 NumPy calls whatever the number of fish, which at 100 fish was most of a step's time when 10 fish decided
@@ -159,10 +159,12 @@ class Brain:
         need_w = p.clearance_lengths * L + p.clearance_m
         need_f = p.fish_clearance_lengths * L
         resting = nb.yield_rank[idx] >= 0
-        # a fish at rest looks as far as it will once under way (at least half cruising speed, as its candidates
-        # are swept): else it swims on, is blocked at once and brakes again
+        self.tries[idx[~resting]] = 0  # swimming again: its last try worked
+        # a fish at rest looks as far as it will once cruising: else it swims on, is blocked a moment later and
+        # brakes again (six 30 s runs: 34 fish ended within a body length of where they were 5 s before when it
+        # looked as at half cruising speed, 19 so)
         cruise = sim.table.cruise_speed_mps[st.species[idx]]
-        look = p.look_ahead_lengths * L + p.look_ahead_s * np.where(resting, np.maximum(speed, 0.5 * cruise), speed)
+        look = p.look_ahead_lengths * L + p.look_ahead_s * np.where(resting, np.maximum(speed, cruise), speed)
         on = st.on_path[idx]
         # off a path: the straight run ahead; on a path: the rest of the path (neighbours may have moved in)
         paths = np.where(on[:, None, None], st.path[idx], straight_paths(st.position[idx], st.forward[idx], look))
@@ -342,7 +344,7 @@ class Brain:
             back[tight] = self._room_behind(sim, nb, ids[tight], L[tight])
             last &= ~back
             switch &= ~back
-        self.tries[ids[retry & ~back]] += 1
+        self.tries[ids[retry & ~back]] = np.minimum(self.tries[ids[retry & ~back]] + 1, MAX_TRIES)
         self.tries[ids[found | back]] = 0
         pick_of = np.where(switch, best_ok.argmax(axis=1), (room_w + 0.05 * L[:, None] * jitter).argmax(axis=1))
         self._start_choices(sim, ids, np.where(found, best, np.where(switch | last, pick_of, -1)), plans, paths)
@@ -359,8 +361,9 @@ class Brain:
         tail = st.position[ids] - st.forward[ids] * L[:, None]
         paths = straight_paths(tail, -st.forward[ids], BACK_LENGTHS * L)
         zero = np.zeros(len(ids))
-        # swept from the tail backward, the body laid behind each point along the run lies toward the head
-        w, _ = sweep(self.world, paths, zero, L, np.full(len(ids), 0.05), ids, nb, swing=zero, need_f=zero)
+        # swept from the tail backward with the tail quarter of the body laid toward the head: the rest moves
+        # into water the body lay in, and the head, perhaps against a wall, only away from it
+        w, _ = sweep(self.world, paths, zero, 0.25 * L, np.full(len(ids), 0.05), ids, nb, swing=zero, need_f=zero)
         return w >= self.params.clearance_m
 
     def _cruise(self, sim, nb, ids, look, need_w, need_f, u):

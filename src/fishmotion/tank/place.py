@@ -12,7 +12,7 @@ import numpy as np
 
 from ..errors import FishmotionError
 from ..species import get_species
-from .sense import build_grid, cells_around, grid_cell_size, point_segment
+from .sense import build_grid, cells_around, grid_cell_size, segment_segment
 
 BODY_POINTS = 5  # head tip to tail tip, for placement checks
 AHEAD_LENGTHS = 5.0  # and the straight run ahead of a randomly placed fish is free this far (room to turn)
@@ -30,7 +30,7 @@ def _body(position, heading, length):
 @numba.njit(cache=True, parallel=True)
 def _crowded(heads, tails, length, earlier, g_start, g_order, g_cell, g_dims, gap, out):
     """out[f] = True when fish f's segment comes within gap[f] of another fish's segment that is kept before it
-    (earlier[other] < earlier[f])."""
+    (earlier[other] < earlier[f]), by their exact distance."""
     n = heads.shape[0]
     for f in numba.prange(n):
         out[f] = False
@@ -42,14 +42,8 @@ def _crowded(heads, tails, length, earlier, g_start, g_order, g_cell, g_dims, ga
                     o = g_order[q]
                     if o == f or earlier[o] >= earlier[f]:
                         continue
-                    d = 1e9
-                    for s in range(5):
-                        w = s / 4.0
-                        px = heads[f, 0] + (tails[f, 0] - heads[f, 0]) * w
-                        py = heads[f, 1] + (tails[f, 1] - heads[f, 1]) * w
-                        pz = heads[f, 2] + (tails[f, 2] - heads[f, 2]) * w
-                        d = min(d, point_segment(px, py, pz, heads[o, 0], heads[o, 1], heads[o, 2],
-                                                 tails[o, 0], tails[o, 1], tails[o, 2]))
+                    d = segment_segment(heads[f, 0], heads[f, 1], heads[f, 2], tails[f, 0], tails[f, 1], tails[f, 2],
+                                        heads[o, 0], heads[o, 1], heads[o, 2], tails[o, 0], tails[o, 1], tails[o, 2])
                     if d < gap[f]:
                         out[f] = True
 
@@ -137,10 +131,7 @@ def _separate(world, rng, species, position, heading, lengths, fixed, origin, ro
                  GAP_LENGTHS * lengths, crowded)
         if not crowded.any():
             return species, position, heading
-        if np.any(crowded & fixed):
-            i = np.flatnonzero(crowded & fixed)[0]
-            raise FishmotionError(f"scenario {origin}: fish: the fish given at {position[i].round(3).tolist()} "
-                                  "overlaps another")
+        # given fish rank first (−1) and are never crowded: only random ones are redrawn
         redo = np.flatnonzero(crowded)
         for sp in np.unique(species[redo]):  # once per species
             idx = redo[species[redo] == sp]

@@ -167,6 +167,37 @@ def point_segment(px, py, pz, ax, ay, az, bx, by, bz):
     return np.sqrt(dx * dx + dy * dy + dz * dz)
 
 
+@numba.njit(cache=True)
+def segment_segment(ax, ay, az, bx, by, bz, cx, cy, cz, dx, dy, dz):
+    """Distance between segments a-b and c-d: the closest parameters minimise |a + s·u − c − t·v|² over the unit
+    square; the unconstrained minimum is clamped to an edge, the other parameter then re-solved on it."""
+    ux, uy, uz = bx - ax, by - ay, bz - az
+    vx, vy, vz = dx - cx, dy - cy, dz - cz
+    wx, wy, wz = ax - cx, ay - cy, az - cz
+    uu = ux * ux + uy * uy + uz * uz
+    vv = vx * vx + vy * vy + vz * vz
+    uv = ux * vx + uy * vy + uz * vz
+    uw = ux * wx + uy * wy + uz * wz
+    vw = vx * wx + vy * wy + vz * wz
+    tiny = 1e-18
+    if uu <= tiny and vv <= tiny:  # two points
+        s, t = 0.0, 0.0
+    elif uu <= tiny:  # a point and a segment
+        s, t = 0.0, min(max(vw / vv, 0.0), 1.0)
+    elif vv <= tiny:
+        s, t = min(max(-uw / uu, 0.0), 1.0), 0.0
+    else:
+        det = uu * vv - uv * uv  # 0 for parallel segments: any s will do, take 0
+        s = min(max((uv * vw - uw * vv) / det, 0.0), 1.0) if det > tiny * uu * vv else 0.0
+        t = (uv * s + vw) / vv  # the nearest point of c-d's line to a + s·u
+        if t < 0.0:
+            s, t = min(max(-uw / uu, 0.0), 1.0), 0.0
+        elif t > 1.0:
+            s, t = min(max((uv - uw) / uu, 0.0), 1.0), 1.0
+    ex, ey, ez = wx + s * ux - t * vx, wy + s * uy - t * vy, wz + s * uz - t * vz
+    return np.sqrt(ex * ex + ey * ey + ez * ez)
+
+
 @numba.njit(cache=True, inline="always")
 def _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, out):
     """Head (out[0:3]) and forward (out[3:6]) of fish f in tau seconds: along its path if it is on one, else
