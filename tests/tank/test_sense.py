@@ -94,3 +94,36 @@ def test_segment_segment_is_the_exact_distance_between_segments():
         step = (np.linalg.norm(b - a) + np.linalg.norm(d - c)) / 800
         assert dense - step - 1e-12 <= exact <= dense + 1e-12
     assert segment_segment(0, 0, 0, 1, 0, 0, 0.5, -1, 2, 0.5, 1, 2) == pytest.approx(2.0)  # crossing, 2 apart
+
+
+def test_a_body_along_the_head_track_clears_the_wall_a_turn_leaves(tmp_path):
+    """A trout 6 cm from a side wall, heading along it, turns away (L-turn): laid along the tangent at the head,
+    the swept body's tail swings toward the wall (the head turns 90°, the straight body behind it points back
+    at the wall); laid along the head's track, it stays near the path, as the real body bent into the turn does.
+    On a straight run the two are the same body."""
+    from fishmotion.tank.sense import straight_paths, sweep
+    from fishmotion.turns import plan_paths
+
+    path = tmp_path / "wall.toml"
+    path.write_text('seed = 1\n[tank]\nsize = [3.0, 1.2, 1.5]\n[[fish]]\npositions = [[1.5, 0.6, 1.44]]\n'
+                    'headings_deg = [0.0]\n')
+    sim = tank_simulation(load_scenario(path, seconds=1))
+    sim.step(1 / 200)
+    world, st = sim.brain.world, sim.state
+    length = sim.table.length_m[st.species]
+    nb = Neighbours(build_grid(st.position, world.size, grid_cell_size(world.size, NEIGHBOUR_CELL_M)),
+                    st.position, np.ascontiguousarray(st.forward), st.speed, length, 0.1 * length, 1.0, st.path,
+                    st.path_arc, st.path_s, st.on_path)
+    turn = plan_paths(sim.table, st.species, st.position, st.rotation, "l-turn", np.array([1.0]))  # left: −z
+    assert turn[0, 3, 2] < st.position[0, 2] - 0.1  # away from the wall at z = 1.5
+    args = (np.zeros(1), length, np.full(1, 0.25), np.array([0]), nb)
+    tangent_w, _ = sweep(world, turn, *args)
+    track_w, _ = sweep(world, turn, *args, train=True)
+    # the tangent body's tail reaches into the wall; the track body comes no nearer it than where the fish starts
+    # (6 cm, less the tail's allowance)
+    from fishmotion.tank.sense import TAIL_SWING
+
+    assert tangent_w[0] < 0.0
+    assert track_w[0] >= 0.06 - TAIL_SWING * length[0] - 1e-9
+    run = straight_paths(st.position, st.forward, np.full(1, 0.5))
+    np.testing.assert_allclose(sweep(world, run, *args)[0], sweep(world, run, *args, train=True)[0], atol=1e-12)

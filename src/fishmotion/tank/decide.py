@@ -297,9 +297,10 @@ class Brain:
 
         def sweep_pairs(r, c):  # candidate c[j] of fish r[j]: clearances, and the cost where it is free
             # the clearance to fish is exact below need_f only: enough to choose, and for the last resorts, which
-            # read it only for candidates clear of the world (not free, so below need_f)
+            # read it only for candidates clear of the world (not free, so below need_f); the body follows the
+            # head's track (a body laid along the tangent swings its tail at a wall the turn leaves)
             w[r, c], f[r, c] = sweep(self.world, paths[c, r], extension[r], L[r], speed[r], ids[r], nb,
-                                     rank=nb.yield_rank[ids[r]], need_f=need_f[r])
+                                     rank=nb.yield_rank[ids[r]], need_f=need_f[r], train=True)
             free = (w[r, c] >= need_w[r]) & (f[r, c] >= need_f[r])
             cost[r[free], c[free]] = base[r[free], c[free]] - 0.5 * np.minimum(w[r[free], c[free]], L[r[free]])
 

@@ -6,10 +6,10 @@ distance at which fish can meet within the prediction horizon.
 
 `sweep` is the one collision test: it samples a cubic Bezier path (Eq. 5–6) and the straight run past its end,
 lays the body along the tangent (Eq. 7) behind each sample — the head tip follows the path and X_b stays along
-T — with room for the tail's beat and bend, and returns, per path, the smallest clearance of those body points
-to the world and to the neighbours' predicted bodies (each neighbour along its own path if it is on one, else
-coasting along its heading, as a segment head→tail). The look-ahead of a cruising fish is the same sweep along a
-straight path whose length grows with speed.
+T — or (``train``) along the head's track behind it, with room for the tail's beat and bend, and returns, per
+path, the smallest clearance of those body points to the world and to the neighbours' predicted bodies (each
+neighbour along its own path if it is on one, else coasting along its heading, as a segment head→tail). The
+look-ahead of a cruising fish is the same sweep along a straight path whose length grows with speed.
 
 Cost: O(K paths × samples × (obstacles + neighbours in 27 cells)), parallel over paths.
 """
@@ -334,6 +334,41 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
         tangent[n_ok, 0], tangent[n_ok, 1], tangent[n_ok, 2] = tx, ty, tz
         swum[n_ok] = s
         n_ok += 1
+    # the body at each sample: straight along the tangent there, or (bodies[k, 5] > 0) following the head's track
+    # (the samples' polyline, and straight behind the start along the tangent there)
+    body = np.empty((n_ok, BODY_SAMPLES, 3))
+    train = bodies[k, 5] > 0.0
+    start = np.empty(3)
+    bezier_point(p, t0, start)
+    sx, sy, sz = bezier_tangent(p, t0, 0), bezier_tangent(p, t0, 1), bezier_tangent(p, t0, 2)
+    sn = np.sqrt(sx * sx + sy * sy + sz * sz)
+    if sn > 0.0:
+        sx, sy, sz = sx / sn, sy / sn, sz / sn
+    elif n_ok > 0:
+        sx, sy, sz = tangent[0, 0], tangent[0, 1], tangent[0, 2]
+    for m in range(n_ok):
+        j = m
+        for b in range(BODY_SAMPLES):
+            back = bl * b / (BODY_SAMPLES - 1)
+            if not train:
+                for a in range(3):
+                    body[m, b, a] = head[m, a] - tangent[m, a] * back
+                continue
+            d = swum[m] - back
+            if b == 0:
+                for a in range(3):
+                    body[m, 0, a] = head[m, a]
+                continue
+            if d <= 0.0:
+                body[m, b, 0], body[m, b, 1], body[m, b, 2] = start[0] + sx * d, start[1] + sy * d, start[2] + sz * d
+                continue
+            while j > 0 and swum[j - 1] >= d:
+                j -= 1
+            s_lo = swum[j - 1] if j > 0 else 0.0
+            w = (d - s_lo) / max(swum[j] - s_lo, 1e-12)
+            for a in range(3):
+                lo_a = head[j - 1, a] if j > 0 else start[a]
+                body[m, b, a] = lo_a + w * (head[j, a] - lo_a)
     # neighbours are predicted up to the horizon, or to when this fish has swum its last sample: a short window
     # asks only of near neighbours
     horizon = min(limits[0], s / v)  # s of neighbour prediction
@@ -411,11 +446,8 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
                     near[n_near] = f
                     n_near += 1
     for m in range(n_ok):
-        r0, r1, r2 = head[m, 0], head[m, 1], head[m, 2]
-        tx, ty, tz = tangent[m, 0], tangent[m, 1], tangent[m, 2]
         for b in range(n_world):
-            back = bl * b / (BODY_SAMPLES - 1)
-            c, _ = clearance_at(r0 - tx * back, r1 - ty * back, r2 - tz * back,
+            c, _ = clearance_at(body[m, b, 0], body[m, b, 1], body[m, b, 2],
                                 size, heights, bed, o_kind[:n_obs], o_center[:n_obs], o_half[:n_obs])
             c = min(c, OBSTACLE_MARGIN)
             c -= sw * b / (BODY_SAMPLES - 1)
@@ -442,12 +474,9 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
             # where it will be, the two bodies lie farther apart than the margin: not measured
             if (hx - r0) ** 2 + (hy - r1) ** 2 + (hz - r2) ** 2 > reach * reach:
                 continue
-            tx, ty, tz = tangent[m, 0], tangent[m, 1], tangent[m, 2]
             ex, ey, ez = hx - pred[3] * ln, hy - pred[4] * ln, hz - pred[5] * ln
             for b in range(BODY_SAMPLES):
-                back = bl * b / (BODY_SAMPLES - 1)
-                d = point_segment(r0 - tx * back, r1 - ty * back, r2 - tz * back,
-                                  hx, hy, hz, ex, ey, ez) - wf
+                d = point_segment(body[m, b, 0], body[m, b, 1], body[m, b, 2], hx, hy, hz, ex, ey, ez) - wf
                 d -= sw * b / (BODY_SAMPLES - 1)
                 if d < best_f:
                     best_f = d
@@ -529,7 +558,8 @@ class Neighbours:
 
 
 def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start=None, t_end=None,
-          swing=None, margin_lengths=None, rank=None, world_too=None, need_f=None) -> tuple[np.ndarray, np.ndarray]:
+          swing=None, margin_lengths=None, rank=None, world_too=None, need_f=None, train=False
+          ) -> tuple[np.ndarray, np.ndarray]:
     """Smallest clearance of each path's swept body: (to the world (K,), to other fish (K,)), metres.
 
     paths (K, 4, 3) m, swept from Bezier parameter t_start (K,) (default 0) to t_end (K,) (default 1, the end);
@@ -542,7 +572,9 @@ def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start
     one goes first (default −1: no neighbour is looked past); world_too (K,) bool: sweep against the world too
     (default all; where False the world clearance reads 1e9: a path chosen clear of the fixed world stays so);
     need_f (K,) m: the clearance to fish asked, where only whether it is met matters above it — the clearance to
-    fish is then exact only below need_f, and otherwise reads need_f or more (fewer neighbours measured).
+    fish is then exact only below need_f, and otherwise reads need_f or more (fewer neighbours measured); train:
+    lay each body along the head's track (the samples' polyline, straight behind the start along its tangent)
+    instead of along the tangent at the head — nearer a body bent into its turn.
     """
     k = len(paths)
     out_w = np.empty(k)
@@ -568,7 +600,7 @@ def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start
     else:
         visit = np.arange(k)
     kernel(visit, paths, span, np.ascontiguousarray(extension, dtype=float),
-           np.ascontiguousarray(np.stack([body, swing, rank, world_too, need_f], axis=1)),
+           np.ascontiguousarray(np.stack([body, swing, rank, world_too, need_f, np.full(k, float(train))], axis=1)),
            np.ascontiguousarray(speed, dtype=float),
            np.ascontiguousarray(self_id, dtype=np.int64), *world.arrays, g.start, g.order, g.cell, g.dims,
            nb.position, nb.forward, nb.speed, nb.body, nb.path, nb.arc, nb.path_s, nb.on_path, nb.boxes,
