@@ -139,11 +139,10 @@ def _speed_after(speed, level, drag, fin_brake, fin_to, length, cruise, dt):
     to = fin_to / length
     if to < 0.0:  # backing off: the fins scull; the fading body wave makes no thrust
         level = 0.0
+    pull = drag * (level * level * uc * uc - u * abs(u))
     if fin_brake > 0.0 and u < to:  # backing faster than the fins now ask (stopping a back-off): they push forward
-        u += dt * (drag * (level * level * uc * uc - u * abs(u)) + fin_brake)
-        return min(u, to) * length
-    accel = drag * (level * level * uc * uc - u * abs(u)) - fin_brake
-    u += dt * accel
+        return min(u + dt * (pull + fin_brake), to) * length
+    u += dt * (pull - fin_brake)
     if fin_brake > 0.0 and u < to:
         u = to
     return u * length

@@ -123,7 +123,7 @@ class Brain:
         self.rest_stage = next(i for i, stage in enumerate(brake.stages) if stage.end == "never")
         self.back_stage = next((i for i, stage in enumerate(brake.stages) if stage.reverse > 0), None)
         self.tries = np.zeros(n, np.int64)  # last-resort tries of each fish at rest since it last found a way
-        self.rail = Rail(self.world, self.ids["brake"], self.rest_stage, lib.reverse)
+        self.rail = Rail(self.world, self.ids["brake"], self.rest_stage)
 
     def __call__(self, sim, dt) -> None:
         if self.rng is None:
@@ -345,7 +345,8 @@ class Brain:
             back[tight] = self._room_behind(sim, nb, ids[tight], L[tight])
             last &= ~back
             switch &= ~back
-        self.tries[ids[retry & ~back]] = np.minimum(self.tries[ids[retry & ~back]] + 1, MAX_TRIES)
+        trying = ids[retry & ~back]
+        self.tries[trying] = np.minimum(self.tries[trying] + 1, MAX_TRIES)
         self.tries[ids[found | back]] = 0
         pick_of = np.where(switch, best_ok.argmax(axis=1), (room_w + 0.05 * L[:, None] * jitter).argmax(axis=1))
         self._start_choices(sim, ids, np.where(found, best, np.where(switch | last, pick_of, -1)), plans, paths)

@@ -66,7 +66,7 @@ TRIAL_REACH = REACH_MARGIN  # margin on the measured step reach: motions started
 @numba.njit(cache=True)
 def _windows(ids, go, position, forward, backing, length, on_path, path, arc, path_s, paths, span, extension):
     """Control points (K, 4, 3), Bezier span (K, 2) and straight extension (K,) of the next go (K,) m of fish ids.
-    A fish backing off (backing (N,) bool) sweeps its body the other way: a run from its tail tip backward, the body
+    A fish backing off (backing (K,) bool) sweeps its body the other way: a run from its tail tip backward, the body
     laid behind that along the run's tangent (toward its head), as long as it is."""
     for a in range(ids.shape[0]):
         f = ids[a]
@@ -78,8 +78,8 @@ def _windows(ids, go, position, forward, backing, length, on_path, path, arc, pa
             span[a, 1] = max(arc_lookup(arc[f], min(s1, total))[0], span[a, 0])
             extension[a] = max(s1 - total, 0.0)
         else:
-            way = -1.0 if backing[f] else 1.0
-            back = length[f] if backing[f] else 0.0
+            way = -1.0 if backing[a] else 1.0
+            back = length[f] if backing[a] else 0.0
             for c in range(4):
                 for d in range(3):
                     paths[a, c, d] = position[f, d] - forward[f, d] * back + way * forward[f, d] * go[a] * c / 3.0
@@ -120,7 +120,6 @@ class Rail:
     world: object
     brake: int  # motion id of the brake, whose rest stage holds a fish
     rest: int
-    reverse: np.ndarray  # (M, S) the library's `reverse`: stages whose fins drive a fish backward
     every: int = 1  # steps between checks of an unchanged fish
     held: int = 0  # holds begun
     held_for: Counter = field(default_factory=Counter)  # what the held fish would have come too near
@@ -148,8 +147,7 @@ class Rail:
         # moves at most its speed over the window's time (at most HOLD_SPEEDUP·HOLD_S, see sweep's timing)
         _due(sim.steps, self.next_check, st.position, self.anchor, self.window, st.speed, length, width, st.motion,
              st.stage, st.on_path, held, *seen, np.abs(st.speed).max(initial=0.0) * HOLD_SPEEDUP * HOLD_S, due, go,
-             reach,
-             stopped)
+             reach, stopped)
         grid = self.grid = reach_grid(self.world, st.position, reach, self.grid)
         stopped = np.flatnonzero(stopped)
         if len(stopped):
@@ -169,12 +167,13 @@ class Rail:
         """(N,) bool: the fish held still (at rest in the brake's rest stage)."""
         return (st.motion == self.brake) & (st.stage == self.rest) & (st.speed == 0.0)
 
-    def _sweep_windows(self, st, nb, ids, go, length, swing):
+    def _sweep_windows(self, sim, nb, ids, go, length, swing):
         """Smallest clearance (to the world, to fish) (K,) of the next go (K,) m of fish ids (K,)."""
+        st, lib = sim.state, sim.library
         k = len(ids)
         paths, span, extension = np.empty((k, 4, 3)), np.empty((k, 2)), np.empty(k)
         # backing: moving backward, or in a stage whose fins drive it backward (from rest, at its first check)
-        backing = (st.speed < 0.0) | (self.reverse[st.motion, st.stage] > 0.0)
+        backing = (st.speed[ids] < 0.0) | (lib.reverse[st.motion[ids], st.stage[ids]] > 0.0)
         _windows(ids, go, st.position, np.ascontiguousarray(st.forward), backing, length, st.on_path, st.path,
                  st.path_arc, st.path_s, paths, span, extension)
         return sweep(self.world, paths, extension, length[ids], np.maximum(np.abs(st.speed[ids]), 1e-3), ids, nb,
@@ -245,9 +244,8 @@ class Rail:
         self.held += len(ids)
 
     def _check(self, sim, nb, ids, go, length, width):
-        st = sim.state
         swing = HOLD_SWING * length[ids]
-        w, f = self._sweep_windows(st, nb, ids, go[ids], length, swing)
+        w, f = self._sweep_windows(sim, nb, ids, go[ids], length, swing)
         f -= width[ids]
         self.checked += len(ids)
         near_world, near_fish = w < HOLD_WORLD_M, f < HOLD_FISH_M
@@ -256,7 +254,7 @@ class Rail:
             # the water the fish lies in now: a fish already nearer than the margins (held among others, or
             # starting out of a corner) may move so long as it comes no nearer
             sub = ids[close]
-            w_now, f_now = self._sweep_windows(st, nb, sub, np.full(len(sub), HOLD_M), length, swing[close])
+            w_now, f_now = self._sweep_windows(sim, nb, sub, np.full(len(sub), HOLD_M), length, swing[close])
             near_world[close] &= w[close] < w_now
             near_fish[close] &= f[close] < f_now - width[sub]
         hold = near_world | near_fish

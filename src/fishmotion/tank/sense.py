@@ -278,6 +278,37 @@ def _box_distance(x, y, z, box):
 
 
 @numba.njit(cache=True, inline="always")
+def _track_bodies(p, t0, head, tangent, swum, n, bl, body):
+    """body[m, b] (n, BODY_SAMPLES, 3): the points bl·b/(BODY_SAMPLES − 1) behind head sample m along the head's
+    track — the polyline from the path's point at t0 through the samples (swum: arc length to each), and straight
+    behind that start along its tangent."""
+    start = np.empty(3)
+    bezier_point(p, t0, start)
+    sx, sy, sz = bezier_tangent(p, t0, 0), bezier_tangent(p, t0, 1), bezier_tangent(p, t0, 2)
+    sn = np.sqrt(sx * sx + sy * sy + sz * sz)
+    if sn > 0.0:
+        sx, sy, sz = sx / sn, sy / sn, sz / sn
+    elif n > 0:
+        sx, sy, sz = tangent[0, 0], tangent[0, 1], tangent[0, 2]
+    for m in range(n):
+        for a in range(3):
+            body[m, 0, a] = head[m, a]
+        j = m  # the first vertex at or beyond the body point's distance along the track, walking back
+        for b in range(1, BODY_SAMPLES):
+            d = swum[m] - bl * b / (BODY_SAMPLES - 1)
+            if d <= 0.0:  # behind the start
+                body[m, b, 0], body[m, b, 1], body[m, b, 2] = start[0] + sx * d, start[1] + sy * d, start[2] + sz * d
+                continue
+            while j > 0 and swum[j - 1] >= d:
+                j -= 1
+            s_lo = swum[j - 1] if j > 0 else 0.0
+            w = (d - s_lo) / max(swum[j] - s_lo, 1e-12)
+            for a in range(3):
+                lo_a = head[j - 1, a] if j > 0 else start[a]
+                body[m, b, a] = lo_a + w * (head[j, a] - lo_a)
+
+
+@numba.njit(cache=True, inline="always")
 def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights, bed, kind, center,
                half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body,
                nb_path, nb_arc, nb_s, nb_on, nb_box, limits, out_world, out_fish):
@@ -334,41 +365,6 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
         tangent[n_ok, 0], tangent[n_ok, 1], tangent[n_ok, 2] = tx, ty, tz
         swum[n_ok] = s
         n_ok += 1
-    # the body at each sample: straight along the tangent there, or (bodies[k, 5] > 0) following the head's track
-    # (the samples' polyline, and straight behind the start along the tangent there)
-    body = np.empty((n_ok, BODY_SAMPLES, 3))
-    train = bodies[k, 5] > 0.0
-    start = np.empty(3)
-    bezier_point(p, t0, start)
-    sx, sy, sz = bezier_tangent(p, t0, 0), bezier_tangent(p, t0, 1), bezier_tangent(p, t0, 2)
-    sn = np.sqrt(sx * sx + sy * sy + sz * sz)
-    if sn > 0.0:
-        sx, sy, sz = sx / sn, sy / sn, sz / sn
-    elif n_ok > 0:
-        sx, sy, sz = tangent[0, 0], tangent[0, 1], tangent[0, 2]
-    for m in range(n_ok):
-        j = m
-        for b in range(BODY_SAMPLES):
-            back = bl * b / (BODY_SAMPLES - 1)
-            if not train:
-                for a in range(3):
-                    body[m, b, a] = head[m, a] - tangent[m, a] * back
-                continue
-            d = swum[m] - back
-            if b == 0:
-                for a in range(3):
-                    body[m, 0, a] = head[m, a]
-                continue
-            if d <= 0.0:
-                body[m, b, 0], body[m, b, 1], body[m, b, 2] = start[0] + sx * d, start[1] + sy * d, start[2] + sz * d
-                continue
-            while j > 0 and swum[j - 1] >= d:
-                j -= 1
-            s_lo = swum[j - 1] if j > 0 else 0.0
-            w = (d - s_lo) / max(swum[j] - s_lo, 1e-12)
-            for a in range(3):
-                lo_a = head[j - 1, a] if j > 0 else start[a]
-                body[m, b, a] = lo_a + w * (head[j, a] - lo_a)
     # neighbours are predicted up to the horizon, or to when this fish has swum its last sample: a short window
     # asks only of near neighbours
     horizon = min(limits[0], s / v)  # s of neighbour prediction
@@ -445,6 +441,17 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
                         continue
                     near[n_near] = f
                     n_near += 1
+    # the body points at the samples measured: all against the world, the first n_rel against fish
+    n_body = n_ok if n_world else n_rel
+    body = np.empty((n_body, BODY_SAMPLES, 3))
+    if bodies[k, 5] > 0.0:
+        _track_bodies(p, t0, head, tangent, swum, n_body, bl, body)
+    else:
+        for m in range(n_body):
+            for b in range(BODY_SAMPLES):
+                back = bl * b / (BODY_SAMPLES - 1)
+                for a in range(3):
+                    body[m, b, a] = head[m, a] - tangent[m, a] * back
     for m in range(n_ok):
         for b in range(n_world):
             c, _ = clearance_at(body[m, b, 0], body[m, b, 1], body[m, b, 2],
