@@ -84,7 +84,11 @@ def _body_gaps(ranks, points, order, species, mids, radius, reach, g_start, g_ce
                                     dx = points[f, p, 0] - points[o, t, 0]
                                     dy = points[f, p, 1] - points[o, t, 1]
                                     dz = points[f, p, 2] - points[o, t, 2]
-                                    gap = np.sqrt(dx * dx + dy * dy + dz * dz) - radius[sf, p] - radius[so, t]
+                                    d2 = dx * dx + dy * dy + dz * dz
+                                    r = best + radius[sf, p] + radius[so, t]
+                                    if d2 >= r * r:
+                                        continue  # no nearer than the best gap: no square root
+                                    gap = np.sqrt(d2) - radius[sf, p] - radius[so, t]
                                     if gap < best:
                                         best = gap
         out[f] = best if best < exact else np.inf

@@ -13,6 +13,14 @@ window checked (a fish speeding up from rest), and at once when its motion, stag
 against its neighbours' predicted motion, which has not changed) or when a fish within reach of it has been held
 (its check assumed that neighbour would swim on).
 
+A window is swept only for a fish near something: its head within its own reach of the world, its body within
+the guard's exact_m (≥ 5 cm) of another body as measured after the last step, or a fish just held within reach.
+Windows are the early warning that holds a fish a little before it must be; the sensing and the trial step below
+hold it before its real body comes too near, swept or not. (At paper-fig13's density nearly every fish has
+another's head within a window's reach, so sweeping every fish so placed swept 1,000 windows a step of 10k fish;
+90 are swept now. Twelve 30 s runs of paper-fig13 and paper-50: 874 holds before, 1,100 now, 0 violations in
+both.)
+
 The sweep lays a straight body behind the head with an allowance for the tail's swing; a bent body (a brake,
 a turn) can come nearer than that. So the rail also senses, every step, each fish's real body as the guarantee
 check (`guarantees.Guard`) measured it after each of the last two steps — its smallest clearance to the world
@@ -36,7 +44,8 @@ from ..play import enter, play
 from ..propel import arc_lookup, propel
 from ..skeleton import pose_now
 from .guarantees import REACH_MARGIN
-from .sense import heads_within, reach_grid, sweep, watch
+from .sense import heads_within, reach_grid, sweep
+from .world import _clearance_many
 
 HOLD_S = 0.1
 RECHECK_S = 0.05  # s between checks of a fish whose motion and neighbours stay as they were
@@ -91,7 +100,8 @@ def _windows(ids, go, position, forward, backing, length, on_path, path, arc, pa
 def _due(step, next_check, position, anchor, window, speed, length, width, motion, stage, on_path, held,
          seen_motion, seen_stage, seen_on_path, seen_held, others, due, go, reach, stopped):
     """Per fish, in one pass: due (its check is due: RECHECK_S passed, half its window swum, or its motion,
-    stage or path changed since the last call), go (m of window), reach (m, `watch`'s) and stopped (held since
+    stage or path changed since the last call), go (m of window), reach (m: no head
+    farther than reach[f] + reach[o] from head f can meet that fish's window, `_mark_near`) and stopped (held since
     the last call); others: m the fastest neighbour swims over a window."""
     for f in range(position.shape[0]):
         d2 = 0.0
@@ -148,20 +158,35 @@ class Rail:
         _due(sim.steps, self.next_check, st.position, self.anchor, self.window, st.speed, length, width, st.motion,
              st.stage, st.on_path, held, *seen, np.abs(st.speed).max(initial=0.0) * HOLD_SPEEDUP * HOLD_S, due, go,
              reach, stopped)
-        grid = self.grid = reach_grid(self.world, st.position, reach, self.grid)
         stopped = np.flatnonzero(stopped)
+        poked = np.zeros(n, bool)  # within reach of a fish held since the last call
         if len(stopped):
-            _mark_near(stopped, st.position, reach, grid.start, grid.order, grid.cell, grid.dims, due)
+            grid = self.grid = reach_grid(self.world, st.position, reach, self.grid)
+            _mark_near(stopped, st.position, reach, grid.start, grid.order, grid.cell, grid.dims, poked)
+            due |= poked
         held[self._sense(sim, held)] = True
         ids = np.flatnonzero(due & ~held)
         self.next_check[ids] = sim.steps + self.every
         self.anchor[ids], self.window[ids] = st.position[ids], go[ids]
         if len(ids):
-            ids = ids[watch(self.world, st.position, reach, ids, grid)]
+            ids = ids[poked[ids] | self._near(sim, ids, go, length, width)]
         if len(ids):
             self._check(sim, nb, ids, go, length, width)
         self._trial(sim, dt)
         self.seen = motion_now  # before this call's holds: a hold is a change its neighbours see next step
+
+    def _near(self, sim, ids, go, length, width) -> np.ndarray:
+        """(K,) bool: is fish ids[k] near enough to something for its window to be swept — its head within its
+        own reach of the world (the straight body it sweeps lies within a length of the head, which moves go),
+        or its body within the guard's exact_m of another body as measured after the last step? (All, before
+        the guard's first check.)"""
+        guard = getattr(sim, "guard", None)
+        if guard is None or guard.body_gap is None:
+            return np.ones(len(ids), bool)
+        head = np.empty(len(ids))
+        _clearance_many(np.ascontiguousarray(sim.state.position[ids]), self.world, head, np.empty(len(ids), np.int64))
+        own = (1.0 + HOLD_SWING) * length[ids] + go[ids] + width[ids] + HOLD_WORLD_M + 0.01
+        return (head < own) | (guard.body_gap[ids] < np.inf)
 
     def _held(self, st) -> np.ndarray:
         """(N,) bool: the fish held still (at rest in the brake's rest stage)."""

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..kernels import PARALLEL_MIN_FISH, serial_and_parallel
 from ..propel import arc_lookup, bezier_point, bezier_tangent
-from .world import cell_of, clearance_at, clearance_near
+from .world import cell_of, clearance_at
 
 PATH_SAMPLES = 14  # at most, along the Bezier, uniform in t
 EXTENSION_SAMPLES = 4  # at most, along the straight run after the path
@@ -122,38 +122,10 @@ def heads_within(f, heads, reach, g_start, g_order, g_cell, g_dims, mark):
     return found
 
 
-def _watch_kernel(ids, heads, reach, size, heights, bed, kind, center, half, n_cell, n_dims, n_start, n_items,
-                  g_start, g_order, g_cell, g_dims, out):
-    no_mark = np.zeros(0, np.bool_)
-    for a in numba.prange(ids.shape[0]):
-        f = ids[a]
-        x, y, z = heads[f, 0], heads[f, 1], heads[f, 2]
-        c, _ = clearance_near(x, y, z, size, heights, bed, kind, center, half, n_cell, n_dims, n_start, n_items)
-        out[a] = c < reach[f] or heads_within(f, heads, reach, g_start, g_order, g_cell, g_dims, no_mark)
-
-
-# small batches run on one thread: waking the pool costs more than it saves (~0.4 ms a launch here)
-_watch_serial, _watch_parallel = serial_and_parallel(_watch_kernel)
-
-
 def reach_grid(world, heads, reach, reuse: Grid | None = None) -> Grid:
-    """A grid of heads (N, 3) whose cells are large enough for `watch` with reach (N,) m (`build_grid`'s reuse)."""
+    """A grid of heads (N, 3) whose cells are large enough for `heads_within` with reach (N,) m (`build_grid`'s
+    reuse)."""
     return build_grid(heads, world.size, grid_cell_size(world.size, 2.0 * float(reach.max(initial=0.0))), reuse)
-
-
-def watch(world, heads, reach, ids=None, grid=None) -> np.ndarray:
-    """(K,) bool: is head ids[k] (default: every head of heads (N, 3)) within reach[f] (N,) m of the world, or
-    within reach[f] + reach[o] of another head? ``grid``: `reach_grid` of the same heads and reach, if made already.
-
-    One pass over the fish (clearance to the world and the 27 grid cells around each head), parallel."""
-    heads = np.ascontiguousarray(heads)
-    reach = np.ascontiguousarray(reach, dtype=float)
-    ids = np.arange(len(heads)) if ids is None else np.ascontiguousarray(ids, dtype=np.int64)
-    grid = reach_grid(world, heads, reach) if grid is None else grid
-    out = np.empty(len(ids), bool)
-    kernel = _watch_parallel if len(ids) >= PARALLEL_MIN_FISH else _watch_serial
-    kernel(ids, heads, reach, *world.arrays, *world.near, grid.start, grid.order, grid.cell, grid.dims, out)
-    return out
 
 
 @numba.njit(cache=True, inline="always")
