@@ -4,6 +4,7 @@ corner, over a mound; and nothing is ever violated."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 
 def _no_violations(sim):
@@ -69,8 +70,10 @@ headings_deg = [0.0]
     _no_violations(sim)
 
 
-def test_every_fish_decides_once_per_interval_in_batches(monkeypatch):
-    """Decisions come in batches BATCH_S apart, and each fish still decides exactly once per decision interval."""
+@pytest.mark.parametrize("interval, batches", [(0.05, 1), (0.4, 4)])
+def test_every_fish_decides_once_per_interval_in_batches(monkeypatch, interval, batches):
+    """Decisions come in batches BATCH_S apart (one where the interval is shorter), and each fish still decides
+    exactly once per decision interval."""
     from fishmotion.tank import load_scenario, tank_simulation
     from fishmotion.tank.decide import BATCH_S, Brain
 
@@ -83,16 +86,18 @@ def test_every_fish_decides_once_per_interval_in_batches(monkeypatch):
 
     monkeypatch.setattr(Brain, "_decide", spy)
     sim = tank_simulation(load_scenario("paper-fig13", seconds=1.0))
+    sim.brain.params = sim.brain.params.model_copy(update={"decision_interval_s": interval})
     dt = 1 / 210
-    for _ in range(63):  # 0.3 s
+    every = round(interval / dt)
+    for _ in range(7 * every):
         sim.step(dt)
-    every = sim.brain.every
-    assert every == 10  # 0.05 s at 1/210 s
+    assert sim.brain.every == every
+    assert batches == max(1, round(interval / BATCH_S))
     steps = [s for s, _ in seen]
-    assert len({s % every for s in steps}) == round(every * dt / BATCH_S)  # two batches an interval
+    assert len({s % every for s in steps}) == batches
     counts = np.zeros(sim.state.n, int)
     for s, idx in seen:
-        if s < 60:  # six whole intervals
+        if s < 6 * every:  # six whole intervals
             np.add.at(counts, idx, 1)
     assert np.all(counts == 6)
 

@@ -76,10 +76,11 @@ BACK_LENGTHS = 0.5
 # again at once (a try that works sets it swimming, and the count starts again) — its real, bent body lies against
 # something the sweep's straight one clears, or two fish lie across each other — backs off next, where it can
 MAX_TRIES = 3
-# Fish decide in batches about this far apart (each fish still once per decision interval): a decision pass costs
-# ~100 NumPy calls whatever the number of fish, which at 100 fish was most of a step's time when 10 fish decided
-# in every step
-BATCH_S = 0.025
+# Fish decide in batches about this far apart (each fish still once per decision interval; one batch where the
+# interval is shorter than 1.5 of these): a decision pass costs ~100 NumPy calls whatever the number of fish, so
+# fewer, larger passes cost less — decide per step at 25 ms: 1.2 ms (100 fish, paper-fig13), 6.9 ms (10k); at
+# 0.1 s 0.75 and 6.0 ms. A larger pass makes a longer step now and then, not more work
+BATCH_S = 0.1
 
 
 @dataclass
