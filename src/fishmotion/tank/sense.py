@@ -23,7 +23,7 @@ import numba
 import numpy as np
 
 from ..kernels import PARALLEL_MIN_FISH, serial_and_parallel
-from ..propel import arc_lookup, bezier_point, bezier_tangent
+from ..propel import arc_lookup, arc_walk, bezier_point, bezier_tangent
 from .world import cell_of, clearance_at
 
 PATH_SAMPLES = 14  # at most, along the Bezier, uniform in t
@@ -171,14 +171,17 @@ def segment_segment(ax, ay, az, bx, by, bz, cx, cy, cz, dx, dy, dz):
 
 
 @numba.njit(cache=True, inline="always")
-def _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, out):
+def _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, out, hint=-1):
     """Head (out[0:3]) and forward (out[3:6]) of fish f in tau seconds: along its path if it is on one, else
-    coasting along its heading."""
+    coasting along its heading. Returns the index of the arc table's sample below (−1 off a path): as hint, the
+    next prediction of the same fish at a later tau walks on from it instead of bisecting (the same result)."""
     go = nb_speed[f] * tau
+    lo = -1
     if nb_on[f]:
         s = nb_s[f] + go
         total = nb_arc[f, nb_arc.shape[1] - 1]
-        t = arc_lookup(nb_arc[f], s)[0]  # linear in the arc table: a prediction needs no more
+        # linear in the arc table: a prediction needs no more
+        t, lo = arc_lookup(nb_arc[f], s) if hint < 0 else arc_walk(nb_arc[f], s, hint)
         p = nb_path[f]
         head = out[0:3]
         bezier_point(p, t, head)
@@ -195,6 +198,7 @@ def _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, out
         for a in range(3):
             out[a] = nb_pos[f, a] + nb_fwd[f, a] * go
             out[3 + a] = nb_fwd[f, a]
+    return lo
 
 
 def _prediction_boxes(ids, horizon, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, out):
@@ -250,11 +254,10 @@ def _box_distance(x, y, z, box):
 
 
 @numba.njit(cache=True, inline="always")
-def _track_bodies(p, t0, head, tangent, swum, n, bl, body):
+def _track_bodies(p, t0, head, tangent, swum, n, bl, body, start):
     """body[m, b] (n, BODY_SAMPLES, 3): the points bl·b/(BODY_SAMPLES − 1) behind head sample m along the head's
     track — the polyline from the path's point at t0 through the samples (swum: arc length to each), and straight
-    behind that start along its tangent."""
-    start = np.empty(3)
+    behind that start along its tangent; start (3,) scratch."""
     bezier_point(p, t0, start)
     sx, sy, sz = bezier_tangent(p, t0, 0), bezier_tangent(p, t0, 1), bezier_tangent(p, t0, 2)
     sn = np.sqrt(sx * sx + sy * sy + sz * sz)
@@ -283,7 +286,9 @@ def _track_bodies(p, t0, head, tangent, swum, n, bl, body):
 @numba.njit(cache=True, inline="always")
 def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights, bed, kind, center,
                half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body,
-               nb_path, nb_arc, nb_s, nb_on, nb_box, limits, out_world, out_fish):
+               nb_path, nb_arc, nb_s, nb_on, nb_box, limits, out_world, out_fish, scratch):
+    # work arrays, one set per thread (`_scratch`): allocating them per path cost ~0.4 µs of 3–8
+    vec, head, tangent, swum, body, o_kind, o_center, o_half, near = scratch
     bl, sw = bodies[k, 0], bodies[k, 1]  # m body length, m of extra clearance asked at the tail
     rank = bodies[k, 2]  # a fish at rest looks past the resting neighbours of lower rank (they wait for it)
     n_world = BODY_SAMPLES if bodies[k, 3] > 0.0 else 0  # body points tested against the world at each sample
@@ -299,21 +304,14 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
     spacing = SAMPLE_SPACING * bl
     n_path = min(PATH_SAMPLES, max(2, int(np.ceil((t1 - t0) * (polygon - extension[k]) / spacing))))
     n_ext = 0 if extension[k] <= 0.0 else min(EXTENSION_SAMPLES, max(1, int(np.ceil(extension[k] / spacing))))
-    end = np.empty(3)
-    pred = np.empty(6)
+    end, pred, tip, r, prev, lo, hi = vec[0, :3], vec[1], vec[2, :3], vec[3, :3], vec[4, :3], vec[5, :3], vec[6, :3]
     bezier_point(p, t1, end)  # where the straight run starts
     tx, ty, tz = bezier_tangent(p, t1, 0), bezier_tangent(p, t1, 1), bezier_tangent(p, t1, 2)
     tn = max(np.sqrt(tx * tx + ty * ty + tz * tz), 1e-12)
-    tip = np.empty(3)
     tip[0], tip[1], tip[2] = tx / tn, ty / tn, tz / tn
     # the head's samples first: points, unit tangents and the distance swum to each (samples without a tangent
     # are left out), so that neighbours are gathered only as far as this fish swims in the span
     n_s = n_path + n_ext
-    head = np.empty((n_s, 3))
-    tangent = np.empty((n_s, 3))
-    swum = np.empty(n_s)
-    r = np.empty(3)
-    prev = np.empty(3)
     bezier_point(p, t0, prev)
     s = 0.0
     n_ok = 0
@@ -348,8 +346,6 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
     # clearance reported is then at most that margin (enough: what matters is clearance against a small need);
     # the path lies in the box of its control points (a Bezier lies in their convex hull) and the run after it
     body_reach = (1.0 + limits[3]) * bl + sw + OBSTACLE_MARGIN
-    lo = np.empty(3)
-    hi = np.empty(3)
     for a in range(3):
         e = end[a] + tip[a] * extension[k]
         low, high = e, e
@@ -359,9 +355,6 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
         lo[a] = low - body_reach
         hi[a] = high + body_reach
     n_obs = 0
-    o_kind = np.empty(kind.shape[0], np.int64)
-    o_center = np.empty((kind.shape[0], 3))
-    o_half = np.empty((kind.shape[0], 3))
     for o in range(kind.shape[0] if n_world else 0):
         gap = 0.0
         extent = max(half[o, 0], max(half[o, 1], half[o, 2]))
@@ -379,7 +372,6 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
     n_rel = 0
     while n_rel < n_ok and swum[n_rel] / v <= horizon:
         n_rel += 1
-    near = np.empty(MAX_NEAR, np.int64)
     n_near = 0
     if nb_pos.shape[0] > 0 and n_rel > 0:
         for a in range(3):
@@ -415,9 +407,8 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
                     n_near += 1
     # the body points at the samples measured: all against the world, the first n_rel against fish
     n_body = n_ok if n_world else n_rel
-    body = np.empty((n_body, BODY_SAMPLES, 3))
     if bodies[k, 5] > 0.0:
-        _track_bodies(p, t0, head, tangent, swum, n_body, bl, body)
+        _track_bodies(p, t0, head, tangent, swum, n_body, bl, body, vec[7])
     else:
         for m in range(n_body):
             for b in range(BODY_SAMPLES):
@@ -438,6 +429,7 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
         # |speed|: a fish backing off (rail.py) coasts backward
         px, py, pz, vf = nb_pos[f, 0], nb_pos[f, 1], nb_pos[f, 2], abs(nb_speed[f])
         ln, wf = nb_body[f, 0], nb_body[f, 1]
+        hint = -1  # its last prediction's place in its arc table (tau grows with m)
         for m in range(max(FISH_FROM_SAMPLE, 0), n_rel):
             r0, r1, r2 = head[m, 0], head[m, 1], head[m, 2]
             tau = swum[m] / v
@@ -448,7 +440,7 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
             reach -= vf * tau
             if _box_distance(r0, r1, r2, nb_box[f]) > reach:  # its head cannot come within reach in its box
                 continue
-            _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, pred)
+            hint = _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, pred, hint)
             hx, hy, hz = pred[0], pred[1], pred[2]
             # where it will be, the two bodies lie farther apart than the margin: not measured
             if (hx - r0) ** 2 + (hy - r1) ** 2 + (hz - r2) ** 2 > reach * reach:
@@ -463,24 +455,39 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
     out_fish[k] = best_f
 
 
+@numba.njit(cache=True, inline="always")
+def _scratch(n_obstacles):
+    """One thread's work arrays for `_sweep_one`: points (8, 6), head samples, their tangents and distances, body
+    points, the obstacles near a path, the neighbours near it."""
+    n = PATH_SAMPLES + EXTENSION_SAMPLES
+    return (np.empty((8, 6)), np.empty((n, 3)), np.empty((n, 3)), np.empty(n), np.empty((n, BODY_SAMPLES, 3)),
+            np.empty(n_obstacles, np.int64), np.empty((n_obstacles, 3)), np.empty((n_obstacles, 3)),
+            np.empty(MAX_NEAR, np.int64))
+
+
 @numba.njit(cache=True, parallel=True)
 def _sweep_parallel(visit, paths, span, extension, bodies, speed, self_id, size, heights, bed, kind, center,
         half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path, nb_arc, nb_s, nb_on,
         nb_box, limits, out_world, out_fish):
-    for a in numba.prange(visit.shape[0]):
-        _sweep_one(visit[a], paths, span, extension, bodies, speed, self_id, size, heights, bed, kind, center,
-                   half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path,
-                   nb_arc, nb_s, nb_on, nb_box, limits, out_world, out_fish)
+    n = visit.shape[0]
+    parts = numba.get_num_threads()
+    for c in numba.prange(parts):  # one run of visit per thread, with its own work arrays
+        scratch = _scratch(kind.shape[0])
+        for a in range(c * n // parts, (c + 1) * n // parts):
+            _sweep_one(visit[a], paths, span, extension, bodies, speed, self_id, size, heights, bed, kind, center,
+                       half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path,
+                       nb_arc, nb_s, nb_on, nb_box, limits, out_world, out_fish, scratch)
 
 
 @numba.njit(cache=True)
 def _sweep_serial(visit, paths, span, extension, bodies, speed, self_id, size, heights, bed, kind, center,
         half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path, nb_arc, nb_s, nb_on,
         nb_box, limits, out_world, out_fish):
+    scratch = _scratch(kind.shape[0])
     for a in range(visit.shape[0]):
         _sweep_one(visit[a], paths, span, extension, bodies, speed, self_id, size, heights, bed, kind, center,
                    half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path,
-                   nb_arc, nb_s, nb_on, nb_box, limits, out_world, out_fish)
+                   nb_arc, nb_s, nb_on, nb_box, limits, out_world, out_fish, scratch)
 
 
 @dataclass
