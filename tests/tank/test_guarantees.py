@@ -59,6 +59,24 @@ def test_body_gaps_match_all_pairs(tmp_path):
     assert g.smallest_gap <= ref.min() + 1e-12
 
 
+def test_body_gaps_match_all_pairs_while_the_pair_list_is_kept_and_made_again(tmp_path):
+    """The pairs are listed only every few steps: at every step of 0.5 s the gaps are still those of all pairs,
+    both on steps that reuse the list and on those that make it again."""
+    sim = _crowd(tmp_path)
+    g, st = sim.guard, sim.state
+    kept = relisted = 0
+    for _ in range(105):
+        listed = g.pairs
+        sim.step(DT)
+        ref = _all_pair_gaps(g.points, g.radius[st.species])
+        near = ref < g.exact_m
+        np.testing.assert_allclose(g.body_gap[near], ref[near], rtol=0, atol=1e-12)
+        assert np.all(np.isinf(g.body_gap[~near]))
+        kept += g.pairs is listed
+        relisted += g.pairs is not listed
+    assert kept >= 50 and relisted >= 2
+
+
 def test_gaps_if_some_fish_moved_match_all_pairs(tmp_path):
     """The trial step's question — the gaps of some fish if they moved, the others staying — answered exactly
     below exact_m less a step's reach (the grid is of the points checked last)."""

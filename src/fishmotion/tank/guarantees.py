@@ -12,8 +12,10 @@ they could touch something — every midline point lies within one body length o
 inextensible) and clearance is 1-Lipschitz, so a fish whose head has more than a body length and exact_m of
 water around it lies farther than exact_m from the world. Every body surface point lies within a reach of the
 middle midline point, so a pair is measured only where the middle points are within the two reaches and exact_m
-(gaps wider than that are reported as inf), group by group of points, then point by point. The pair test
-visits the 27 cells around a middle point in a uniform grid of them (cells of that distance): O(N).
+(gaps wider than that are reported as inf), group by group of points, then point by point. Those pairs come
+from a list of the pairs within that distance and LISTED more, made from the 27 cells around each middle point
+in a uniform grid of them (O(N)), and made again only once some middle point has moved half of LISTED: until
+then no pair missing from it can have come near enough. Each pair is measured once for both fish.
 """
 
 from __future__ import annotations
@@ -39,10 +41,14 @@ STEP_REACH_SPEEDS = (1.0, 2.0)  # × cruising speed: the speeds motions are star
 REACH_MARGIN = 1.5
 
 
+# Pairs of fish are listed this fraction of the pair reach farther than they can matter, and listed again once some
+# middle point has moved half that: larger lists, listed less often
+LISTED = 0.2
 GROUP = 2  # the midline points in groups of 2·GROUP + 1 around every 2·GROUP-th point, for the pair test
 GROUP_CENTRES = np.arange(GROUP, 17, 2 * GROUP)  # 2, 6, 10, 14: points 0-4, 4-8, 8-12, 12-16
 
 
+@numba.njit(cache=True)
 def _body_gaps(ranks, points, order, species, mids, radius, reach, g_start, g_cell, g_dims, exact, out):
     """out[f] = smallest surface gap between fish f = order[ranks[a]] and any other fish, where one is nearer
     than exact m (else inf). The fish sorted into the grid g_* of their middle points (MID): order (N,) fish ids
@@ -53,7 +59,7 @@ def _body_gaps(ranks, points, order, species, mids, radius, reach, g_start, g_ce
     length). Two fish whose middle points — and then two groups whose centres — lie farther apart than their
     reaches and the gap found so far cannot come nearer; the rest are measured point by point."""
     n_groups = reach.shape[1] - 1
-    for a in numba.prange(ranks.shape[0]):
+    for a in range(ranks.shape[0]):
         qf = ranks[a]
         f, sf = order[qf], species[qf]
         best = exact  # no pair farther apart is measured
@@ -94,13 +100,91 @@ def _body_gaps(ranks, points, order, species, mids, radius, reach, g_start, g_ce
         out[f] = best if best < exact else np.inf
 
 
-# small batches run on one thread (see kernels.PARALLEL_MIN_FISH)
-_body_gaps_serial, _body_gaps_parallel = serial_and_parallel(_body_gaps)
 
 
-def _moved(now, before, out, mids):
-    """out[f] = the farthest any midline point of fish f lies in now (N, 17, 3) from where it lay in before; and
-    mids[f] its middle point now (read in the same pass: the points are far larger than the cache)."""
+@numba.njit(cache=True)
+def _list_pairs(order, species, mids, reach, g_start, g_cell, g_dims, listed, pairs):
+    """Every pair (f, o) of fish, f before o in the grid's order, whose middle points lie within their reaches and
+    listed m, into pairs (capacity, 2); returns how many there are (more than the capacity: call again with room).
+    The grid g_* of the middle points, its cells at least that far; species (N,) and mids (N, 3) in its order."""
+    n_pairs = 0
+    for qf in range(order.shape[0]):
+        sf = species[qf]
+        i0, i1, j0, j1, k0, k1 = cells_around(mids[qf, 0], mids[qf, 1], mids[qf, 2], g_cell, g_dims)
+        for i in range(i0, i1):
+            for j in range(j0, j1):
+                c = (i * g_dims[1] + j) * g_dims[2]
+                for q in range(max(g_start[c + k0], qf + 1), g_start[c + k1]):
+                    d2 = (mids[qf, 0] - mids[q, 0]) ** 2 + (mids[qf, 1] - mids[q, 1]) ** 2 + \
+                        (mids[qf, 2] - mids[q, 2]) ** 2
+                    r = reach[sf, 0] + reach[species[q], 0] + listed
+                    if d2 < r * r:
+                        if n_pairs < pairs.shape[0]:
+                            pairs[n_pairs, 0], pairs[n_pairs, 1] = order[qf], order[q]
+                        n_pairs += 1
+    return n_pairs
+
+
+def _pair_gaps(pairs, points, species, radius, reach, exact, gap_a, gap_b):
+    """gap_a[k] and gap_b[k]: the smallest surface gap between the bodies of pairs[k] = (f, o) as `_body_gaps`
+    sums it for fish f and for fish o (in each one's order, so bitwise its values), where below exact (else
+    exact). The same tests as `_body_gaps`: middle points, then groups, then points."""
+    n_groups = reach.shape[1] - 1
+    for k in numba.prange(pairs.shape[0]):
+        f, o = pairs[k, 0], pairs[k, 1]
+        sf, so = species[f], species[o]
+        best_a = best_b = exact
+        dx = points[f, MID, 0] - points[o, MID, 0]
+        dy = points[f, MID, 1] - points[o, MID, 1]
+        dz = points[f, MID, 2] - points[o, MID, 2]
+        r = reach[sf, 0] + reach[so, 0] + exact
+        if dx * dx + dy * dy + dz * dz < r * r:
+            for gf in range(n_groups):
+                cf = GROUP + 2 * GROUP * gf
+                for go in range(n_groups):
+                    co = GROUP + 2 * GROUP * go
+                    best = max(best_a, best_b)
+                    dx = points[f, cf, 0] - points[o, co, 0]
+                    dy = points[f, cf, 1] - points[o, co, 1]
+                    dz = points[f, cf, 2] - points[o, co, 2]
+                    r = reach[sf, 1 + gf] + reach[so, 1 + go] + best
+                    if dx * dx + dy * dy + dz * dz >= r * r:
+                        continue
+                    for p in range(cf - GROUP, cf + GROUP + 1):
+                        for t in range(co - GROUP, co + GROUP + 1):
+                            dx = points[f, p, 0] - points[o, t, 0]
+                            dy = points[f, p, 1] - points[o, t, 1]
+                            dz = points[f, p, 2] - points[o, t, 2]
+                            d2 = dx * dx + dy * dy + dz * dz
+                            r = max(best_a, best_b) + radius[sf, p] + radius[so, t]
+                            if d2 >= r * r:
+                                continue
+                            d = np.sqrt(d2)
+                            best_a = min(best_a, d - radius[sf, p] - radius[so, t])
+                            best_b = min(best_b, d - radius[so, t] - radius[sf, p])
+        gap_a[k], gap_b[k] = best_a, best_b
+
+
+_pair_gaps_serial, _pair_gaps_parallel = serial_and_parallel(_pair_gaps)
+
+
+@numba.njit(cache=True)
+def _gather_gaps(pairs, gap_a, gap_b, exact, out):
+    """out[f] = the smallest of fish f's pair gaps, where below exact (else inf)."""
+    out[:] = exact
+    for k in range(pairs.shape[0]):
+        f, o = pairs[k, 0], pairs[k, 1]
+        out[f] = min(out[f], gap_a[k])
+        out[o] = min(out[o], gap_b[k])
+    for f in range(out.shape[0]):
+        if out[f] >= exact:
+            out[f] = np.inf
+
+
+def _moved(now, before, listed, out, mids, drift):
+    """out[f] = the farthest any midline point of fish f lies in now (N, 17, 3) from where it lay in before;
+    mids[f] its middle point now (read in the same pass: the points are far larger than the cache), and drift[f]
+    how far that lies from listed[f] (N, 3)."""
     for f in numba.prange(now.shape[0]):
         far = 0.0
         for p in range(now.shape[1]):
@@ -110,6 +194,8 @@ def _moved(now, before, out, mids):
         out[f] = np.sqrt(far)
         for a in range(3):
             mids[f, a] = now[f, MID, a]
+        drift[f] = np.sqrt((mids[f, 0] - listed[f, 0]) ** 2 + (mids[f, 1] - listed[f, 1]) ** 2 +
+                           (mids[f, 2] - listed[f, 2]) ** 2)
 
 
 _moved_serial, _moved_parallel = serial_and_parallel(_moved)
@@ -198,6 +284,10 @@ class Guard:
     step_reach: np.ndarray = None
     exact_m: float = GAP_EXACT_M
     world_bound: np.ndarray = None  # (N,) m, a lower bound on each fish's body clearance to the world now
+    pairs: np.ndarray = None  # (P, 2) the pairs of fish that may come within exact_m (`_list_pairs`), listed when
+    listed_mids: np.ndarray = None  # the middle points were these (N, 3)
+    pair_room: np.ndarray = None  # the array pairs is the start of
+    grid_of: int = -1  # the check whose middle points mid_grid holds
 
     @classmethod
     def of(cls, world, table, library, tolerance):
@@ -239,9 +329,11 @@ class Guard:
         if self.world_bound is None or self.points is None or self.points.shape != points.shape:
             self.world_bound = np.full(st.n, -np.inf)
             mids = np.ascontiguousarray(points[:, MID])
+            self.pairs = None
         else:
-            moved, mids = np.empty(st.n), np.empty((st.n, 3))
-            (_moved_parallel if st.n >= PARALLEL_MIN_FISH else _moved_serial)(points, self.points, moved, mids)
+            moved, mids, drift = np.empty(st.n), np.empty((st.n, 3)), np.empty(st.n)
+            (_moved_parallel if st.n >= PARALLEL_MIN_FISH else _moved_serial)(points, self.points, self.listed_mids,
+                                                                              moved, mids, drift)
             self.world_bound -= moved
         due = np.flatnonzero((self.world_bound < recheck) | (self.smallest_clearance >= recheck.min()))
         head_clear = np.empty(len(due))
@@ -253,37 +345,70 @@ class Guard:
             self.smallest_clearance = min(self.smallest_clearance, float((head_clear - length[due]).min()))
         self._check_world(st, points, close)
         self.world_bound[close] = self.body_clearance[close]
-        # a pair can be nearer than exact_m only if its middle points are within their reaches + exact_m: cells of
-        # that, and the 27 around each
-        grid = build_grid(mids, world.size, grid_cell_size(world.size, 2.0 * self.reach[:, 0].max() + self.exact_m),
-                          self.mid_grid)
+        self.spare, self.points, self.mids = self.points, points, mids
+        # a pair can be nearer than exact_m only if its middle points are within their reaches + exact_m; the pairs
+        # within that + listed are listed, and stay so until some middle point has moved listed / 2 (no pair came
+        # nearer by listed since): a grid query per fish only every few steps (~13 at 10k trout), each pair once
+        listed = LISTED * self.pair_reach
+        if self.pairs is None or drift.max(initial=0.0) > 0.5 * listed:
+            self._list_pairs(st.species, listed)
+        parallel = len(self.pairs) >= PARALLEL_MIN_FISH
+        gap_a, gap_b = np.empty(len(self.pairs)), np.empty(len(self.pairs))
+        (_pair_gaps_parallel if parallel else _pair_gaps_serial)(self.pairs, points, st.species, self.radius,
+                                                                 self.reach, self.exact_m, gap_a, gap_b)
         gaps = np.empty(st.n)
-        body_gaps = _body_gaps_parallel if st.n >= PARALLEL_MIN_FISH else _body_gaps_serial
-        self.sorted_mids, self.sorted_species = np.empty((st.n, 3)), np.empty(st.n, st.species.dtype)
-        self.rank = np.empty(st.n, np.int64)
-        _in_grid_order(grid.order, mids, st.species, self.sorted_mids, self.sorted_species, self.rank)
-        # fish in the grid's order: neighbouring fish visit neighbouring cells
-        body_gaps(np.arange(st.n), points, grid.order, self.sorted_species, self.sorted_mids, self.radius,
-                  self.reach, grid.start, grid.cell, grid.dims, self.exact_m, gaps)
+        _gather_gaps(self.pairs, gap_a, gap_b, self.exact_m, gaps)
         self.body_gap = gaps
-        self.spare, self.points, self.mids, self.mid_grid = self.points, points, mids, grid
         self.smallest_gap = min(self.smallest_gap, float(gaps.min(initial=np.inf)))
         overlap = np.flatnonzero(gaps < -self.tolerance)
         if len(overlap):  # each overlapping pair is seen from both fish: count pairs
             self.violations["overlap"] += len(overlap) // 2 or 1
             self._note(st.time, overlap, ["overlap"] * len(overlap))
 
+    @property
+    def pair_reach(self) -> float:
+        """m: no two bodies whose middle points lie farther apart than this come within exact_m."""
+        return 2.0 * float(self.reach[:, 0].max()) + self.exact_m
+
+    def _grid_now(self, species) -> None:
+        """The grid of the middle points checked last (cells of pair_reach + listed), the points and species in its
+        order and each fish's place in it: made once per check, where asked for."""
+        if self.grid_of == self.checked_steps:
+            return
+        n = len(self.mids)
+        cell = grid_cell_size(self.world.size, (1.0 + LISTED) * self.pair_reach)
+        self.mid_grid = build_grid(self.mids, self.world.size, cell, self.mid_grid)
+        self.sorted_mids, self.sorted_species = np.empty((n, 3)), np.empty(n, species.dtype)
+        self.rank = np.empty(n, np.int64)
+        _in_grid_order(self.mid_grid.order, self.mids, species, self.sorted_mids, self.sorted_species, self.rank)
+        self.grid_of = self.checked_steps
+
+    def _list_pairs(self, species, listed) -> None:
+        """List the pairs whose middle points lie within their reaches + exact_m + listed (`_list_pairs`)."""
+        self._grid_now(species)
+        g = self.mid_grid
+        pairs = self.pair_room if self.pair_room is not None else np.empty((4 * len(self.mids), 2), np.int64)
+        while True:
+            n = _list_pairs(g.order, self.sorted_species, self.sorted_mids, self.reach, g.start, g.cell, g.dims,
+                            self.exact_m + listed, pairs)
+            if n <= len(pairs):
+                break
+            pairs = np.empty((2 * n, 2), np.int64)
+        self.pair_room, self.pairs = pairs, pairs[:n]
+        self.listed_mids = self.mids.copy()
+
     def gaps_if(self, species, ids, points) -> np.ndarray:
         """(K,) body gaps of fish ids (K,) (of species (N,) all fish's) if their midline points were points
         (K, 17, 3) and every other fish's were as checked last (inf: no body within exact_m); for a trial step
         (`rail.Rail`). Exact where the gap is below exact_m − step_reach: the grid is of the points checked last."""
+        self._grid_now(species)
         all_points, mids, ranks = self.points, self.sorted_mids, self.rank[ids]
         kept, kept_mids = all_points[ids].copy(), mids[ranks].copy()
         all_points[ids], mids[ranks] = points, points[:, MID]  # in place for the call; the grid stays as it is
         out = np.full(len(all_points), np.inf)
         g = self.mid_grid
         try:
-            _body_gaps_serial(ranks, all_points, g.order, self.sorted_species, mids, self.radius, self.reach,
+            _body_gaps(ranks, all_points, g.order, self.sorted_species, mids, self.radius, self.reach,
                               g.start, g.cell, g.dims, self.exact_m, out)
         finally:
             all_points[ids], mids[ranks] = kept, kept_mids

@@ -466,12 +466,11 @@ def _scratch(n_obstacles):
 
 
 @numba.njit(cache=True, parallel=True)
-def _sweep_parallel(visit, paths, span, extension, bodies, speed, self_id, size, heights, bed, kind, center,
+def _sweep_parallel(parts, visit, paths, span, extension, bodies, speed, self_id, size, heights, bed, kind, center,
         half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path, nb_arc, nb_s, nb_on,
         nb_box, limits, out_world, out_fish):
     n = visit.shape[0]
-    parts = numba.get_num_threads()
-    for c in numba.prange(parts):  # one run of visit per thread, with its own work arrays
+    for c in numba.prange(parts):  # one run of visit per thread (parts: the threads), with its own work arrays
         scratch = _scratch(kind.shape[0])
         for a in range(c * n // parts, (c + 1) * n // parts):
             _sweep_one(visit[a], paths, span, extension, bodies, speed, self_id, size, heights, bed, kind, center,
@@ -480,9 +479,10 @@ def _sweep_parallel(visit, paths, span, extension, bodies, speed, self_id, size,
 
 
 @numba.njit(cache=True)
-def _sweep_serial(visit, paths, span, extension, bodies, speed, self_id, size, heights, bed, kind, center,
+def _sweep_serial(parts, visit, paths, span, extension, bodies, speed, self_id, size, heights, bed, kind, center,
         half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path, nb_arc, nb_s, nb_on,
         nb_box, limits, out_world, out_fish):
+    # (parts: the parallel twin's, unused)
     scratch = _scratch(kind.shape[0])
     for a in range(visit.shape[0]):
         _sweep_one(visit[a], paths, span, extension, bodies, speed, self_id, size, heights, bed, kind, center,
@@ -585,7 +585,7 @@ def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start
         visit = np.argsort((cell[:, 0] * g.dims[1] + cell[:, 1]) * g.dims[2] + cell[:, 2], kind="stable")
     else:
         visit = np.arange(k)
-    kernel(visit, paths, span, np.ascontiguousarray(extension, dtype=float),
+    kernel(numba.get_num_threads(), visit, paths, span, np.ascontiguousarray(extension, dtype=float),
            np.ascontiguousarray(np.stack([body, swing, rank, world_too, need_f, np.full(k, float(train))], axis=1)),
            np.ascontiguousarray(speed, dtype=float),
            np.ascontiguousarray(self_id, dtype=np.int64), *world.arrays, g.start, g.order, g.cell, g.dims,
