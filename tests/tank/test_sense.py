@@ -32,6 +32,33 @@ def test_predicted_heads_lie_in_their_boxes():
     assert (width <= 2 * (st.speed[:, None] * nb.horizon + 2 * BOX_SLACK) + 1e-9).all()
 
 
+def test_a_sweep_of_few_paths_without_boxes_measures_the_same():
+    """Boxes only let a sweep pass over neighbours that cannot come near: a sweep of few paths, which goes
+    without them where they are not made yet, gives bitwise what it gives with them."""
+    from fishmotion.tank.sense import FEW_PATHS, straight_paths, sweep
+
+    sim = tank_simulation(load_scenario("paper-fig13", seconds=2))
+    sim.run(1.5, 30.0, [])
+    st = sim.state
+    length = sim.table.length_m[st.species]
+
+    def neighbours():
+        return Neighbours(build_grid(st.position, sim.scene.size, grid_cell_size(sim.scene.size, NEIGHBOUR_CELL_M)),
+                          st.position, np.ascontiguousarray(st.forward), st.speed, length, 0.1 * length, 1.0,
+                          st.path, st.path_arc, st.path_s, st.on_path)
+
+    paths = straight_paths(st.position, st.forward, 4 * length)
+    boxed = sweep(sim.scene, paths, length, length, st.speed, np.arange(st.n), neighbours())
+    assert st.n >= FEW_PATHS  # so that one path at a time goes without boxes
+    for f in range(st.n):
+        nb = neighbours()
+        w, g = sweep(sim.scene, paths[f:f + 1], length[f:f + 1], length[f:f + 1], st.speed[f:f + 1], np.array([f]),
+                     nb)
+        assert "boxes" not in nb.__dict__
+        assert (w[0], g[0]) == (boxed[0][f], boxed[1][f])
+    assert (boxed[1] < 1e8).sum() >= 20  # neighbours were measured (1e9: none near)
+
+
 def test_grid_is_a_stable_sort_of_points_by_cell_and_reuse_refills_it():
     rng = np.random.default_rng(2)
     size = np.array([3.0, 1.2, 1.5])

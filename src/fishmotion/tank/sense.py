@@ -38,6 +38,7 @@ OBSTACLE_MARGIN = 0.3  # m; clearances are exact up to this, and reported as at 
 MAX_NEAR = 2048  # neighbours considered per path (the nearest cells fill it first only by chance: keep it large)
 FISH_FROM_SAMPLE = 0  # neighbours are checked from this sample on
 PARALLEL_FROM = 256  # paths; below this one thread is faster than starting the pool
+FEW_PATHS = 50  # a sweep of fewer paths than the fish over this makes no boxes of predicted heads (`Neighbours`)
 BOX_SLACK = 0.01  # m added around a fish's box of predicted heads (the arc table's error, far less, and rounding)
 
 
@@ -523,6 +524,15 @@ class Neighbours:
         self._fill_boxes(np.arange(len(out)), out)
         return out
 
+    @cached_property
+    def open_boxes(self) -> np.ndarray:
+        """(N, 6) boxes that hold everything, for a sweep of few paths where `boxes` are not made yet: a box only
+        lets a sweep pass over a neighbour that cannot come near, and making them all (~0.5 ms at 10k fish) would
+        cost a step's few rail windows more than it saves them."""
+        out = np.empty((len(self.speed), 6))
+        out[:, :3], out[:, 3:] = -np.inf, np.inf
+        return out
+
     def restarted(self, ids) -> None:
         """Fish ids (K,) started a motion (a new path, or none): their boxes again, if made already."""
         if "boxes" in self.__dict__ and len(ids):
@@ -585,11 +595,13 @@ def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start
         visit = np.argsort((cell[:, 0] * g.dims[1] + cell[:, 1]) * g.dims[2] + cell[:, 2], kind="stable")
     else:
         visit = np.arange(k)
+    # a few paths read few neighbours' boxes: they go without where the boxes are not made yet (the same result)
+    boxes = nb.boxes if "boxes" in nb.__dict__ or k * FEW_PATHS >= len(nb.speed) else nb.open_boxes
     kernel(numba.get_num_threads(), visit, paths, span, np.ascontiguousarray(extension, dtype=float),
            np.ascontiguousarray(np.stack([body, swing, rank, world_too, need_f, np.full(k, float(train))], axis=1)),
            np.ascontiguousarray(speed, dtype=float),
            np.ascontiguousarray(self_id, dtype=np.int64), *world.arrays, g.start, g.order, g.cell, g.dims,
-           nb.position, nb.forward, nb.speed, nb.body, nb.path, nb.arc, nb.path_s, nb.on_path, nb.boxes,
+           nb.position, nb.forward, nb.speed, nb.body, nb.path, nb.arc, nb.path_s, nb.on_path, boxes,
            limits, out_w, out_f)
     return out_w, out_f
 
