@@ -20,8 +20,11 @@ import numba
 import numpy as np
 
 from .errors import FishmotionError
+from .kernels import serial_and_parallel
 from .species import SpeciesTable
 from .state import ARC_SAMPLES
+
+PARALLEL_ARC_PATHS = 64  # paths from which arc tables are made on every core
 
 PATH_MOTIONS = ("c-turn", "l-turn", "s-turn", "ascend", "descend")
 DEFAULT_ANGLE_DEG = {"c-turn": 120.0, "l-turn": 90.0}
@@ -111,14 +114,14 @@ def arc_table(paths, samples: int = ARC_SAMPLES, refine: int = 16):
     of the polyline through (samples − 1)·refine + 1 points at uniform parameter, up to each sample."""
     paths = np.ascontiguousarray(paths, dtype=float)
     out = np.empty((len(paths), samples))
-    _arc_tables(paths, samples, refine, out)
+    # ~13 µs a path: a tank starting motions for thousands of fish at once takes both cores
+    (_arc_tables_parallel if len(paths) >= PARALLEL_ARC_PATHS else _arc_tables_serial)(paths, samples, refine, out)
     return out
 
 
-@numba.njit(cache=True)
 def _arc_tables(paths, samples, refine, out):
     fine = (samples - 1) * refine
-    for k in range(paths.shape[0]):
+    for k in numba.prange(paths.shape[0]):
         p = paths[k]
         x0, y0, z0 = p[0, 0], p[0, 1], p[0, 2]
         total = 0.0
@@ -134,6 +137,9 @@ def _arc_tables(paths, samples, refine, out):
             x0, y0, z0 = x, y, z
             if i % refine == 0:
                 out[k, i // refine] = total
+
+
+_arc_tables_serial, _arc_tables_parallel = serial_and_parallel(_arc_tables)
 
 
 def check_params(motion: str, max_turn_deg: float, angle_deg=None, offset_m=None, height_m=None) -> None:
