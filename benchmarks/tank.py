@@ -5,7 +5,8 @@
 
 A tank step is the whole recipe — sense, decide (candidate paths swept against world and neighbours), play,
 propel, and the guarantee checks — with poses computed only at recorded frames (30 fps), timed after the first
-0.2 s (when freshly placed fish all make their first decision at once). Rows: 100 fish in paper-fig13
+1 s (when freshly placed fish all make their first decision at once, then climb or dive to their
+preferred heights). Rows: 100 fish in paper-fig13
 (11 cubes); 1k fish in large-10k's tank (44 obstacles, a tenth of its density); 10k in large-10k; 100k in
 large-100k (100 obstacles); the large ones decide ten times a second (their scenario's decision_interval_s).
 Mesa runs its BoidFlockers example (2-D, vision 10, default rules) at the density of its defaults (100 boids
@@ -34,7 +35,9 @@ ROWS = (  # fish, scenario, simulated seconds measured
     (100_000, "large-100k", 0.1),
 )
 
-SETTLE_S = 0.2  # simulated seconds run before timing
+# simulated seconds run before timing: freshly placed fish all decide at once, then climb or dive to their
+# preferred heights (large-10k: 8,000 climbs and dives in the first 0.5 s, ~1,000 a half second later on)
+SETTLE_S = 1.0
 
 MESA = r"""
 import json, os, sys, time, types

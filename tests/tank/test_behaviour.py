@@ -129,3 +129,25 @@ headings_deg = [0.0]
     assert speed[-1] > 0.5 * sim.table.cruise_speed_mps[0]
     assert sim.brain.rail.held == 0
     _no_violations(sim)
+
+
+@pytest.mark.parametrize("blocked", [False, True])
+def test_room_behind_a_fish_at_a_wall_is_swept_from_its_tail(tank_run, blocked):
+    """A fish nose-on to a wall (head 1 mm from it) has room to back off, unless a rock lies within half a length
+    behind its tail."""
+    rock = """
+[[obstacles]]
+shape = "box"
+center = [2.83, 0.6, 0.75]
+size = [0.04, 0.3, 0.3]
+""" if blocked else ""
+    sim, _ = tank_run("""
+[[fish]]
+positions = [[2.999, 0.6, 0.75]]
+headings_deg = [0.0]
+""" + rock, seconds=0.005)
+    length = sim.table.length_m[sim.state.species]
+    gap = sim.state.position[0, 0] - length[0] - 2.85  # from the tail back to the rock's near face
+    assert 0.0 < gap < 0.5 * length[0]
+    room = sim.brain._room_behind(sim, sim.brain.nb, np.array([0]), length[:1])
+    assert bool(room[0]) is not blocked
