@@ -48,6 +48,37 @@ GROUP = 2  # the midline points in groups of 2·GROUP + 1 around every 2·GROUP-
 GROUP_CENTRES = np.arange(GROUP, 17, 2 * GROUP)  # 2, 6, 10, 14: points 0-4, 4-8, 8-12, 12-16
 
 
+@numba.njit(cache=True, inline="always")
+def _gap_of_bodies(points, f, o, sf, so, radius, reach, best_a, best_b):
+    """(best_a, best_b), each lowered to the smallest surface gap between the bodies of fish f and o (species sf,
+    so) where that is below it, summed as fish f and as fish o reckon it (each in its own order: the two may
+    differ in the last bit). Group by group of points (`GROUP`), and point by point only where two groups lie
+    within their reaches and the larger best (a pair no nearer cannot lower either)."""
+    for gf in range(reach.shape[1] - 1):
+        cf = GROUP + 2 * GROUP * gf
+        for go in range(reach.shape[1] - 1):
+            co = GROUP + 2 * GROUP * go
+            dx = points[f, cf, 0] - points[o, co, 0]
+            dy = points[f, cf, 1] - points[o, co, 1]
+            dz = points[f, cf, 2] - points[o, co, 2]
+            r = reach[sf, 1 + gf] + reach[so, 1 + go] + max(best_a, best_b)
+            if dx * dx + dy * dy + dz * dz >= r * r:
+                continue  # these two groups lie farther apart than the gap found so far
+            for p in range(cf - GROUP, cf + GROUP + 1):
+                for t in range(co - GROUP, co + GROUP + 1):
+                    dx = points[f, p, 0] - points[o, t, 0]
+                    dy = points[f, p, 1] - points[o, t, 1]
+                    dz = points[f, p, 2] - points[o, t, 2]
+                    d2 = dx * dx + dy * dy + dz * dz
+                    r = max(best_a, best_b) + radius[sf, p] + radius[so, t]
+                    if d2 >= r * r:
+                        continue  # no nearer than the best gap: no square root
+                    d = np.sqrt(d2)
+                    best_a = min(best_a, d - radius[sf, p] - radius[so, t])
+                    best_b = min(best_b, d - radius[so, t] - radius[sf, p])
+    return best_a, best_b
+
+
 @numba.njit(cache=True)
 def _body_gaps(ranks, points, order, species, mids, radius, reach, g_start, g_cell, g_dims, exact, out):
     """out[f] = smallest surface gap between fish f = order[ranks[a]] and any other fish, where one is nearer
@@ -58,7 +89,6 @@ def _body_gaps(ranks, points, order, species, mids, radius, reach, g_start, g_ce
     each group's centre point for the points of that group (the spine is inextensible: no farther than their arc
     length). Two fish whose middle points — and then two groups whose centres — lie farther apart than their
     reaches and the gap found so far cannot come nearer; the rest are measured point by point."""
-    n_groups = reach.shape[1] - 1
     for a in range(ranks.shape[0]):
         qf = ranks[a]
         f, sf = order[qf], species[qf]
@@ -74,32 +104,8 @@ def _body_gaps(ranks, points, order, species, mids, radius, reach, g_start, g_ce
                     r = reach[sf, 0] + reach[so, 0] + best
                     if q == qf or d2 >= r * r:
                         continue
-                    o = order[q]
-                    for gf in range(n_groups):
-                        cf = GROUP + 2 * GROUP * gf
-                        for go in range(n_groups):
-                            co = GROUP + 2 * GROUP * go
-                            dx = points[f, cf, 0] - points[o, co, 0]
-                            dy = points[f, cf, 1] - points[o, co, 1]
-                            dz = points[f, cf, 2] - points[o, co, 2]
-                            r = reach[sf, 1 + gf] + reach[so, 1 + go] + best
-                            if dx * dx + dy * dy + dz * dz >= r * r:
-                                continue  # these two groups lie farther apart than the gap found so far
-                            for p in range(cf - GROUP, cf + GROUP + 1):
-                                for t in range(co - GROUP, co + GROUP + 1):
-                                    dx = points[f, p, 0] - points[o, t, 0]
-                                    dy = points[f, p, 1] - points[o, t, 1]
-                                    dz = points[f, p, 2] - points[o, t, 2]
-                                    d2 = dx * dx + dy * dy + dz * dz
-                                    r = best + radius[sf, p] + radius[so, t]
-                                    if d2 >= r * r:
-                                        continue  # no nearer than the best gap: no square root
-                                    gap = np.sqrt(d2) - radius[sf, p] - radius[so, t]
-                                    if gap < best:
-                                        best = gap
+                    best = _gap_of_bodies(points, f, order[q], sf, so, radius, reach, best, best)[0]
         out[f] = best if best < exact else np.inf
-
-
 
 
 @numba.njit(cache=True)
@@ -129,7 +135,6 @@ def _pair_gaps(pairs, points, species, radius, reach, exact, gap_a, gap_b):
     """gap_a[k] and gap_b[k]: the smallest surface gap between the bodies of pairs[k] = (f, o) as `_body_gaps`
     sums it for fish f and for fish o (in each one's order, so bitwise its values), where below exact (else
     exact). The same tests as `_body_gaps`: middle points, then groups, then points."""
-    n_groups = reach.shape[1] - 1
     for k in numba.prange(pairs.shape[0]):
         f, o = pairs[k, 0], pairs[k, 1]
         sf, so = species[f], species[o]
@@ -139,29 +144,7 @@ def _pair_gaps(pairs, points, species, radius, reach, exact, gap_a, gap_b):
         dz = points[f, MID, 2] - points[o, MID, 2]
         r = reach[sf, 0] + reach[so, 0] + exact
         if dx * dx + dy * dy + dz * dz < r * r:
-            for gf in range(n_groups):
-                cf = GROUP + 2 * GROUP * gf
-                for go in range(n_groups):
-                    co = GROUP + 2 * GROUP * go
-                    best = max(best_a, best_b)
-                    dx = points[f, cf, 0] - points[o, co, 0]
-                    dy = points[f, cf, 1] - points[o, co, 1]
-                    dz = points[f, cf, 2] - points[o, co, 2]
-                    r = reach[sf, 1 + gf] + reach[so, 1 + go] + best
-                    if dx * dx + dy * dy + dz * dz >= r * r:
-                        continue
-                    for p in range(cf - GROUP, cf + GROUP + 1):
-                        for t in range(co - GROUP, co + GROUP + 1):
-                            dx = points[f, p, 0] - points[o, t, 0]
-                            dy = points[f, p, 1] - points[o, t, 1]
-                            dz = points[f, p, 2] - points[o, t, 2]
-                            d2 = dx * dx + dy * dy + dz * dz
-                            r = max(best_a, best_b) + radius[sf, p] + radius[so, t]
-                            if d2 >= r * r:
-                                continue
-                            d = np.sqrt(d2)
-                            best_a = min(best_a, d - radius[sf, p] - radius[so, t])
-                            best_b = min(best_b, d - radius[so, t] - radius[sf, p])
+            best_a, best_b = _gap_of_bodies(points, f, o, sf, so, radius, reach, exact, exact)
         gap_a[k], gap_b[k] = best_a, best_b
 
 
