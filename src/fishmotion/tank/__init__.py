@@ -13,8 +13,10 @@ from __future__ import annotations
 
 import os
 
-# OpenMP threads that spin between kernel launches cost milliseconds per launch on a small, shared machine;
-# the tank launches many small kernels per step. Set before the first parallel kernel runs (user's value wins).
+# OpenMP threads that spin between kernel launches take the cores other work needs on a small, shared machine
+# (a 10k tank while another process keeps one of two cores busy: 30–38 steps/s spinning, 57–62 sleeping; on an
+# idle machine spinning wins, 77–91 against 60–64: set OMP_WAIT_POLICY=active on a machine of your own). Set
+# before the first parallel kernel runs (the user's value wins).
 os.environ.setdefault("OMP_WAIT_POLICY", "passive")
 
 import numpy as np  # noqa: E402
