@@ -60,9 +60,27 @@ def test_body_gaps_match_all_pairs(tmp_path):
 
 
 def test_body_gaps_match_all_pairs_while_the_pair_list_is_kept_and_made_again(tmp_path):
-    """The pairs are listed only every few steps: at every step of 0.5 s the gaps are still those of all pairs,
-    both on steps that reuse the list and on those that make it again."""
-    sim = _crowd(tmp_path)
+    """The pairs are listed only every few steps: at every step of 0.5 s of three species turning and bursting
+    often, the gaps are still those of all pairs, both on steps that reuse the list and on those that make it
+    again."""
+    rng = np.random.default_rng(11)
+    n = 90
+    pos = rng.uniform([0.7, 0.2, 0.7], [1.5, 0.6, 1.3], (n, 3))
+    fish = "".join(f"""
+[[fish]]
+species = "{name}"
+positions = {pos[k::3].tolist()}
+headings_deg = {rng.uniform(-180, 180, len(pos[k::3])).tolist()}
+""" for k, name in enumerate(("rainbow-trout", "goldfish", "european-eel")))
+    path = tmp_path / "lively.toml"
+    path.write_text(f"""seed = 2
+[tank]
+size = [2.2, 0.8, 2.0]
+[behaviour]
+spontaneous_turn_per_s = 2.0
+burst_per_s = 2.0
+{fish}""")
+    sim = tank_simulation(load_scenario(path, seconds=1.0))
     g, st = sim.guard, sim.state
     kept = relisted = 0
     for _ in range(105):
@@ -74,7 +92,42 @@ def test_body_gaps_match_all_pairs_while_the_pair_list_is_kept_and_made_again(tm
         assert np.all(np.isinf(g.body_gap[~near]))
         kept += g.pairs is listed
         relisted += g.pairs is not listed
-    assert kept >= 50 and relisted >= 2
+    assert kept >= 50 and relisted >= 3
+
+
+def test_two_fish_closing_head_to_tail_are_listed_before_they_come_near(tmp_path):
+    """Two trout in line, head to tail, just too far apart to be listed, moved toward each other 2 mm a check
+    each: the list is made again before their gap can fall below exact_m, so every check reads the gap all pairs
+    give (were the list kept until a fish had moved the whole margin, they would close twice that unlisted)."""
+    from fishmotion.tank.guarantees import LISTED
+
+    path = tmp_path / "line.toml"
+    path.write_text("""seed = 1
+[tank]
+size = [3.0, 1.0, 1.0]
+[[fish]]
+positions = [[2.0, 0.5, 0.5], [1.4, 0.5, 0.5]]
+headings_deg = [0.0, 0.0]
+""")
+    sim = tank_simulation(load_scenario(path, seconds=1.0))
+    g, st = sim.guard, sim.state
+    g(sim, DT)  # the first check, and its list
+    L = sim.table.length_m[0]
+    start = g.pair_reach * (1.0 + LISTED) + 0.002  # middle points this far apart: not listed
+    st.position[1, 0] = st.position[0, 0] - L - (start - L)
+    g(sim, DT)
+    assert len(g.pairs) == 0
+    seen_finite = False
+    for _ in range(60):
+        st.position[0, 0] -= 0.002
+        st.position[1, 0] += 0.002
+        g(sim, DT)
+        ref = _all_pair_gaps(g.points, g.radius[st.species])
+        near = ref < g.exact_m
+        np.testing.assert_allclose(g.body_gap[near], ref[near], rtol=0, atol=1e-12)
+        assert np.all(np.isinf(g.body_gap[~near]))
+        seen_finite |= near.any()
+    assert seen_finite  # they came near enough to be measured
 
 
 def test_gaps_if_some_fish_moved_match_all_pairs(tmp_path):

@@ -14,7 +14,8 @@ against its neighbours' predicted motion, which has not changed) or when a fish 
 (its check assumed that neighbour would swim on).
 
 A window is swept only for a fish near something: its head within its own reach of the world, its body within
-the guard's exact_m (≥ 5 cm) of another body as measured after the last step, or a fish just held within reach.
+the guard's exact_m (≥ 5 cm) of another body as measured after the last step, or a fish just held within reach;
+and a fish whose body has just come within exact_m of another is checked at once, not at its next due check.
 Windows are the early warning that holds a fish a little before it must be; the sensing and the trial step below
 hold it before its real body comes too near, swept or not. (At paper-fig13's density nearly every fish has
 another's head within a window's reach, so sweeping every fish so placed swept 1,000 windows a step of 10k fish;
@@ -164,6 +165,11 @@ class Rail:
             grid = self.grid = reach_grid(self.world, st.position, reach, self.grid)
             _mark_near(stopped, st.position, reach, grid.start, grid.order, grid.cell, grid.dims, poked)
             due |= poked
+        guard = getattr(sim, "guard", None)
+        if self.sensed and guard is not None:
+            # a fish whose body came within the guard's exact_m of another since the last step is checked now: it
+            # may have been judged far from everything (`_near`) at its last check, and not be due for a while
+            due |= (guard.body_gap < np.inf) & ~(self.sensed[1] < np.inf)
         held[self._sense(sim, held)] = True
         ids = np.flatnonzero(due & ~held)
         self.next_check[ids] = sim.steps + self.every
