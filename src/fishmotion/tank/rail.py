@@ -19,7 +19,7 @@ and a fish whose body has just come within exact_m of another is checked at once
 Windows are the early warning that holds a fish a little before it must be; the sensing and the trial step below
 hold it before its real body comes too near, swept or not. (At paper-fig13's density nearly every fish has
 another's head within a window's reach, so sweeping every fish so placed swept 1,000 windows a step of 10k fish;
-90 are swept now. Twelve 30 s runs of paper-fig13 and paper-50: 874 holds before, 1,100 now, 0 violations in
+90 are swept now. Twelve 30 s runs of paper-fig13 and paper-50: 874 holds before, 1,015 now, 0 violations in
 both.)
 
 The sweep lays a straight body behind the head with an allowance for the tail's swing; a bent body (a brake,
