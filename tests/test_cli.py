@@ -143,3 +143,27 @@ def test_figures(tmp_path, name):
     with Image.open(out) as im:
         assert im.width > 500 and im.height > 400
         assert len(np.unique(np.asarray(im.convert("L")))) > 20  # something was drawn
+
+
+def test_a_sigterm_whose_interrupt_was_lost_still_ends_the_run_cleanly(tmp_path, capsys, monkeypatch):
+    """A SIGTERM's KeyboardInterrupt raised while numba compiles (inside an LLVM callback) is dropped: the flag the
+    handler sets ends the run at the next frame — exit 130, nothing written — and an error it caused instead is an
+    interruption too."""
+    import fishmotion.cli as cli_module
+
+    out = tmp_path / "clip.csv"
+    args = ["motion", "c-turn", "--seconds", "1", "--out", str(out)]
+    assert main(args) == 0 and out.exists()  # the run itself is fine
+    out.unlink()
+    monkeypatch.setattr(cli_module, "_terminated", True)
+    assert main(args) == 130
+    assert "interrupted" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+    def broken(*args, **kwargs):
+        raise OSError("the compiler was interrupted")
+
+    monkeypatch.setattr(cli_module.cli, "main", broken)
+    assert main(args) == 130
+    monkeypatch.setattr(cli_module, "_terminated", False)
+    assert main(args) == 2  # the same error with no SIGTERM: one line, exit 2

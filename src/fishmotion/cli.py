@@ -16,9 +16,10 @@ OUTPUT_HELP = "Output file; its suffix picks the format (.csv, .parquet, .glb, .
 
 @contextmanager
 def progress_bar(label: str):
-    """A rich progress bar on stderr (only on a terminal); yields a ``progress(done, total)`` callback."""
+    """A rich progress bar on stderr (only on a terminal); yields a ``progress(done, total)`` callback, called
+    after every frame, which also ends the run should a SIGTERM's KeyboardInterrupt have been lost."""
     if not sys.stderr.isatty():
-        yield None
+        yield lambda done, total: _check_terminated()
         return
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
@@ -26,7 +27,7 @@ def progress_bar(label: str):
     with Progress(TextColumn(label), BarColumn(), TextColumn("{task.completed}/{task.total} frames"),
                   TimeRemainingColumn(), console=Console(stderr=True), transient=True) as bar:
         task = bar.add_task(label, total=None)
-        yield lambda done, total: bar.update(task, completed=done, total=total)
+        yield lambda done, total: (_check_terminated(), bar.update(task, completed=done, total=total))
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -181,8 +182,20 @@ def tank(scenario, out, fish, seconds, fps, seed):
     click.echo(summary(sim, time.perf_counter() - t0), err=True)
 
 
+_terminated = False  # a SIGTERM came
+
+
 def _interrupt(signum, frame):
+    global _terminated
+    _terminated = True
     raise KeyboardInterrupt  # SIGTERM cleans up like Ctrl-C: sinks discard their temporary files
+
+
+def _check_terminated():
+    """Raise the KeyboardInterrupt of a SIGTERM again where it was lost: raised while numba was compiling (inside
+    one of LLVM's callbacks into Python) it is printed and dropped, or comes back wrapped in another error."""
+    if _terminated:
+        raise KeyboardInterrupt
 
 
 def main(argv=None) -> int:
@@ -192,11 +205,17 @@ def main(argv=None) -> int:
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _interrupt)
     try:
-        cli.main(args=argv, prog_name="fishmotion", standalone_mode=False)
+        try:
+            cli.main(args=argv, prog_name="fishmotion", standalone_mode=False)
+        except Exception:
+            _check_terminated()  # an error that a SIGTERM caused is an interruption
+            raise
     except FishmotionError as exc:
         click.echo(f"fishmotion: error: {exc}", err=True)
         return 2
-    except click.exceptions.Abort:
+    except (click.exceptions.Abort, KeyboardInterrupt):
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)  # the clean-up is done: a second one must not undo the exit
         click.echo("fishmotion: interrupted", err=True)
         return 130
     except click.ClickException as exc:  # usage errors: one line, not a usage dump
