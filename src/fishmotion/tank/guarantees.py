@@ -331,7 +331,7 @@ class Guard:
         self.spare, self.points, self.mids = self.points, points, mids
         # a pair can be nearer than exact_m only if its middle points are within their reaches + exact_m; the pairs
         # within that + listed are listed, and stay so until some middle point has moved listed / 2 (no pair came
-        # nearer by listed since): a grid query per fish only every few steps (~13 at 10k trout), each pair once
+        # nearer by listed since): a grid query per fish only every few steps (~6 at 10k trout), each pair once
         listed = LISTED * self.pair_reach
         if self.pairs is None or drift.max(initial=0.0) > 0.5 * listed:
             self._list_pairs(st.species, listed)

@@ -156,9 +156,9 @@ class Rail:
         seen = self.seen or (st.motion, st.stage, st.on_path, held)  # nothing seen yet: nothing changed
         # body points lie within a length of the head (plus the tail's swing), the window reaches go, a neighbour
         # moves at most its speed over the window's time (at most HOLD_SPEEDUP·HOLD_S, see sweep's timing)
+        others = np.abs(st.speed).max(initial=0.0) * HOLD_SPEEDUP * HOLD_S
         _due(sim.steps, self.next_check, st.position, self.anchor, self.window, st.speed, length, width, st.motion,
-             st.stage, st.on_path, held, *seen, np.abs(st.speed).max(initial=0.0) * HOLD_SPEEDUP * HOLD_S, due, go,
-             reach, stopped)
+             st.stage, st.on_path, held, *seen, others, due, go, reach, stopped)
         stopped = np.flatnonzero(stopped)
         poked = np.zeros(n, bool)  # within reach of a fish held since the last call
         if len(stopped):
@@ -175,23 +175,21 @@ class Rail:
         self.next_check[ids] = sim.steps + self.every
         self.anchor[ids], self.window[ids] = st.position[ids], go[ids]
         if len(ids):
-            ids = ids[poked[ids] | self._near(sim, ids, go, length, width)]
+            ids = ids[poked[ids] | self._near(sim, guard, ids, reach[ids] - others)]
         if len(ids):
             self._check(sim, nb, ids, go, length, width)
         self._trial(sim, dt)
         self.seen = motion_now  # before this call's holds: a hold is a change its neighbours see next step
 
-    def _near(self, sim, ids, go, length, width) -> np.ndarray:
-        """(K,) bool: is fish ids[k] near enough to something for its window to be swept — its head within its
-        own reach of the world (the straight body it sweeps lies within a length of the head, which moves go),
-        or its body within the guard's exact_m of another body as measured after the last step? (All, before
-        the guard's first check.)"""
-        guard = getattr(sim, "guard", None)
+    def _near(self, sim, guard, ids, own) -> np.ndarray:
+        """(K,) bool: is fish ids[k] near enough to something for its window to be swept — its head within own[k]
+        m of the world (its reach less the neighbours' part: the straight body it sweeps lies within a length of
+        the head, which moves the window's length), or its body within the guard's exact_m of another body as
+        measured after the last step? (All, before the guard's first check.)"""
         if guard is None or guard.body_gap is None:
             return np.ones(len(ids), bool)
         head = np.empty(len(ids))
         _clearance_many(np.ascontiguousarray(sim.state.position[ids]), self.world, head, np.empty(len(ids), np.int64))
-        own = (1.0 + HOLD_SWING) * length[ids] + go[ids] + width[ids] + HOLD_WORLD_M + 0.01
         return (head < own) | (guard.body_gap[ids] < np.inf)
 
     def _held(self, st) -> np.ndarray:
