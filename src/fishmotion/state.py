@@ -92,6 +92,13 @@ class FishState:
         pick = {f.name: getattr(self, f.name) for f in fields(self)}
         return FishState(**{k: v[ids] if isinstance(v, np.ndarray) else v for k, v in pick.items()})
 
+    def put(self, ids, part: FishState) -> None:
+        """Write the fish of part (a `take` of ids (K,)) back into their rows: the state they had then."""
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, np.ndarray):
+                value[ids] = getattr(part, f.name)
+
 
 def heading_rotation(heading, pitch=None):
     """Body frames (N, 3, 3) for headings (N,) rad about +Y_w from +X_w (left positive) and pitch (nose up), no roll."""

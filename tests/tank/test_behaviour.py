@@ -151,3 +151,52 @@ headings_deg = [0.0]
     assert 0.0 < gap < 0.5 * length[0]
     room = sim.brain._room_behind(sim, sim.brain.nb, np.array([0]), length[:1])
     assert bool(room[0]) is not blocked
+
+
+def test_two_fish_at_rest_head_to_tail_take_turns_and_swim_off(tank_run):
+    """Two trout at rest, the head of one 5 mm from the other's tail (the pair that made 345 of a 60 s paper-fig13
+    run's 495 holds): started together, each was held again at once, over and over (238 holds in 6 s, neither
+    moved). One at a time — the one facing into the other backs off first — both swim off within 6 s."""
+    from fishmotion.play import enter
+
+    def at_rest(sim):
+        lib, st = sim.library, sim.state
+        brake = lib.id("brake")
+        enter(lib, st, np.array([0, 1]), brake, lib.stage_names(brake).index("rest"))
+        st.speed[:] = 0.0
+        st.intensity[:] = 1.0
+
+    sim, track = tank_run("""
+[[fish]]
+positions = [[1.31, 0.6, 0.772], [1.386, 0.6, 0.712]]
+headings_deg = [9.7, 41.3]
+""", seconds=6.0, setup=at_rest)
+    length = sim.table.length_m[sim.state.species]
+    assert 0.0 < sim.guard.smallest_gap < 0.01  # in contact at the start
+    moved = np.linalg.norm(track["position"][-1] - track["position"][0], axis=1)
+    assert np.all(moved > 2.0 * length)
+    assert sim.brain.chosen["back-off"] >= 1 and sim.brain.waited >= 1
+    assert sim.brain.rail.held < 20
+    _no_violations(sim)
+
+
+def test_of_two_fish_in_contact_the_one_facing_into_the_other_is_found():
+    """Head of fish 0 at the middle of fish 1's side, fish 1's head far from fish 0's body: fish 0 faces into 1.
+    Side by side, heads level (a tie): the one of lower rank. Farther apart than the contact distances: neither."""
+    from fishmotion.tank.sense import build_grid, facing_into
+
+    def partners(heads, forward, rank, contact=0.01):
+        heads, forward = np.array(heads, float), np.array(forward, float)
+        grid = build_grid(heads, np.array([3.0, 1.2, 1.5]), 2.0 * (0.3 + contact))
+        out = np.empty(len(heads), np.int64)
+        facing_into(heads, forward, np.full(len(heads), 0.3), np.full(len(heads), contact), np.array(rank, float),
+                    grid.start, grid.order, grid.cell, grid.dims, 0.002, out)
+        return out.tolist()
+
+    # fish 1 along +x with its head at x = 1.3 (its body back to 1.0); fish 0 heading −z, its head 5 mm off 1's side
+    assert partners([[1.15, 0.6, 0.755], [1.3, 0.6, 0.75]], [[0, 0, -1], [1, 0, 0]], [0, 1]) == [1, -1]
+    assert partners([[1.15, 0.6, 0.755], [1.3, 0.6, 0.75]], [[0, 0, -1], [1, 0, 0]], [1, 0]) == [1, -1]
+    assert partners([[1.3, 0.6, 0.75], [1.3, 0.6, 0.76]], [[1, 0, 0], [1, 0, 0]], [0, 1]) == [1, -1]
+    assert partners([[1.3, 0.6, 0.75], [1.3, 0.6, 0.76]], [[1, 0, 0], [1, 0, 0]], [1, 0]) == [-1, 0]
+    assert partners([[1.15, 0.6, 0.775], [1.3, 0.6, 0.75]], [[0, 0, -1], [1, 0, 0]], [0, 1]) == [-1, -1]  # 25 mm
+    assert partners([[0.5, 0.6, 0.75], [2.0, 0.6, 0.75]], [[1, 0, 0], [1, 0, 0]], [0, 1]) == [-1, -1]

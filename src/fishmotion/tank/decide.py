@@ -27,7 +27,7 @@ from ..api import start_motion_of
 from ..play import enter
 from ..turns import plan_paths
 from .rail import Rail
-from .sense import Neighbours, build_grid, grid_cell_size, straight_paths, sweep
+from .sense import Neighbours, build_grid, facing_into, grid_cell_size, straight_paths, sweep
 
 
 @dataclass(frozen=True)
@@ -76,6 +76,11 @@ BACK_LENGTHS = 0.5
 # again at once (a try that works sets it swimming, and the count starts again) — its real, bent body lies against
 # something the sweep's straight one clears, or two fish lie across each other — backs off next, where it can
 MAX_TRIES = 3
+# Two fish at rest, the head of one within CONTACT_M of the other's body, that both start a motion in one pass: the
+# one facing into the other (its head nearer the other's body, by more than CONTACT_TIE_M; else the lower rank)
+# backs off first, or waits (`Brain._one_at_a_time`)
+CONTACT_M = 0.02
+CONTACT_TIE_M = 0.002
 # Fish decide in batches about this far apart (each fish still once per decision interval; one batch where the
 # interval is shorter than 1.5 of these): a decision pass costs ~100 NumPy calls whatever the number of fish, so
 # fewer, larger passes cost less — decide per step at 25 ms: 1.2 ms (100 fish, paper-fig13), 6.9 ms (10k); at
@@ -94,6 +99,7 @@ class Brain:
     rng: np.random.Generator = None
     chosen: Counter = field(default_factory=Counter)  # motions started, by kind
     stuck: int = 0  # decisions where no candidate was free (the fish braked or stayed)
+    waited: int = 0  # starts undone: the fish at rest let a fish at rest in contact with it go first
     rail: Rail = None  # holds a fish still before it comes too near anything (`rail.Rail`)
     timings: Counter = field(default_factory=Counter)  # s spent deciding and in the rail (within "behaviour")
     slot: np.ndarray = None
@@ -161,6 +167,8 @@ class Brain:
         need_f = p.fish_clearance_lengths * L
         resting = nb.yield_rank[idx] >= 0
         self.tries[idx[~resting]] = 0  # swimming again: its last try worked
+        at_rest = idx[resting]
+        before, tries = st.take(at_rest), self.tries[at_rest]  # for `_one_at_a_time`
         # a fish at rest looks as far as it will once cruising: else it swims on, is blocked a moment later and
         # brakes again (six 30 s runs: 34 fish ended within a body length of where they were 5 s before when it
         # looked as at half cruising speed, 19 so)
@@ -193,6 +201,51 @@ class Brain:
                         resting[blocked], keep[blocked], ahead_f[blocked])
         if free.any():
             self._cruise(sim, nb, idx[free], look[free], need_w[free], need_f[free], u[free])
+        if len(at_rest) > 1:
+            self._one_at_a_time(sim, nb, at_rest, before, tries)
+
+    def _one_at_a_time(self, sim, nb, ids, before, tries):
+        """Of two fish at rest (ids (K,), as they were: before, a `take` of them, and their tries) in contact that
+        have both started a motion now, the one facing into the other backs off first, where the water behind it
+        is clear, and the other waits; else it waits, and the other goes. Each chose its way with the other
+        predicted still, and started together both were held again at once, over and over (a pair head to tail
+        in paper-fig13 made 345 of a 60 s run's 495 holds so); and the one in front, turning, swings its tail
+        into the other's head."""
+        st, lib = sim.state, sim.library
+        started = np.flatnonzero((st.motion[ids] != before.motion) | (st.stage[ids] != before.stage) |
+                                 (st.on_path[ids] != before.on_path))
+        if len(started) < 2:
+            return
+        f = ids[started]
+        length = sim.table.length_m[st.species[f]]
+        contact = self.width[st.species[f]] + 0.5 * CONTACT_M
+        heads = np.ascontiguousarray(st.position[f])
+        grid = build_grid(heads, self.world.size, grid_cell_size(self.world.size, 2.0 * (length + contact).max()))
+        partner = np.empty(len(f), np.int64)
+        facing_into(heads, np.ascontiguousarray(st.forward[f]), length, contact, self.rank[f], grid.start, grid.order,
+                    grid.cell, grid.dims, CONTACT_TIE_M, partner)
+        facing = np.flatnonzero(partner >= 0)
+        if len(facing) == 0:
+            return
+        backs = np.zeros(len(f), bool)
+        if self.back_stage is not None:
+            backs[facing] = self._room_behind(sim, nb, f[facing], length[facing])
+        waits = np.zeros(len(f), bool)
+        waits[facing[~backs[facing]]] = True
+        waits[partner[backs]] = True
+        waits &= ~backs
+        rows = started[waits | backs]
+        undone = Counter(zip(st.motion[ids[rows]].tolist(), st.stage[ids[rows]].tolist(), strict=True))
+        for (motion, stage), count in undone.items():  # once per motion started
+            self.chosen["back-off" if (motion, stage) == (self.ids["brake"], self.back_stage)
+                        else lib.names[motion]] -= count
+        st.put(ids[rows], before.take(rows))
+        self.tries[ids[rows]] = tries[rows]
+        if backs.any():
+            enter(lib, st, f[backs], self.ids["brake"], self.back_stage)
+            self.chosen["back-off"] += int(backs.sum())
+        nb.restarted(ids[rows])
+        self.waited += int(waits.sum())
 
     @staticmethod
     def _params(cand, L):

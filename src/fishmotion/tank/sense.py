@@ -171,6 +171,37 @@ def segment_segment(ax, ay, az, bx, by, bz, cx, cy, cz, dx, dy, dz):
     return np.sqrt(ex * ex + ey * ey + ez * ez)
 
 
+@numba.njit(cache=True)
+def facing_into(heads, forward, length, contact, rank, g_start, g_order, g_cell, g_dims, tie, out):
+    """out[a] = the fish b (of K, heads (K, 3) in the grid g_*, whose cells are at least twice the largest
+    length + contact; −1: none) whose straight body (head to head − length·forward) head a lies nearest, of those
+    it lies within contact[a] + contact[b] m of and nearer than b's head lies to a's body — by more than tie m, or
+    within tie and a of lower rank: of two fish in contact, the one that faces into the other, and which."""
+    for a in range(heads.shape[0]):
+        out[a] = -1
+        nearest = np.inf
+        x, y, z = heads[a, 0], heads[a, 1], heads[a, 2]
+        i0, i1, j0, j1, k0, k1 = cells_around(x, y, z, g_cell, g_dims)
+        for i in range(i0, i1):
+            for j in range(j0, j1):
+                row = (i * g_dims[1] + j) * g_dims[2]
+                for q in range(g_start[row + k0], g_start[row + k1]):
+                    b = g_order[q]
+                    r = length[a] + contact[a] + length[b] + contact[b]  # a body lies within its length of its head
+                    if b == a or (heads[b, 0] - x) ** 2 + (heads[b, 1] - y) ** 2 + (heads[b, 2] - z) ** 2 >= r * r:
+                        continue
+                    into_b = point_segment(x, y, z, heads[b, 0], heads[b, 1], heads[b, 2],
+                                           heads[b, 0] - length[b] * forward[b, 0],
+                                           heads[b, 1] - length[b] * forward[b, 1],
+                                           heads[b, 2] - length[b] * forward[b, 2])
+                    into_a = point_segment(heads[b, 0], heads[b, 1], heads[b, 2], x, y, z,
+                                           x - length[a] * forward[a, 0], y - length[a] * forward[a, 1],
+                                           z - length[a] * forward[a, 2])
+                    if into_b < min(nearest, contact[a] + contact[b]) and \
+                            (into_b < into_a - tie or (abs(into_b - into_a) <= tie and rank[a] < rank[b])):
+                        out[a], nearest = b, into_b
+
+
 @numba.njit(cache=True, inline="always")
 def _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, out, hint=-1):
     """Head (out[0:3]) and forward (out[3:6]) of fish f in tau seconds: along its path if it is on one, else
