@@ -130,6 +130,35 @@ headings_deg = [0.0, 0.0]
     assert seen_finite  # they came near enough to be measured
 
 
+def test_a_pair_within_listing_distance_is_listed_wherever_the_grid_cells_fall(tmp_path):
+    """Two trout in line, their middle points 0.95 of the listing distance apart (reaches + exact_m + LISTED),
+    slid together along x across several grid cells in 40 steps: the pair is listed at every place (were the
+    cells only as large as the pair reach, a pair that far apart would lie two cells apart at some places, and be
+    missed until the next listing)."""
+    from fishmotion.tank.guarantees import LISTED
+
+    path = tmp_path / "line.toml"
+    path.write_text("""seed = 1
+[tank]
+size = [3.0, 1.0, 1.0]
+[[fish]]
+positions = [[1.0, 0.5, 0.5], [0.7, 0.5, 0.5]]
+headings_deg = [0.0, 0.0]
+""")
+    sim = tank_simulation(load_scenario(path, seconds=1.0))
+    g, st = sim.guard, sim.state
+    st.phase[1] = st.phase[0]  # the same pose: middle points as far apart as the heads
+    g(sim, DT)
+    apart = 0.95 * (1.0 + LISTED) * g.pair_reach
+    for shift in np.linspace(0.0, 2.0 * (1.0 + LISTED) * g.pair_reach, 40):
+        st.position[0, 0] = 1.0 + shift
+        st.position[1, 0] = 1.0 + shift - apart
+        g.pairs = None  # list afresh at this place
+        g(sim, DT)
+        assert np.isclose(np.linalg.norm(g.mids[0] - g.mids[1]), apart)
+        assert sorted(g.pairs.ravel().tolist()) == [0, 1]
+
+
 def test_gaps_if_some_fish_moved_match_all_pairs(tmp_path):
     """The trial step's question — the gaps of some fish if they moved, the others staying — answered exactly
     below exact_m less a step's reach (the grid is of the points checked last)."""
