@@ -21,10 +21,12 @@ import time
 from collections import Counter
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from ..api import start_motion_of
 from ..play import enter
+from ..propel import arc_lookup
 from ..turns import plan_paths
 from .rail import Rail
 from .sense import Neighbours, build_grid, facing_into, grid_cell_size, straight_paths, sweep
@@ -177,7 +179,7 @@ class Brain:
         on = st.on_path[idx]
         # off a path: the straight run ahead; on a path: the rest of the path (neighbours may have moved in)
         paths = np.where(on[:, None, None], st.path[idx], straight_paths(st.position[idx], st.forward[idx], look))
-        t0 = np.where(on, _path_t(st.path_arc[idx], st.path_s[idx]), 0.0)
+        t0 = _path_t(idx, on, st.path_arc, st.path_s)
         # a fish at rest (held still among others, or braked) asks less room of other fish for its way out:
         # whatever it takes, the guard rail keeps its body clear of theirs
         need_f = np.where(resting, RESTING_ROOM * need_f, need_f)
@@ -478,14 +480,16 @@ class Brain:
                 self._begin(sim, ids[sel], name)
 
 
-def _path_t(arc, s):
-    """(K,) Bezier parameter at arc length s (K,) along paths with arc tables (K, 65), linear between samples."""
-    n = arc.shape[1]
-    i = np.clip((arc <= s[:, None]).sum(axis=1) - 1, 0, n - 2)
-    rows = np.arange(len(s))
-    lo, hi = arc[rows, i], arc[rows, i + 1]
-    w = np.clip(np.divide(s - lo, hi - lo, out=np.zeros_like(s), where=hi > lo), 0.0, 1.0)
-    return (i + w) / (n - 1)
+@numba.njit(cache=True)
+def _path_t(ids, on, arc, s):
+    """(K,) Bezier parameter of fish ids (K,) at arc length s (N,) along their paths, arc tables (N, 65), linear
+    between samples; 0 where not on (K,) a path. (Reads each fish's table in place: gathering the 10k tables of
+    a decision pass cost ~5 ms.)"""
+    out = np.zeros(ids.shape[0])
+    for k in range(ids.shape[0]):
+        if on[k]:
+            out[k] = arc_lookup(arc[ids[k]], s[ids[k]])[0]
+    return out
 
 
 def _skip_lead_in(lib, state, which, motion_id) -> None:
