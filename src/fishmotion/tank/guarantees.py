@@ -28,7 +28,7 @@ import numpy as np
 from ..kernels import PARALLEL_MIN_FISH, serial_and_parallel
 from ..skeleton import pose_now, pose_points
 from .sense import build_grid, cells_around, grid_cell_size
-from .world import CONSTRAINT_NAMES, _clearance_many
+from .world import CONSTRAINT_NAMES, _clearance_many, clearance_near
 
 MID = 8  # the middle of the 17 midline points
 # Clearances and body gaps are measured exactly up to at least this (`Guard.exact_m`, larger where fish move
@@ -184,6 +184,35 @@ def _moved(now, before, listed, out, mids, drift):
 _moved_serial, _moved_parallel = serial_and_parallel(_moved)
 
 
+def _measure_world(points, species, length, recheck, everyone, moved, exact, size, heights, bed, kind, center,
+                   half, n_cell, n_dims, n_start, n_items, bound, clearance, what, head):
+    """Per fish f of points (N, 17, 3), species (N,): bound[f] (a lower bound on its clearance to the world)
+    lowered by moved[f], how far its points moved; where that falls below recheck (S,) (or everyone), its head
+    measured: head[f] = the head's clearance less the length (S,) (inf where not measured), a bound on every
+    point's; where the head is within length and exact, every point measured: clearance[f] the smallest and
+    what[f] its CONSTRAINT kind (the first point's of equals), else inf and −1. bound[f] the best of these."""
+    for f in numba.prange(points.shape[0]):
+        s = species[f]
+        b = bound[f] - moved[f]
+        head[f], clearance[f], what[f] = np.inf, np.inf, -1
+        if b < recheck[s] or everyone:
+            c, _ = clearance_near(points[f, 0, 0], points[f, 0, 1], points[f, 0, 2], size, heights, bed, kind,
+                                  center, half, n_cell, n_dims, n_start, n_items)
+            b = head[f] = c - length[s]
+            if c < length[s] + exact:  # some point may be within exact
+                best, w = np.inf, -1
+                for p in range(points.shape[1]):
+                    c, k = clearance_near(points[f, p, 0], points[f, p, 1], points[f, p, 2], size, heights, bed,
+                                          kind, center, half, n_cell, n_dims, n_start, n_items)
+                    if c < best:  # the first of equals, as argmin
+                        best, w = c, k
+                b, clearance[f], what[f] = best, best, w
+        bound[f] = b
+
+
+_measure_world_serial, _measure_world_parallel = serial_and_parallel(_measure_world)
+
+
 @numba.njit(cache=True)
 def _in_grid_order(order, mids, species, sorted_mids, sorted_species, rank):
     """The middle points and species of the fish in the grid's order, and each fish's place in it."""
@@ -297,37 +326,35 @@ class Guard:
         if self.step_reach is None:
             self.step_reach = step_reach(self.table, self.library, dt)
             self.exact_m = max(GAP_EXACT_M, 5.0 * float(self.step_reach.max()))
-        length = self.table.length_m[st.species]
         self.checked_steps += 1
-        self.body_clearance = np.full(st.n, np.inf)
-        # The world is fixed and clearance is 1-Lipschitz, so a body clearance measured some steps ago, less how far
-        # the fish's points have moved since (measured every step from its poses), bounds it now: a fish is measured
-        # only once that bound falls below recheck (nearer, its clearance is what the rail senses; farther, the rail
-        # reads inf as before). Until some fish has come that near, all are measured, so the smallest clearance
-        # stays exact.
-        recheck = self.exact_m + 2.0 * REACH_MARGIN * self.step_reach[st.species]
+        n = st.n
         # into the array of the check before last: a fresh 40 MB array for 100k fish costs as much as the pose
-        spare = self.spare if self.spare is not None and self.spare.shape == (st.n, 17, 3) else None
+        spare = self.spare if self.spare is not None and self.spare.shape == (n, 17, 3) else None
         points = pose_now(self.table, self.library, st, out=spare)
-        if self.world_bound is None or self.points is None or self.points.shape != points.shape:
-            self.world_bound = np.full(st.n, -np.inf)
+        moved, drift = np.zeros(n), np.zeros(n)
+        if self.points is None or self.points.shape != points.shape:  # every fish measured, the pairs listed
+            self.world_bound, self.pairs = np.full(n, -np.inf), None
             mids = np.ascontiguousarray(points[:, MID])
-            self.pairs = None
-        else:
-            moved, mids, drift = np.empty(st.n), np.empty((st.n, 3)), np.empty(st.n)
-            (_moved_parallel if st.n >= PARALLEL_MIN_FISH else _moved_serial)(points, self.points, self.listed_mids,
-                                                                              moved, mids, drift)
-            self.world_bound -= moved
-        due = np.flatnonzero((self.world_bound < recheck) | (self.smallest_clearance >= recheck.min()))
-        head_clear = np.empty(len(due))
-        _clearance_many(np.ascontiguousarray(st.position[due]), world, head_clear, np.empty(len(due), np.int64))
-        # every point lies within a length of the head (the spine is inextensible): the others are far
-        self.world_bound[due] = head_clear - length[due]
-        close = due[head_clear < length[due] + self.exact_m]
-        if len(close) == 0 and len(due):  # no point can be nearer the world than this
-            self.smallest_clearance = min(self.smallest_clearance, float((head_clear - length[due]).min()))
-        self._check_world(st, points, close)
-        self.world_bound[close] = self.body_clearance[close]
+        else:  # how far each fish's points have moved since the last check
+            mids = np.empty((n, 3))
+            (_moved_parallel if n >= PARALLEL_MIN_FISH else _moved_serial)(points, self.points, self.listed_mids,
+                                                                           moved, mids, drift)
+        # The world is fixed and clearance is 1-Lipschitz, so a body clearance measured some steps ago, less how far
+        # the fish's points have moved since, bounds it now: a fish is measured only once that bound falls below
+        # recheck (nearer, its clearance is what the rail senses; farther, the rail reads inf as before). Until some
+        # fish has come that near (below the recheck of every species present: the first test spares gathering
+        # them), all are measured, so the smallest clearance stays exact.
+        recheck = self.exact_m + 2.0 * REACH_MARGIN * self.step_reach
+        everyone = self.smallest_clearance >= recheck.min() and self.smallest_clearance >= recheck[st.species].min()
+        self.body_clearance, what, head = np.empty(n), np.empty(n, np.int64), np.empty(n)
+        (_measure_world_parallel if n >= PARALLEL_MIN_FISH else _measure_world_serial)(
+            points, st.species, self.table.length_m, recheck, everyone, moved, self.exact_m, *world.arrays,
+            *world.near, self.world_bound, self.body_clearance, what, head)
+        nearest = float(self.body_clearance.min(initial=np.inf))
+        # where no body was measured no point can be nearer the world than a head's clearance less the length
+        self.smallest_clearance = min(self.smallest_clearance, nearest if nearest < np.inf else
+                                      float(head.min(initial=np.inf)))
+        self._count_world(st, what)
         self.spare, self.points, self.mids = self.points, points, mids
         # a pair can be nearer than exact_m only if its middle points are within their reaches + exact_m; the pairs
         # within that + listed are listed, and stay so until some middle point has moved listed / 2 (no pair came
@@ -404,25 +431,14 @@ class Guard:
         _clearance_many(flat, self.world, c, np.empty(len(flat), np.int64))
         return c.reshape(len(points), -1).min(axis=1)
 
-    def _check_world(self, st, points, ids):
-        """Count the midline points of fish ids inside the world; keep their smallest clearance."""
-        if len(ids) == 0:
-            return
-        flat = np.ascontiguousarray(points[ids].reshape(-1, 3))
-        c = np.empty(len(flat))
-        w = np.empty(len(flat), np.int64)
-        _clearance_many(flat, self.world, c, w)
-        c, w = c.reshape(len(ids), -1), w.reshape(len(ids), -1)
-        worst = c.argmin(axis=1)
-        worst_c = c[np.arange(len(ids)), worst]
-        self.body_clearance[ids] = worst_c
-        self.smallest_clearance = min(self.smallest_clearance, float(worst_c.min()))
-        bad = worst_c < 0
-        if bad.any():
-            kinds = w[np.arange(len(ids)), worst][bad]
+    def _count_world(self, st, what):
+        """Count the fish with a midline point inside the world, by the kind (N,) of their nearest."""
+        bad = np.flatnonzero(self.body_clearance < 0)
+        if len(bad):
+            kinds = what[bad]
             for k, name in enumerate(CONSTRAINT_NAMES):
                 self.violations[name] += int((kinds == k).sum())
-            self._note(st.time, ids[bad], [CONSTRAINT_NAMES[k] for k in kinds])
+            self._note(st.time, bad, [CONSTRAINT_NAMES[k] for k in kinds])
 
     def _note(self, time, fish, kinds):
         for f, k in zip(fish, kinds, strict=False):
