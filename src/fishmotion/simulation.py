@@ -50,11 +50,15 @@ class Simulation:
         self.cruise_id = library.id("cruise")
         self.timings = defaultdict(float)  # seconds spent per stage of the recipe, for cost profiles
         self.steps = 0
+        # the pose (N, 17, 3) of the state after the last step, where after_step made one (the tank's guard poses
+        # every fish): `run`'s frame copies it rather than posing again
+        self.posed = None
 
     def step(self, dt: float) -> None:
         """One step of the recipe: behaviour (sense, decide) → play → propel → after_step (checks)."""
         clock = time.perf_counter
         t0 = clock()
+        self.posed = None
         if self.behaviour is not None:
             self.behaviour(self, dt)
         t1 = clock()
@@ -69,17 +73,22 @@ class Simulation:
             self.timings[key] += spent
         self.steps += 1
 
-    def frame(self, index: int = 0) -> Frame:
-        """Pose every fish now (the only place the pose is computed)."""
+    def frame(self, index: int = 0, points=None) -> Frame:
+        """Pose every fish now. points (N, 17, 3) m, if given: the pose of the state now, made already (the frame
+        keeps a copy: its maker may reuse the array)."""
         t0 = time.perf_counter()
         st = self.state
         gesture = current_gesture(self.library, st)  # once, for the points and the segment directions
+        if points is not None:
+            points = points.copy()
+        else:
+            points = pose_points(self.table, st.species, st.position, st.rotation, st.phase, st.intensity, gesture)
         frame = Frame(  # copies of the state's arrays: they change in place at the next step
             index=index,
             time=st.time,
             position=st.position.copy(),
             rotation=st.rotation.copy(),
-            points=pose_points(self.table, st.species, st.position, st.rotation, st.phase, st.intensity, gesture),
+            points=points,
             yaw=segment_yaw(self.table, st.species, st.phase, st.intensity, gesture),
             gesture=gesture,
             speed=st.speed.copy(),
@@ -111,7 +120,8 @@ class Simulation:
                 if k:
                     for _ in range(per_frame):
                         self.step(dt)
-                frame = self.frame(k)
+                # the after-step pose, where there is one; none at k = 0: the state may have changed since that step
+                frame = self.frame(k, self.posed if k else None)
                 for sink in sinks:
                     t0 = time.perf_counter()
                     sink.write(frame)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from fishmotion.api import start_motion
-from fishmotion.play import enter
-from fishmotion.skeleton import pose_now
+from fishmotion.play import current_gesture, enter
+from fishmotion.skeleton import pose_now, pose_points
 from fishmotion.tank import load_scenario, tank_simulation
 from fishmotion.tank.guarantees import REACH_MARGIN
 from fishmotion.tank.rail import SENSE_WORLD_M, TRIAL_REACH
@@ -268,6 +268,58 @@ def test_world_certificates_follow_the_points_not_the_model():
     c = np.empty(len(flat))
     _clearance_many(flat, g.world, c, np.empty(len(flat), np.int64))
     assert g.body_clearance[f] == c.min() and c.min() < 0.006
+
+
+def test_a_fish_out_of_the_water_is_counted_by_what_its_nearest_point_lies_in():
+    """A fish set down with its head 1 cm beyond a wall is measured at once and counted once, as a wall violation:
+    its body clearance is its points' smallest, the kind that of the first point with it."""
+    sim = tank_simulation(load_scenario("paper-fig13", seconds=1.0))
+    g, st = sim.guard, sim.state
+    sim.run(0.2, 30.0, [])
+    f = 3
+    st.position[f] = [-0.01, 0.6, 0.75]
+    st.rotation[f] = np.diag([-1.0, 1.0, -1.0])  # the body lies along +x, into the water
+    g(sim, DT)
+    c, kind = g.world.nearest(g.points[f])
+    assert g.body_clearance[f] == c.min() < 0 and CONSTRAINT_NAMES[kind[c.argmin()]] == "wall"
+    assert g.violations == {**{k: 0 for k in g.violations}, "wall": 1}
+    assert g.first == [(round(float(st.time), 4), f, "wall")]
+
+
+class _Kept:
+    """A sink that keeps every frame, with a copy of its points and the pose of the state as it was written."""
+
+    def __init__(self, sim):
+        self.sim, self.frames = sim, []
+
+    def open(self, info):
+        pass
+
+    def write(self, frame):
+        st = self.sim.state
+        pose = pose_points(self.sim.table, st.species, st.position, st.rotation, st.phase, st.intensity,
+                           current_gesture(self.sim.library, st))
+        self.frames.append((frame, frame.points.copy(), pose))
+
+    def close(self):
+        pass
+
+    def abort(self):
+        pass
+
+
+def test_frames_take_the_guards_pose_and_keep_it():
+    """A run's frames after a step take the guard's pose of that state (`Simulation.posed`): bitwise the pose
+    of the state with its gesture now, and not overwritten by the guard's later checks (it reuses its arrays)."""
+    sim = tank_simulation(load_scenario("paper-fig13", seconds=0.5))
+    sink = _Kept(sim)
+    sim.run(0.5, 30.0, [sink])
+    assert len(sink.frames) == 16
+    for frame, at_write, pose in sink.frames:
+        np.testing.assert_array_equal(frame.points, at_write)
+        np.testing.assert_array_equal(frame.points, pose)
+    assert not any(np.shares_memory(frame.points, a) for frame, _, _ in sink.frames
+                   for a in (sim.guard.points, sim.guard.spare))
 
 
 def test_world_clearance_is_1_lipschitz_as_the_certificates_assume():

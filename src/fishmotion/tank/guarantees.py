@@ -330,7 +330,7 @@ class Guard:
         n = st.n
         # into the array of the check before last: a fresh 40 MB array for 100k fish costs as much as the pose
         spare = self.spare if self.spare is not None and self.spare.shape == (n, 17, 3) else None
-        points = pose_now(self.table, self.library, st, out=spare)
+        points = sim.posed = pose_now(self.table, self.library, st, out=spare)  # a frame now need not pose again
         moved, drift = np.zeros(n), np.zeros(n)
         if self.points is None or self.points.shape != points.shape:  # every fish measured, the pairs listed
             self.world_bound, self.pairs = np.full(n, -np.inf), None
