@@ -180,6 +180,36 @@ headings_deg = [9.7, 41.3]
     _no_violations(sim)
 
 
+def test_three_fish_at_rest_head_to_tail_by_a_wall_go_one_at_a_time(tank_run):
+    """Three trout at rest in line head to tail, 5 mm apart, the last one's tail 3 cm from a wall. At the first
+    decision the one in front swims straight on and the two behind wait (the middle one, faced by the last, does
+    not back into its head: with that rule dropped it does); then all three swim off, without a violation."""
+    from fishmotion.play import enter
+
+    def at_rest(sim):
+        lib, st = sim.library, sim.state
+        brake = lib.id("brake")
+        enter(lib, st, np.arange(3), brake, lib.stage_names(brake).index("rest"))
+        st.speed[:] = 0.0
+        st.intensity[:] = 1.0
+
+    heads = 0.135 + np.array([0.22, 0.11, 0.0])  # 105 mm trout, 5 mm apart
+    sim, _ = tank_run(f"""
+[[fish]]
+positions = {[[x, 0.6, 0.75] for x in heads.tolist()]}
+headings_deg = [0.0, 0.0, 0.0]
+""", seconds=0.005, setup=at_rest)  # the first step: every fish decides
+    lib, st = sim.library, sim.state
+    brake = lib.id("brake")
+    assert lib.names[st.motion[0]] == "cruise" and not st.on_path[0]
+    assert np.all((st.motion[1:] == brake) & (st.stage[1:] == lib.stage_names(brake).index("rest")))
+    for _ in range(799):
+        sim.step(1 / 200)
+    moved = np.linalg.norm(st.position - np.stack([heads, np.full(3, 0.6), np.full(3, 0.75)], axis=1), axis=1)
+    assert np.all(moved > 2.0 * sim.table.length_m[st.species])
+    _no_violations(sim)
+
+
 def test_of_two_fish_in_contact_the_one_facing_into_the_other_is_found():
     """Head of fish 0 at the middle of fish 1's side, fish 1's head far from fish 0's body: fish 0 faces into 1.
     Side by side, heads level (a tie): the one of lower rank. Farther apart than the contact distances: neither."""
@@ -198,5 +228,10 @@ def test_of_two_fish_in_contact_the_one_facing_into_the_other_is_found():
     assert partners([[1.15, 0.6, 0.755], [1.3, 0.6, 0.75]], [[0, 0, -1], [1, 0, 0]], [1, 0]) == [1, -1]
     assert partners([[1.3, 0.6, 0.75], [1.3, 0.6, 0.76]], [[1, 0, 0], [1, 0, 0]], [0, 1]) == [1, -1]
     assert partners([[1.3, 0.6, 0.75], [1.3, 0.6, 0.76]], [[1, 0, 0], [1, 0, 0]], [1, 0]) == [-1, 0]
+    # heads 10 mm apart, one 1 mm farther back: within the 2 mm tie, the lower rank faces into the other
+    assert partners([[1.3, 0.6, 0.75], [1.301, 0.6, 0.76]], [[1, 0, 0], [1, 0, 0]], [1, 0]) == [-1, 0]
+    # three in line head to tail, 5 mm apart: each faces into the one ahead, the nearest body of those it touches
+    line = [[1.0, 0.6, 0.75], [1.305, 0.6, 0.75], [1.61, 0.6, 0.75]]
+    assert partners(line, [[1, 0, 0]] * 3, [0, 1, 2]) == [1, 2, -1]
     assert partners([[1.15, 0.6, 0.775], [1.3, 0.6, 0.75]], [[0, 0, -1], [1, 0, 0]], [0, 1]) == [-1, -1]  # 25 mm
     assert partners([[0.5, 0.6, 0.75], [2.0, 0.6, 0.75]], [[1, 0, 0], [1, 0, 0]], [0, 1]) == [-1, -1]

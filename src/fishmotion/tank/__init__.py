@@ -65,7 +65,7 @@ def summary(sim: Simulation, wall_s: float | None = None) -> str:
     lines = [
         f"fish {sim.state.n}, steps {sim.steps}, simulated {sim.state.time:.2f} s, {rate:.0f} steps/s",
         f"violations {g.total}: " + ", ".join(f"{k} {v}" for k, v in g.violations.items()),
-        "motions chosen: " + (", ".join(f"{k} {v}" for k, v in sorted(b.chosen.items())) or "none")
+        "motions chosen: " + (", ".join(f"{k} {v}" for k, v in sorted((+b.chosen).items())) or "none")
         + f"; no free candidate {b.stuck} times; held still {b.rail.held} times"
         + (" (" + ", ".join(f"{k} {v}" for k, v in sorted(b.rail.held_for.items())) + ")"
            if b.rail.held_for else ""),

@@ -78,9 +78,9 @@ BACK_LENGTHS = 0.5
 # again at once (a try that works sets it swimming, and the count starts again) — its real, bent body lies against
 # something the sweep's straight one clears, or two fish lie across each other — backs off next, where it can
 MAX_TRIES = 3
-# Two fish at rest, the head of one within CONTACT_M of the other's body, that both start a motion in one pass: the
-# one facing into the other (its head nearer the other's body, by more than CONTACT_TIE_M; else the lower rank)
-# backs off first, or waits (`Brain._one_at_a_time`)
+# Two fish at rest, the head of one within CONTACT_M and both half widths of the other's body, that both start a
+# motion in one pass: one goes first (`Brain._one_at_a_time`). Which faces into the other: its head nearer the
+# other's body, by more than CONTACT_TIE_M; else the lower rank
 CONTACT_M = 0.02
 CONTACT_TIE_M = 0.002
 # Fish decide in batches about this far apart (each fish still once per decision interval; one batch where the
@@ -101,7 +101,7 @@ class Brain:
     rng: np.random.Generator = None
     chosen: Counter = field(default_factory=Counter)  # motions started, by kind
     stuck: int = 0  # decisions where no candidate was free (the fish braked or stayed)
-    waited: int = 0  # starts undone: the fish at rest let a fish at rest in contact with it go first
+    waited: int = 0  # fish at rest whose start was undone: they let a fish at rest in contact go first
     rail: Rail = None  # holds a fish still before it comes too near anything (`rail.Rail`)
     timings: Counter = field(default_factory=Counter)  # s spent deciding and in the rail (within "behaviour")
     slot: np.ndarray = None
@@ -203,16 +203,19 @@ class Brain:
                         resting[blocked], keep[blocked], ahead_f[blocked])
         if free.any():
             self._cruise(sim, nb, idx[free], look[free], need_w[free], need_f[free], u[free])
+            # a fish that swam on from rest and at once started something else (a climb, a burst) chose that alone
+            self.chosen["cruise"] -= int((st.motion[idx[resume]] != self.ids["cruise"]).sum())
         if len(at_rest) > 1:
             self._one_at_a_time(sim, nb, at_rest, before, tries)
 
     def _one_at_a_time(self, sim, nb, ids, before, tries):
         """Of two fish at rest (ids (K,), as they were: before, a `take` of them, and their tries) in contact that
-        have both started a motion now, the one facing into the other backs off first, where the water behind it
-        is clear, and the other waits; else it waits, and the other goes. Each chose its way with the other
-        predicted still, and started together both were held again at once, over and over (a pair head to tail
-        in paper-fig13 made 345 of a 60 s run's 495 holds so); and the one in front, turning, swings its tail
-        into the other's head."""
+        have both started a motion now, one goes first. Each chose its way with the other predicted still, and
+        started together both were held again at once, over and over (a pair head to tail in paper-fig13 made
+        345 of a 60 s run's 495 holds so). Where the one in front swims straight on, it goes and the one facing
+        into it waits. Where it turns, it would swing its tail into the other's head: the one facing into it backs
+        off first, where the water behind it is clear (and no third fish faces into it), and the one in front
+        waits; else the one facing waits, and the one in front swims straight on instead, out of contact."""
         st, lib = sim.state, sim.library
         started = np.flatnonzero((st.motion[ids] != before.motion) | (st.stage[ids] != before.stage) |
                                  (st.on_path[ids] != before.on_path))
@@ -226,28 +229,45 @@ class Brain:
         partner = np.empty(len(f), np.int64)
         facing_into(heads, np.ascontiguousarray(st.forward[f]), length, contact, self.rank[f], grid.start, grid.order,
                     grid.cell, grid.dims, CONTACT_TIE_M, partner)
-        facing = np.flatnonzero(partner >= 0)
+        facing = np.flatnonzero(partner >= 0)  # into f: the fish that face into another, and those (front)
         if len(facing) == 0:
             return
-        backs = np.zeros(len(f), bool)
-        if self.back_stage is not None:
-            backs[facing] = self._room_behind(sim, nb, f[facing], length[facing])
-        waits = np.zeros(len(f), bool)
-        waits[facing[~backs[facing]]] = True
-        waits[partner[backs]] = True
+        front = partner[facing]
+        straight = (st.motion[f[front]] == self.ids["cruise"]) & ~st.on_path[f[front]]
+        faced = np.zeros(len(f), bool)
+        faced[front] = True
+        backs_here = ~straight & ~faced[facing]  # of facing: may back off
+        if self.back_stage is None:
+            backs_here[:] = False
+        elif backs_here.any():
+            backs_here[backs_here] = self._room_behind(sim, nb, f[facing[backs_here]], length[facing[backs_here]])
+        backs, waits, ahead = np.zeros(len(f), bool), np.zeros(len(f), bool), np.zeros(len(f), bool)
+        backs[facing[backs_here]] = True
+        waits[facing[~backs_here]] = True
+        waits[front[backs_here]] = True
+        ahead[front[~straight & ~backs_here]] = True
         waits &= ~backs
-        rows = started[waits | backs]
-        undone = Counter(zip(st.motion[ids[rows]].tolist(), st.stage[ids[rows]].tolist(), strict=True))
-        for (motion, stage), count in undone.items():  # once per motion started
+        ahead &= ~(backs | waits)
+        rows = started[waits | backs | ahead]
+        kinds, counts = np.unique(np.stack([st.motion[ids[rows]], st.stage[ids[rows]]]), axis=1, return_counts=True)
+        for (motion, stage), count in zip(kinds.T, counts, strict=True):  # once per motion started
             self.chosen["back-off" if (motion, stage) == (self.ids["brake"], self.back_stage)
-                        else lib.names[motion]] -= count
+                        else lib.names[motion]] -= int(count)
         st.put(ids[rows], before.take(rows))
         self.tries[ids[rows]] = tries[rows]
-        if backs.any():
-            enter(lib, st, f[backs], self.ids["brake"], self.back_stage)
-            self.chosen["back-off"] += int(backs.sum())
+        self._back_off(sim, f[backs])
+        if ahead.any():
+            self._start_motion(sim, f[ahead], self.ids["cruise"])
+            self.chosen["cruise"] += int(ahead.sum())
         nb.restarted(ids[rows])
         self.waited += int(waits.sum())
+
+    def _back_off(self, sim, ids):
+        """Fish ids (K,) back off with their pectoral fins (the brake's back stage); their tries start again."""
+        if len(ids):
+            enter(sim.library, sim.state, ids, self.ids["brake"], self.back_stage)
+            self.chosen["back-off"] += len(ids)
+            self.tries[ids] = 0
 
     @staticmethod
     def _params(cand, L):
@@ -403,14 +423,12 @@ class Brain:
             switch &= ~back
         trying = ids[retry & ~back]
         self.tries[trying] = np.minimum(self.tries[trying] + 1, MAX_TRIES)
-        self.tries[ids[found | back]] = 0
+        self.tries[ids[found]] = 0
         pick_of = np.where(switch, best_ok.argmax(axis=1), (room_w + 0.05 * L[:, None] * jitter).argmax(axis=1))
         self._start_choices(sim, ids, np.where(found, best, np.where(switch | last, pick_of, -1)), plans, paths)
         if brake.any() and "brake" in self.ids:
             self._begin(sim, ids[brake], "brake")  # a brake has no path: the fish leaves the one it was on
-        if back.any():
-            enter(sim.library, st, ids[back], self.ids["brake"], self.back_stage)
-            self.chosen["back-off"] += int(back.sum())
+        self._back_off(sim, ids[back])
 
     def _room_behind(self, sim, nb, ids, L):
         """(K,) bool: BACK_LENGTHS·L behind the tails of fish ids (K,) (straight bodies) is clear of the world by
