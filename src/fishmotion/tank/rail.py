@@ -98,13 +98,19 @@ def _windows(ids, go, position, forward, backing, length, on_path, path, arc, pa
 
 
 @numba.njit(cache=True)
-def _due(step, next_check, position, anchor, window, speed, length, width, motion, stage, on_path, held,
-         seen_motion, seen_stage, seen_on_path, seen_held, others, due, go, reach, stopped):
-    """Per fish, in one pass: due (its check is due: RECHECK_S passed, half its window swum, or its motion,
-    stage or path changed since the last call), go (m of window), reach (m: no head
-    farther than reach[f] + reach[o] from head f can meet that fish's window, `_mark_near`) and stopped (held since
-    the last call); others: m the fastest neighbour swims over a window."""
+def _triage(step, brake, rest, next_check, position, anchor, window, speed, length, width, motion, stage, on_path,
+            seen_motion, seen_stage, seen_on_path, seen_held, others, clearance, gap, clearance_before, gap_before,
+            exact, held, due, go, reach, stopped, near_world, near_fish):
+    """Per fish, in one pass: held (at rest in the brake's rest stage); due (its check is due: RECHECK_S passed,
+    half its window swum, its motion, stage or path changed since the last call, or its body has just come within
+    exact m of another); go (m of window); reach (m: no head farther than reach[f] + reach[o] from head f can meet
+    that fish's window, `_mark_near`); stopped (held since the last call); others: m the fastest neighbour swims
+    over a window. And the sensing (the module docstring) of the guard's measured clearance and gap (N,), against
+    those of the check before (clearance_before, gap_before; zero-length before there is one): near_world and
+    near_fish where the approach, kept up SENSE_STEPS steps, would cross the margins (a fish held is not sensed)."""
+    sensing = gap_before.shape[0] > 0
     for f in range(position.shape[0]):
+        held[f] = motion[f] == brake and stage[f] == rest and speed[f] == 0.0
         d2 = 0.0
         for a in range(3):
             d = position[f, a] - anchor[f, a]
@@ -115,6 +121,16 @@ def _due(step, next_check, position, anchor, window, speed, length, width, motio
         go[f] = HOLD_SPEEDUP * abs(speed[f]) * HOLD_S + HOLD_M  # backward for a fish backing off
         reach[f] = (1.0 + HOLD_SWING) * length[f] + go[f] + width[f] + max(HOLD_WORLD_M, HOLD_FISH_M) + 0.01 + others
         stopped[f] = held[f] and not seen_held[f]
+        near_world[f] = near_fish[f] = False
+        if sensing:
+            # its body came within exact of another since the last step: it may have been judged far from
+            # everything (`Rail._near`) at its last check, and not be due for a while
+            due[f] = due[f] or (gap[f] < np.inf and not gap_before[f] < np.inf)
+            # a fish not measured before (inf) was at least exact away
+            c0, g0 = min(clearance_before[f], exact), min(gap_before[f], exact)
+            c1, g1 = clearance[f], gap[f]
+            near_world[f] = not held[f] and c1 < c0 and c1 - SENSE_STEPS * (c0 - c1) < SENSE_WORLD_M
+            near_fish[f] = not held[f] and g1 < g0 and g1 - SENSE_STEPS * (g0 - g1) < SENSE_FISH_M
 
 
 @numba.njit(cache=True)
@@ -149,28 +165,35 @@ class Rail:
             self.every = max(1, int(RECHECK_S / dt))
             self.next_check = np.zeros(st.n, np.int64)
             self.anchor, self.window = st.position.copy(), np.zeros(st.n)
-        held = self._held(st)
-        motion_now = (st.motion.copy(), st.stage.copy(), st.on_path.copy(), held.copy())
         n = st.n
-        due, go, reach, stopped = np.empty(n, bool), np.empty(n), np.empty(n), np.empty(n, bool)
-        seen = self.seen or (st.motion, st.stage, st.on_path, held)  # nothing seen yet: nothing changed
+        held, due, stopped = np.empty(n, bool), np.empty(n, bool), np.empty(n, bool)
+        near_world, near_fish = np.empty(n, bool), np.empty(n, bool)
+        go, reach = np.empty(n), np.empty(n)
+        # nothing seen yet: nothing changed (held now is held before)
+        seen = self.seen or (st.motion, st.stage, st.on_path, self._held(st))
         # body points lie within a length of the head (plus the tail's swing), the window reaches go, a neighbour
         # moves at most its speed over the window's time (at most HOLD_SPEEDUP·HOLD_S, see sweep's timing)
         others = np.abs(st.speed).max(initial=0.0) * HOLD_SPEEDUP * HOLD_S
-        _due(sim.steps, self.next_check, st.position, self.anchor, self.window, st.speed, length, width, st.motion,
-             st.stage, st.on_path, held, *seen, others, due, go, reach, stopped)
+        guard = getattr(sim, "guard", None)
+        measured = guard is not None and guard.body_clearance is not None
+        now = (guard.body_clearance, guard.body_gap) if measured else (np.zeros(0), np.zeros(0))
+        before = self.sensed if measured and self.sensed else (np.zeros(0), np.zeros(0))
+        _triage(sim.steps, self.brake, self.rest, self.next_check, st.position, self.anchor, self.window, st.speed,
+                length, width, st.motion, st.stage, st.on_path, *seen, others, *now, *before,
+                guard.exact_m if measured else 0.0, held, due, go, reach, stopped, near_world, near_fish)
+        motion_now = (st.motion.copy(), st.stage.copy(), st.on_path.copy(), held.copy())
         stopped = np.flatnonzero(stopped)
         poked = np.zeros(n, bool)  # within reach of a fish held since the last call
         if len(stopped):
             grid = self.grid = reach_grid(self.world, st.position, reach, self.grid)
             _mark_near(stopped, st.position, reach, grid.start, grid.order, grid.cell, grid.dims, poked)
             due |= poked
-        guard = getattr(sim, "guard", None)
-        if self.sensed and guard is not None:
-            # a fish whose body came within the guard's exact_m of another since the last step is checked now: it
-            # may have been judged far from everything (`_near`) at its last check, and not be due for a while
-            due |= (guard.body_gap < np.inf) & ~(self.sensed[1] < np.inf)
-        held[self._sense(sim, held)] = True
+        # the fish whose measured clearance or body gap would fall below the margins in SENSE_STEPS: held
+        sensed = np.flatnonzero(near_world | near_fish)
+        self._hold(sim, sensed, near_world[sensed], near_fish[sensed])
+        held[sensed] = True
+        if measured:
+            self.sensed = tuple(a.copy() for a in now)
         ids = np.flatnonzero(due & ~held)
         self.next_check[ids] = sim.steps + self.every
         self.anchor[ids], self.window[ids] = st.position[ids], go[ids]
@@ -207,24 +230,6 @@ class Rail:
                  st.path_arc, st.path_s, paths, span, extension)
         return sweep(self.world, paths, extension, length[ids], np.maximum(np.abs(st.speed[ids]), 1e-3), ids, nb,
                      t_start=span[:, 0], t_end=span[:, 1], swing=swing, margin_lengths=MARGIN_LENGTHS)
-
-    def _sense(self, sim, held):
-        """Hold the fish whose measured clearance or body gap would fall below the margins in SENSE_STEPS;
-        return their ids."""
-        guard = getattr(sim, "guard", None)
-        if guard is None or guard.body_clearance is None:
-            return np.zeros(0, np.int64)
-        now = (guard.body_clearance, guard.body_gap)
-        ids = np.zeros(0, np.int64)
-        if self.sensed:
-            # a fish not measured before (inf) was at least exact_m away
-            (c0, g0), (c1, g1) = (np.minimum(a, guard.exact_m) for a in self.sensed), now
-            near_world = (c1 < c0) & (c1 - SENSE_STEPS * (c0 - c1) < SENSE_WORLD_M)
-            near_fish = (g1 < g0) & (g1 - SENSE_STEPS * (g0 - g1) < SENSE_FISH_M)
-            ids = np.flatnonzero((near_world | near_fish) & ~held)
-            self._hold(sim, ids, near_world[ids], near_fish[ids])
-        self.sensed = tuple(a.copy() for a in now)
-        return ids
 
     def _trial(self, sim, dt):
         """Try the next step of every moving fish that could reach the sensing margins in it (as measured after
