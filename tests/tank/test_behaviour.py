@@ -235,3 +235,39 @@ def test_of_two_fish_in_contact_the_one_facing_into_the_other_is_found():
     assert partners(line, [[1, 0, 0]] * 3, [0, 1, 2]) == [1, 2, -1]
     assert partners([[1.15, 0.6, 0.775], [1.3, 0.6, 0.75]], [[0, 0, -1], [1, 0, 0]], [0, 1]) == [-1, -1]  # 25 mm
     assert partners([[0.5, 0.6, 0.75], [2.0, 0.6, 0.75]], [[1, 0, 0], [1, 0, 0]], [0, 1]) == [-1, -1]
+
+
+@pytest.mark.parametrize("tries", [0, 2, 3])
+def test_a_fish_at_rest_hemmed_in_by_fish_backs_off_after_max_tries(tank_run, tries):
+    """A trout at rest with resting fish 4 cm off its nose (across it), both sides, above and below, of higher
+    rank (it looks past none of them): no candidate leaves them room. Below MAX_TRIES tries it takes the one that
+    leaves most (a try: the count goes up); at MAX_TRIES it backs off instead (the water behind is clear), and the
+    count starts again."""
+    from fishmotion.play import enter
+    from fishmotion.tank.decide import MAX_TRIES
+
+    def hemmed(sim):
+        lib, st, brain = sim.library, sim.state, sim.brain
+        brake = lib.id("brake")
+        enter(lib, st, np.arange(6), brake, lib.stage_names(brake).index("rest"))
+        st.speed[:] = 0.0
+        st.intensity[:] = 1.0
+        brain.setup(sim, 1 / 200)
+        brain.tries[0] = tries
+        brain.slot[:] = 5  # only fish 0 decides at the first step
+        brain.slot[0] = 0
+        brain.rank[:] = np.arange(6.0)  # fish 0 of lowest rank
+
+    sim, _ = tank_run("""
+[[fish]]
+positions = [[1.5, 0.6, 0.75], [1.54, 0.6, 0.8], [1.5, 0.6, 0.79], [1.5, 0.6, 0.71], [1.5, 0.64, 0.75],
+             [1.5, 0.56, 0.75]]
+headings_deg = [0.0, -90.0, 0.0, 0.0, 0.0, 0.0]
+""", seconds=0.005, setup=hemmed)
+    brain, lib, st = sim.brain, sim.library, sim.state
+    assert brain.stuck == 1
+    backing = (st.motion[0] == lib.id("brake")) & (st.stage[0] == brain.back_stage)
+    if tries < MAX_TRIES:
+        assert not backing and brain.tries[0] == tries + 1
+    else:
+        assert backing and brain.tries[0] == 0 and brain.chosen["back-off"] == 1
