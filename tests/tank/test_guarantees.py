@@ -5,10 +5,13 @@ from __future__ import annotations
 import numpy as np
 
 from fishmotion.api import start_motion
+from fishmotion.motions import default_library
 from fishmotion.play import current_gesture, enter
 from fishmotion.skeleton import pose_now, pose_points
+from fishmotion.species import SpeciesTable, get_species
+from fishmotion.state import heading_rotation
 from fishmotion.tank import load_scenario, tank_simulation
-from fishmotion.tank.guarantees import REACH_MARGIN
+from fishmotion.tank.guarantees import REACH_MARGIN, Guard, _measure_world_serial
 from fishmotion.tank.rail import SENSE_WORLD_M, TRIAL_REACH
 from fishmotion.tank.world import CONSTRAINT_NAMES, _clearance_many
 
@@ -374,3 +377,53 @@ def test_world_clearance_is_1_lipschitz_as_the_certificates_assume():
     under = p[:, 1] < world.seabed.height_at(p[:, 0], p[:, 2])
     assert bed.sum() > 1000 and under.sum() > 100
     assert (c[under] < 0).all() and (c[bed & ~under] >= 0).all()
+
+
+def test_the_nearest_point_is_found_though_points_bounded_farther_are_not_measured():
+    """A fish near the world has only the points measured that its others' clearances (1-Lipschitz, the spine
+    inextensible) leave a chance of being its nearest (`_nearest_point`): still its body clearance is bitwise the
+    smallest of all 17 points' and its kind that of the first point with it, as argmin picks. Bent trout and
+    goldfish set down at random by the walls, surface, bed and cubes of paper-fig13, some inside them; and straight
+    fish from beyond a wall up through the surface, whose head and tail lie at one clearance of different kinds."""
+    world = load_scenario("paper-fig13", seconds=1).world
+    table = SpeciesTable.of((get_species("rainbow-trout"), get_species("goldfish")))
+    g = Guard.of(world, table, default_library(), 0.0)
+    rng = np.random.default_rng(7)
+    n = 3000
+    species = rng.integers(0, 2, n)
+    position = rng.uniform([0.0, 0.2, 0.0], world.size, (n, 3))
+    side = rng.integers(0, 4, n)
+    position[side == 0, 0] = rng.uniform(-0.05, 0.1, (side == 0).sum())  # by the wall x = 0
+    position[side == 1, 1] = world.size[1] + rng.uniform(-0.1, 0.05, (side == 1).sum())  # by the surface
+    position[side == 2, 1] = world.seabed.height_at(position[side == 2, 0], position[side == 2, 2]) + \
+        rng.uniform(-0.05, 0.1, (side == 2).sum())  # by the bed
+    position[side == 3] = world.center[rng.integers(0, len(world.center), (side == 3).sum())] + \
+        rng.uniform(-0.3, 0.3, ((side == 3).sum(), 3))  # by a cube
+    rotation = heading_rotation(rng.uniform(-np.pi, np.pi, n), rng.uniform(-1.2, 1.2, n))
+    gesture = rng.uniform(-0.35, 0.35, (n, 17)) * rng.integers(0, 2, (n, 1))  # half of them bent
+    points = pose_points(table, species, position, rotation, rng.uniform(0, 2 * np.pi, n), rng.uniform(0, 1, n),
+                         gesture)
+    # straight trout at 45° in the plane z = 0.7 from 8 mm beyond the wall x = 0 (head) to 8 mm above the surface
+    # (tail), and the other way round: one clearance at both ends, wall then surface and surface then wall
+    slant = g.arc[0] / np.sqrt(2)
+    ties = np.zeros((2, 17, 3))
+    ties[0, :, 0], ties[0, :, 1], ties[0, :, 2] = slant - 0.008, world.size[1] + 0.008 - slant[-1] + slant, 0.7
+    ties[0, 0, 0] = world.size[1] - ties[0, -1, 1]  # the head's wall clearance bitwise the tail's to the surface
+    ties[1] = ties[0, ::-1]
+    points = np.concatenate([points, ties])
+    species = np.concatenate([species, [0, 0]])
+    ref, ref_kind = (a.reshape(len(points), 17) for a in world.nearest(points))
+    assert ref[-2, 0] == ref[-2, -1] == ref[-2].min() and ref_kind[-2, 0] != ref_kind[-2, -1]  # ties, both ways
+    exact = 0.3
+    near = ref[:, 0] < table.length_m[species] + exact  # measured point by point
+    assert near.sum() > 1000 and (ref.min(axis=1) < 0).sum() > 300
+    m = len(points)
+    clearance, what, head, mids, drift = np.empty(m), np.empty(m, np.int64), np.empty(m), np.empty((m, 3)), \
+        np.empty(m)
+    _measure_world_serial(points, points, np.zeros((m, 3)), species, g.arc, table.length_m, np.full(2, np.inf),
+                          True, exact, *world.arrays, *world.near, np.full(m, -np.inf), clearance, what, head, mids,
+                          drift)
+    np.testing.assert_array_equal(clearance[near], ref[near].min(axis=1))
+    np.testing.assert_array_equal(what[near], ref_kind[near, ref[near].argmin(axis=1)])
+    assert np.all(np.isinf(clearance[~near])) and np.all(what[~near] == -1)
+    assert [CONSTRAINT_NAMES[k] for k in what[-2:]] == ["wall", "surface"]

@@ -10,7 +10,8 @@ measured against the world only when its last measured clearance, less how far i
 have fallen near the exact range (the world is fixed, clearance 1-Lipschitz); then its points only where
 they could touch something — every midline point lies within one body length of the head tip (the spine is
 inextensible) and clearance is 1-Lipschitz, so a fish whose head has more than a body length and exact_m of
-water around it lies farther than exact_m from the world. Every body surface point lies within a reach of the
+water around it lies farther than exact_m from the world; of a fish measured point by point, only the points
+that the others' clearances leave a chance of being its nearest. Every body surface point lies within a reach of the
 middle midline point, so a pair is measured only where the middle points are within the two reaches and exact_m
 (gaps wider than that are reported as inf), group by group of points, then point by point. Those pairs come
 from a list of the pairs within that distance and LISTED more, made from the 27 cells around each middle point
@@ -46,6 +47,9 @@ REACH_MARGIN = 1.5
 LISTED = 0.2
 GROUP = 2  # the midline points in groups of 2·GROUP + 1 around every 2·GROUP-th point, for the pair test
 GROUP_CENTRES = np.arange(GROUP, 17, 2 * GROUP)  # 2, 6, 10, 14: points 0-4, 4-8, 8-12, 12-16
+# m: far above the rounding of a clearance or an arc length (~1e-15 m): a point whose bound is farther than the
+# nearest so far by this cannot be the nearest (`_nearest_point`)
+ROUNDING_M = 1e-9
 
 
 @numba.njit(cache=True, inline="always")
@@ -164,49 +168,68 @@ def _gather_gaps(pairs, gap_a, gap_b, exact, out):
             out[f] = np.inf
 
 
-def _moved(now, before, listed, out, mids, drift):
-    """out[f] = the farthest any midline point of fish f lies in now (N, 17, 3) from where it lay in before;
-    mids[f] its middle point now (read in the same pass: the points are far larger than the cache), and drift[f]
-    how far that lies from listed[f] (N, 3)."""
-    for f in numba.prange(now.shape[0]):
-        far = 0.0
-        for p in range(now.shape[1]):
-            d = (now[f, p, 0] - before[f, p, 0]) ** 2 + (now[f, p, 1] - before[f, p, 1]) ** 2 + \
-                (now[f, p, 2] - before[f, p, 2]) ** 2
-            far = max(far, d)
-        out[f] = np.sqrt(far)
-        for a in range(3):
-            mids[f, a] = now[f, MID, a]
-        drift[f] = np.sqrt((mids[f, 0] - listed[f, 0]) ** 2 + (mids[f, 1] - listed[f, 1]) ** 2 +
-                           (mids[f, 2] - listed[f, 2]) ** 2)
+@numba.njit(cache=True, inline="always")
+def _moved(now, before, listed, f, mids, drift):
+    """The farthest any midline point of fish f lies in now (N, 17, 3) from where it lay in before; mids[f] its
+    middle point now, and drift[f] how far that lies from listed[f] (N, 3)."""
+    far = 0.0
+    for p in range(now.shape[1]):
+        d = (now[f, p, 0] - before[f, p, 0]) ** 2 + (now[f, p, 1] - before[f, p, 1]) ** 2 + \
+            (now[f, p, 2] - before[f, p, 2]) ** 2
+        far = max(far, d)
+    for a in range(3):
+        mids[f, a] = now[f, MID, a]
+    drift[f] = np.sqrt((mids[f, 0] - listed[f, 0]) ** 2 + (mids[f, 1] - listed[f, 1]) ** 2 +
+                       (mids[f, 2] - listed[f, 2]) ** 2)
+    return np.sqrt(far)
 
 
-_moved_serial, _moved_parallel = serial_and_parallel(_moved)
+@numba.njit(cache=True, inline="always")
+def _nearest_point(points, f, arc, head, head_kind, size, heights, bed, kind, center, half, n_cell, n_dims,
+                   n_start, n_items):
+    """(clearance, CONSTRAINT kind) of the midline point of fish f (points (N, 17, 3)) nearest the world, the first
+    of equals as argmin picks it, given its head's (point 0); arc (17,) m each point's arc length from the head.
+    Clearance is 1-Lipschitz and the spine inextensible, so point q is no nearer than c − |arc[q] − arc[p]| for
+    any point p measured at c: a point whose bound exceeds the nearest so far (by more than rounding) is not
+    measured. The tail first, as the farther end often bounds the body (~25 % fewer points at 10k fish)."""
+    last = points.shape[1] - 1
+    tail, tail_kind = clearance_near(points[f, last, 0], points[f, last, 1], points[f, last, 2], size, heights,
+                                     bed, kind, center, half, n_cell, n_dims, n_start, n_items)
+    best, w = head, head_kind
+    ahead, behind = head, tail - arc[last]  # the best of c + arc[p] over the points measured before, c − arc after
+    for p in range(1, last):
+        if max(ahead - arc[p], behind + arc[p]) > min(best, tail) + ROUNDING_M:
+            continue
+        c, k = clearance_near(points[f, p, 0], points[f, p, 1], points[f, p, 2], size, heights, bed, kind, center,
+                              half, n_cell, n_dims, n_start, n_items)
+        if c < best:  # the first of equals
+            best, w = c, k
+        ahead = max(ahead, c + arc[p])
+    if tail < best:  # the last point, so the nearest only where nearer than every other
+        best, w = tail, tail_kind
+    return best, w
 
 
-def _measure_world(points, species, length, recheck, everyone, moved, exact, size, heights, bed, kind, center,
-                   half, n_cell, n_dims, n_start, n_items, bound, clearance, what, head):
+def _measure_world(points, before, listed, species, arc, length, recheck, everyone, exact, size, heights, bed,
+                   kind, center, half, n_cell, n_dims, n_start, n_items, bound, clearance, what, head, mids, drift):
     """Per fish f of points (N, 17, 3), species (N,): bound[f] (a lower bound on its clearance to the world)
-    lowered by moved[f], how far its points moved; where that falls below recheck (S,) (or everyone), its head
+    lowered by how far its points moved since before (N, 17, 3) (`_moved`, which also gives mids and drift from
+    listed, in the same pass over the points); where that falls below recheck (S,) (or everyone), its head
     measured: head[f] = the head's clearance less the length (S,) (inf where not measured), a bound on every
-    point's; where the head is within length and exact, every point measured: clearance[f] the smallest and
-    what[f] its CONSTRAINT kind (the first point's of equals), else inf and −1. bound[f] the best of these."""
+    point's; where the head is within length and exact, its nearest point (`_nearest_point`, arc
+    (S, 17)): clearance[f] and what[f] its CONSTRAINT kind, else inf and −1. bound[f] the best of these."""
     for f in numba.prange(points.shape[0]):
         s = species[f]
-        b = bound[f] - moved[f]
+        b = bound[f] - _moved(points, before, listed, f, mids, drift)
         head[f], clearance[f], what[f] = np.inf, np.inf, -1
         if b < recheck[s] or everyone:
-            c, _ = clearance_near(points[f, 0, 0], points[f, 0, 1], points[f, 0, 2], size, heights, bed, kind,
+            c, k = clearance_near(points[f, 0, 0], points[f, 0, 1], points[f, 0, 2], size, heights, bed, kind,
                                   center, half, n_cell, n_dims, n_start, n_items)
             b = head[f] = c - length[s]
             if c < length[s] + exact:  # some point may be within exact
-                best, w = np.inf, -1
-                for p in range(points.shape[1]):
-                    c, k = clearance_near(points[f, p, 0], points[f, p, 1], points[f, p, 2], size, heights, bed,
-                                          kind, center, half, n_cell, n_dims, n_start, n_items)
-                    if c < best:  # the first of equals, as argmin
-                        best, w = c, k
-                b, clearance[f], what[f] = best, best, w
+                b, w = _nearest_point(points, f, arc[s], c, k, size, heights, bed, kind, center, half, n_cell,
+                                      n_dims, n_start, n_items)
+                clearance[f], what[f] = b, w
         bound[f] = b
 
 
@@ -274,6 +297,7 @@ class Guard:
     # same from each point group's centre over its group (`_body_gaps`)
     reach: np.ndarray
     tolerance: float
+    arc: np.ndarray = None  # (S, 17) m, each midline point's arc length from the head tip
     violations: dict = field(default_factory=lambda: {k: 0 for k in (*CONSTRAINT_NAMES, "overlap")})
     smallest_clearance: float = np.inf  # m, midline point to the world
     smallest_gap: float = np.inf  # m, body surface to body surface (inf: none came within exact_m)
@@ -314,7 +338,7 @@ class Guard:
         groups = [np.maximum(arc[:, c] - arc[:, c - GROUP], arc[:, c + GROUP] - arc[:, c]) +
                   radius[:, c - GROUP:c + GROUP + 1].max(axis=1) for c in GROUP_CENTRES]
         reach = np.ascontiguousarray(np.stack([mid_reach, *groups], axis=1))
-        return cls(world, table, library, radius, reach, tolerance)
+        return cls(world, table, library, radius, reach, tolerance, arc=np.ascontiguousarray(arc))
 
     @property
     def total(self) -> int:
@@ -331,14 +355,10 @@ class Guard:
         # into the array of the check before last: a fresh 40 MB array for 100k fish costs as much as the pose
         spare = self.spare if self.spare is not None and self.spare.shape == (n, 17, 3) else None
         points = sim.posed = pose_now(self.table, self.library, st, out=spare)  # a frame now need not pose again
-        moved, drift = np.zeros(n), np.zeros(n)
-        if self.points is None or self.points.shape != points.shape:  # every fish measured, the pairs listed
-            self.world_bound, self.pairs = np.full(n, -np.inf), None
-            mids = np.ascontiguousarray(points[:, MID])
-        else:  # how far each fish's points have moved since the last check
-            mids = np.empty((n, 3))
-            (_moved_parallel if n >= PARALLEL_MIN_FISH else _moved_serial)(points, self.points, self.listed_mids,
-                                                                           moved, mids, drift)
+        before = self.points
+        if before is None or before.shape != points.shape:  # every fish measured, the pairs listed
+            self.world_bound, self.pairs, self.listed_mids = np.full(n, -np.inf), None, np.zeros((n, 3))
+            before = points  # (none has moved: the bounds are −inf)
         # The world is fixed and clearance is 1-Lipschitz, so a body clearance measured some steps ago, less how far
         # the fish's points have moved since, bounds it now: a fish is measured only once that bound falls below
         # recheck (nearer, its clearance is what the rail senses; farther, the rail reads inf as before). Until some
@@ -347,9 +367,10 @@ class Guard:
         recheck = self.exact_m + 2.0 * REACH_MARGIN * self.step_reach
         everyone = self.smallest_clearance >= recheck.min() and self.smallest_clearance >= recheck[st.species].min()
         self.body_clearance, what, head = np.empty(n), np.empty(n, np.int64), np.empty(n)
+        mids, drift = np.empty((n, 3)), np.empty(n)
         (_measure_world_parallel if n >= PARALLEL_MIN_FISH else _measure_world_serial)(
-            points, st.species, self.table.length_m, recheck, everyone, moved, self.exact_m, *world.arrays,
-            *world.near, self.world_bound, self.body_clearance, what, head)
+            points, before, self.listed_mids, st.species, self.arc, self.table.length_m, recheck, everyone,
+            self.exact_m, *world.arrays, *world.near, self.world_bound, self.body_clearance, what, head, mids, drift)
         nearest = float(self.body_clearance.min(initial=np.inf))
         # where no body was measured no point can be nearer the world than a head's clearance less the length
         self.smallest_clearance = min(self.smallest_clearance, nearest if nearest < np.inf else
