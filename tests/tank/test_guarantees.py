@@ -98,21 +98,26 @@ burst_per_s = 2.0
     assert kept >= 50 and relisted >= 3
 
 
+def _two_trout_in_line(tmp_path, x0, x1):
+    """Two trout heading +x, heads at x0 and x1, in a 3 × 1 × 1 m tank."""
+    path = tmp_path / "line.toml"
+    path.write_text(f"""seed = 1
+[tank]
+size = [3.0, 1.0, 1.0]
+[[fish]]
+positions = [[{x0}, 0.5, 0.5], [{x1}, 0.5, 0.5]]
+headings_deg = [0.0, 0.0]
+""")
+    return tank_simulation(load_scenario(path, seconds=1.0))
+
+
 def test_two_fish_closing_head_to_tail_are_listed_before_they_come_near(tmp_path):
     """Two trout in line, head to tail, just too far apart to be listed, moved toward each other 2 mm a check
     each: the list is made again before their gap can fall below exact_m, so every check reads the gap all pairs
     give (were the list kept until a fish had moved the whole margin, they would close twice that unlisted)."""
     from fishmotion.tank.guarantees import LISTED
 
-    path = tmp_path / "line.toml"
-    path.write_text("""seed = 1
-[tank]
-size = [3.0, 1.0, 1.0]
-[[fish]]
-positions = [[2.0, 0.5, 0.5], [1.4, 0.5, 0.5]]
-headings_deg = [0.0, 0.0]
-""")
-    sim = tank_simulation(load_scenario(path, seconds=1.0))
+    sim = _two_trout_in_line(tmp_path, 2.0, 1.4)
     g, st = sim.guard, sim.state
     g(sim, DT)  # the first check, and its list
     L = sim.table.length_m[0]
@@ -140,15 +145,7 @@ def test_a_pair_within_listing_distance_is_listed_wherever_the_grid_cells_fall(t
     missed until the next listing)."""
     from fishmotion.tank.guarantees import LISTED
 
-    path = tmp_path / "line.toml"
-    path.write_text("""seed = 1
-[tank]
-size = [3.0, 1.0, 1.0]
-[[fish]]
-positions = [[1.0, 0.5, 0.5], [0.7, 0.5, 0.5]]
-headings_deg = [0.0, 0.0]
-""")
-    sim = tank_simulation(load_scenario(path, seconds=1.0))
+    sim = _two_trout_in_line(tmp_path, 1.0, 0.7)
     g, st = sim.guard, sim.state
     st.phase[1] = st.phase[0]  # the same pose: middle points as far apart as the heads
     g(sim, DT)

@@ -247,8 +247,6 @@ def _in_grid_order(order, mids, species, sorted_mids, sorted_species, rank):
         rank[f] = q
 
 
-
-
 _STEP_REACH = {}
 
 
@@ -439,8 +437,8 @@ class Guard:
         out = np.full(len(all_points), np.inf)
         g = self.mid_grid
         try:
-            _body_gaps(ranks, all_points, g.order, self.sorted_species, mids, self.radius, self.reach,
-                              g.start, g.cell, g.dims, self.exact_m, out)
+            _body_gaps(ranks, all_points, g.order, self.sorted_species, mids, self.radius, self.reach, g.start,
+                       g.cell, g.dims, self.exact_m, out)
         finally:
             all_points[ids], mids[ranks] = kept, kept_mids
         return out[ids]
