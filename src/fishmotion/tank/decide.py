@@ -101,7 +101,7 @@ class Brain:
     rng: np.random.Generator = None
     chosen: Counter = field(default_factory=Counter)  # motions started, by kind
     stuck: int = 0  # decisions where no candidate was free (the fish braked or stayed)
-    waited: int = 0  # fish at rest whose start was undone: they let a fish at rest in contact go first
+    waited: int = 0  # fish at rest that waited (their start undone) for a fish at rest in contact to go first
     rail: Rail = None  # holds a fish still before it comes too near anything (`rail.Rail`)
     timings: Counter = field(default_factory=Counter)  # s spent deciding and in the rail (within "behaviour")
     slot: np.ndarray = None
