@@ -40,6 +40,7 @@ FISH_FROM_SAMPLE = 0  # neighbours are checked from this sample on
 PARALLEL_FROM = 256  # paths; below this one thread is faster than starting the pool
 FEW_PATHS = 50  # a sweep of fewer paths than the fish over this makes no boxes of predicted heads (`Neighbours`)
 BOX_SLACK = 0.01  # m added around a fish's box of predicted heads (the arc table's error, far less, and rounding)
+NO_BOXES = np.empty((0, 6))  # a sweep without the neighbours' boxes (`sweep`)
 
 
 @dataclass
@@ -321,6 +322,7 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
                nb_path, nb_arc, nb_s, nb_on, nb_box, limits, out_world, out_fish, scratch):
     # work arrays, one set per thread (`_scratch`): allocating them per path cost ~0.4 µs of 3–8
     vec, head, tangent, swum, body, o_kind, o_center, o_half, near = scratch
+    boxed = nb_box.shape[0] > 0  # the neighbours' boxes of predicted heads, where made (`NO_BOXES`)
     bl, sw = bodies[k, 0], bodies[k, 1]  # m body length, m of extra clearance asked at the tail
     rank = bodies[k, 2]  # a fish at rest looks past the resting neighbours of lower rank (they wait for it)
     n_world = BODY_SAMPLES if bodies[k, 3] > 0.0 else 0  # body points tested against the world at each sample
@@ -432,8 +434,8 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
                         continue
                     # its predicted heads all lie in its box: a box farther than the bodies' margin from every
                     # sample (each within dev of the chord) cannot come near enough to be measured
-                    if _box_segment_far(nb_box[f], ax, ay, az, bx, by, bz,
-                                        dev + nb_body[f, 0] + grown + nb_body[f, 1] + sw):
+                    if boxed and _box_segment_far(nb_box[f], ax, ay, az, bx, by, bz,
+                                                  dev + nb_body[f, 0] + grown + nb_body[f, 1] + sw):
                         continue
                     near[n_near] = f
                     n_near += 1
@@ -470,7 +472,7 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
             if (px - r0) ** 2 + (py - r1) ** 2 + (pz - r2) ** 2 > reach * reach:
                 continue
             reach -= vf * tau
-            if _box_distance(r0, r1, r2, nb_box[f]) > reach:  # its head cannot come within reach in its box
+            if boxed and _box_distance(r0, r1, r2, nb_box[f]) > reach:  # its head cannot come within reach in its box
                 continue
             hint = _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, pred, hint)
             hx, hy, hz = pred[0], pred[1], pred[2]
@@ -555,15 +557,6 @@ class Neighbours:
         self._fill_boxes(np.arange(len(out)), out)
         return out
 
-    @cached_property
-    def open_boxes(self) -> np.ndarray:
-        """(N, 6) boxes that hold everything, for a sweep of few paths where `boxes` are not made yet: a box only
-        lets a sweep pass over a neighbour that cannot come near, and making them all (~0.5 ms at 10k fish) would
-        cost a step's few rail windows more than it saves them."""
-        out = np.empty((len(self.speed), 6))
-        out[:, :3], out[:, 3:] = -np.inf, np.inf
-        return out
-
     def restarted(self, ids) -> None:
         """Fish ids (K,) started a motion (a new path, or none): their boxes again, if made already."""
         if "boxes" in self.__dict__ and len(ids):
@@ -626,8 +619,10 @@ def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start
         visit = np.argsort((cell[:, 0] * g.dims[1] + cell[:, 1]) * g.dims[2] + cell[:, 2], kind="stable")
     else:
         visit = np.arange(k)
-    # a few paths read few neighbours' boxes: they go without where the boxes are not made yet (the same result)
-    boxes = nb.boxes if "boxes" in nb.__dict__ or k * FEW_PATHS >= len(nb.speed) else nb.open_boxes
+    # a few paths read few neighbours' boxes: they go without (none: zero rows) where the boxes are not made yet, as
+    # making them all (~0.5 ms at 10k fish) would cost a step's few rail windows more than it saves them; a box only
+    # lets a sweep pass over a neighbour that cannot come near, so the result is the same
+    boxes = nb.boxes if "boxes" in nb.__dict__ or k * FEW_PATHS >= len(nb.speed) else NO_BOXES
     kernel(numba.get_num_threads(), visit, paths, span, np.ascontiguousarray(extension, dtype=float),
            np.ascontiguousarray(np.stack([body, swing, rank, world_too, need_f, np.full(k, float(train))], axis=1)),
            np.ascontiguousarray(speed, dtype=float),
