@@ -181,3 +181,38 @@ def test_backing_off_reaches_the_asked_speed_backward_then_stops(trout):
     np.testing.assert_allclose(state.forward[0], forward, atol=1e-12)
     assert stage_names[-1] == "rest" and state.speed[0] == 0.0
     assert "stop" in stage_names and stage_names.index("stop") * dt == pytest.approx(back.value, abs=2 * dt)
+
+
+@pytest.mark.parametrize("name", ["rainbow-trout", "european-eel", "goldfish"])
+def test_brake_stops_when_the_speed_equation_says(name):
+    """From cruising, the brake rests after its three stages as du/dt = b·((I·u_c)² − u|u|) − a_fin gives, solved
+    here independently (u in L/s): `prepare` 0.15 s of glide drag while I falls linearly over 0.2 beat
+    (integrated finely), `bend` with brake drag b from there to 0.5 u_c (u = u0/(1 + b·u0·t)), `stop` with the
+    fins, t = atan(u1·√(b/a)) / √(a·b). The trout: 0.92 s (the README's figure). Tolerance 5 ms: the clip
+    steps at 1 ms (Euler), the stage changes land on steps."""
+    from fishmotion.motions import default_library
+
+    sp = get_species(name)
+    stages = {s.name: s for s in default_library().motions[default_library().id("brake")].stages}
+    uc = sp.cruise_speed_mps / sp.length_m
+    beat = sp.wave_speed_mps / sp.wavelength_m  # Hz
+    h = 1e-6
+    t = np.arange(0.0, stages["prepare"].value, h)
+    level = np.clip(1.0 - t * beat / 0.2, 0.0, None)
+    u = uc
+    for i_level in level:  # the glide while the wave fades (0.15 s, explicit steps of 1 µs)
+        u += h * sp.glide_drag * ((i_level * uc) ** 2 - u * u)
+    u1 = stages["bend"].value * uc
+    bend = (1.0 / u1 - 1.0 / u) / sp.brake_drag
+    a, b = sp.fin_brake, sp.brake_drag
+    stop = np.arctan(u1 * np.sqrt(b / a)) / np.sqrt(a * b)
+    expected = stages["prepare"].value + bend + stop
+
+    rec = simulate_motion("brake", seconds=4.0, fps=1000.0, species=name)
+    times, speed = rec.times, rec.stack("speed")[:, 0]
+    names = [rec.stage_name(m, s) for m, s in zip(rec.stack("motion")[:, 0], rec.stack("stage")[:, 0], strict=True)]
+    began = times[names.index("prepare")]
+    took = times[np.flatnonzero(speed <= 0.0)[0]] - began
+    assert took == pytest.approx(expected, abs=0.005)
+    if name == "rainbow-trout":
+        assert took == pytest.approx(0.92, abs=0.005)
