@@ -120,3 +120,14 @@ def test_same_seed_gives_identical_tables(tmp_path, capsys):
     assert a == b
     assert a != c
     assert "violations 0" in capsys.readouterr().err
+
+
+def test_summary_of_a_tank_before_its_first_step():
+    """A tank not yet stepped (or run for less than a step) has a summary too: nothing measured, nothing held."""
+    from fishmotion.tank import summary, tank_simulation
+
+    text = summary(tank_simulation(load_scenario("paper-fig13", fish=5, seconds=1)))
+    assert "steps 0," in text and "0 steps/s" in text
+    assert "held still 0 times" in text
+    assert "none measured (no step run)" in text
+    assert "time per stage: none" in text

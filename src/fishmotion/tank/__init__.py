@@ -61,18 +61,20 @@ def summary(sim: Simulation, wall_s: float | None = None) -> str:
     g, b = sim.guard, sim.brain
     spent = sum(v for k, v in sim.timings.items() if not k.startswith("output"))
     wall = spent if wall_s is None else wall_s
-    rate = sim.steps / wall if wall > 0 else float("nan")
+    rate = sim.steps / wall if wall > 0 else 0.0
+    rail = b.rail  # made at the first step: none where no step has run
+    held, held_for = (rail.held, rail.held_for) if rail is not None else (0, {})
     lines = [
         f"fish {sim.state.n}, steps {sim.steps}, simulated {sim.state.time:.2f} s, {rate:.0f} steps/s",
         f"violations {g.total}: " + ", ".join(f"{k} {v}" for k, v in g.violations.items()),
         "motions chosen: " + (", ".join(f"{k} {v}" for k, v in sorted((+b.chosen).items())) or "none")
-        + f"; no free candidate {b.stuck} times; held still {b.rail.held} times"
-        + (" (" + ", ".join(f"{k} {v}" for k, v in sorted(b.rail.held_for.items())) + ")"
-           if b.rail.held_for else ""),
-        f"smallest clearance to the world {g.smallest_clearance * 1000:.1f} mm, "
-        + (f"between bodies {g.smallest_gap * 1000:.1f} mm" if np.isfinite(g.smallest_gap)
-           else f"no two bodies within {g.exact_m * 1000:.0f} mm"),
-        "time per stage: " + ", ".join(f"{k} {v:.2f} s" for k, v in sim.timings.items()),
+        + f"; no free candidate {b.stuck} times; held still {held} times"
+        + (" (" + ", ".join(f"{k} {v}" for k, v in sorted(held_for.items())) + ")" if held_for else ""),
+        ("smallest clearance to the world: none measured (no step run)" if not g.checked_steps else
+         f"smallest clearance to the world {g.smallest_clearance * 1000:.1f} mm, "
+         + (f"between bodies {g.smallest_gap * 1000:.1f} mm" if np.isfinite(g.smallest_gap)
+            else f"no two bodies within {g.exact_m * 1000:.0f} mm")),
+        "time per stage: " + (", ".join(f"{k} {v:.2f} s" for k, v in sim.timings.items()) or "none"),
     ]
     if g.first:
         lines.append("first violations (time s, fish, kind): " + ", ".join(map(str, g.first)))
