@@ -86,6 +86,11 @@ BAD = {
     "fish outside the water": (GOOD.replace("count = 5", "positions = [[0.5, 1.5, 0.7]]"),
                                "fish[0].positions[0]: outside the water"),
     "not toml": ("seed = = 1", "not valid TOML"),
+    # more than could ever be kept apart in the water: at once, with the bound (place.py `_check_room`)
+    "far too many fish": (GOOD.replace("count = 5", "count = 100000"),
+                          "fish: too many fish for the tank (100000; no more than"),
+    # fewer than that, but more than random placement finds room for: after its rounds, with how many it placed
+    "too many fish": (GOOD.replace("count = 5", "count = 300"), "no room to keep them apart ("),
 }
 
 

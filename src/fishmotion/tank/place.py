@@ -28,13 +28,15 @@ def _body(position, heading, length):
 
 
 @numba.njit(cache=True, parallel=True)
-def _crowded(heads, tails, length, earlier, g_start, g_order, g_cell, g_dims, gap, out):
-    """out[f] = True when fish f's segment comes within gap[f] of another fish's segment that is kept before it
-    (earlier[other] < earlier[f]), by their exact distance."""
-    n = heads.shape[0]
-    for f in numba.prange(n):
+def _crowded(ids, heads, tails, mids, earlier, g_start, g_order, g_cell, g_dims, gap, out):
+    """out[f] = True for f in ids when fish f's segment (heads to tails) comes within gap[f] of another fish's
+    segment that is kept before it (earlier[other] < earlier[f]), by their exact distance. The grid g_* is of
+    the segments' middle points mids, its cells no smaller than any two middle points of segments that near can
+    lie apart."""
+    for a in numba.prange(ids.shape[0]):
+        f = ids[a]
         out[f] = False
-        i0, i1, j0, j1, k0, k1 = cells_around(heads[f, 0], heads[f, 1], heads[f, 2], g_cell, g_dims)
+        i0, i1, j0, j1, k0, k1 = cells_around(mids[f, 0], mids[f, 1], mids[f, 2], g_cell, g_dims)
         for i in range(i0, i1):
             for j in range(j0, j1):
                 row = (i * g_dims[1] + j) * g_dims[2]
@@ -46,6 +48,11 @@ def _crowded(heads, tails, length, earlier, g_start, g_order, g_cell, g_dims, ga
                                         heads[o, 0], heads[o, 1], heads[o, 2], tails[o, 0], tails[o, 1], tails[o, 2])
                     if d < gap[f]:
                         out[f] = True
+                        break  # crowded: the rest need not be looked at (in a dense tank, thousands)
+                if out[f]:
+                    break
+            if out[f]:
+                break
 
 
 def place_fish(world, groups, names, seed, origin):
@@ -113,30 +120,54 @@ def _draw(world, rng, count, length, where, rounds=60):
     return got_p, got_h
 
 
+def _check_room(world, lengths, origin):
+    """Fail at once where the randomly placed fish (lengths (K,)) cannot all be kept apart at all: each one's
+    segment (its body and the water FRONT_LENGTHS ahead) keeps GAP_LENGTHS·L from every other's, so capsules of
+    half the least such gap around the segments are disjoint, and each lies in the tank (the segment's ends, and
+    so all of it, keep ROOM_LENGTHS·L from the walls, no less than that half gap). Their volumes summed may not
+    exceed the tank's. (Random placement gives up well below this bound; the bound only spares minutes of trying
+    where no placement exists.)"""
+    if len(lengths) == 0:
+        return
+    r = 0.5 * GAP_LENGTHS * lengths.min()
+    capsules = np.pi * r * r * (1 + FRONT_LENGTHS) * lengths + 4.0 / 3.0 * np.pi * r ** 3
+    if capsules.sum() > np.prod(world.size):
+        fit = int(np.prod(world.size) / capsules.mean())
+        raise FishmotionError(f"scenario {origin}: fish: too many fish for the tank ({len(lengths)}; no more than "
+                              f"{fit} fit kept a body length apart)")
+
+
 def _separate(world, rng, species, position, heading, lengths, fixed, origin, rounds=80):
     """Redraw randomly placed fish whose bodies come within GAP_LENGTHS·L of another's."""
     n = len(position)
     if n == 0:
         return species, position, heading
-    cell = grid_cell_size(world.size, (2 * FRONT_LENGTHS + 2 + GAP_LENGTHS) * lengths.max())
+    _check_room(world, lengths[~fixed], origin)
+    # a segment's points lie within half its length of its middle: two segments within gap of each other have
+    # their middles within both half lengths and the gap
+    cell = grid_cell_size(world.size, (1 + FRONT_LENGTHS + GAP_LENGTHS) * lengths.max())
     earlier = np.where(fixed, -1, np.arange(n))  # given fish always win
     rank = n  # the next redrawn fish's place: every fish's is its own, so of two that meet one always yields
+    # a fish kept in a round stays clear: whoever is redrawn after it ranks after it. So only the random fish
+    # are looked at first (given ones rank first and are never crowded), then only those redrawn
+    redo = np.flatnonzero(~fixed)
+    crowded = np.zeros(n, bool)
     for _ in range(rounds):
         _, f = _body(position, heading, lengths)
         tails = position - f * lengths[:, None]
         fronts = position + f * (FRONT_LENGTHS * lengths[:, None])  # and the water just ahead: no head-on start
-        grid = build_grid(position, world.size, cell)
-        crowded = np.empty(n, bool)
-        _crowded(fronts, tails, lengths, earlier, grid.start, grid.order, grid.cell, grid.dims,
+        mids = 0.5 * (fronts + tails)
+        grid = build_grid(mids, world.size, cell)
+        _crowded(redo, fronts, tails, mids, earlier, grid.start, grid.order, grid.cell, grid.dims,
                  GAP_LENGTHS * lengths, crowded)
-        if not crowded.any():
+        redo = redo[crowded[redo]]
+        if len(redo) == 0:
             return species, position, heading
-        # given fish rank first (−1) and are never crowded: only random ones are redrawn
-        redo = np.flatnonzero(crowded)
         for sp in np.unique(species[redo]):  # once per species
             idx = redo[species[redo] == sp]
             p, h = _draw(world, rng, len(idx), lengths[idx[0]], f"scenario {origin}: fish")
             position[idx], heading[idx] = p, h
         earlier[redo] = rank + np.arange(len(redo))  # redrawn fish yield to those kept
         rank += len(redo)
-    raise FishmotionError(f"scenario {origin}: fish: too many fish for the tank; no room to keep them apart")
+    raise FishmotionError(f"scenario {origin}: fish: too many fish for the tank; no room to keep them apart "
+                          f"({n - len(redo)} of {n} placed a body length apart after {rounds} rounds)")
