@@ -86,6 +86,7 @@ def test_species_option_and_listing(tmp_path, capsys):
         ["demo", "--fps", "100000", "--out", "{dir}/x.mp4"],
         ["demo", "--seconds", "1e9", "--out", "{dir}/x.mp4"],
         ["figure", "speed", "--out", "{dir}/x.jpg"],
+        ["demo", "--seconds", "0.5", "--still", "{dir}/s.jpg", "--out", "{dir}/x.mp4"],  # a still is a PNG
     ],
 )
 def test_bad_input_one_line_exit_2_nothing_written(tmp_path, capsys, args):
@@ -167,3 +168,25 @@ def test_a_sigterm_whose_interrupt_was_lost_still_ends_the_run_cleanly(tmp_path,
     assert main(args) == 130
     monkeypatch.setattr(cli_module, "_terminated", False)
     assert main(args) == 2  # the same error with no SIGTERM: one line, exit 2
+
+
+def test_gestures_file_naming_a_gesture_the_motion_lacks_exit_2(tmp_path, capsys):
+    """The motion's gestures and one more (a misspelling, or another motion's): one line naming it, no output."""
+    row = ", ".join(["5"] * 17)
+    bad = tmp_path / "g.toml"
+    bad.write_text(f"[gestures]\nbend = [{row}]\nstopped = [{row}]\nflap = [{row}]\n")
+    out = tmp_path / "x.csv"
+    assert main(["motion", "brake", "--gestures", str(bad), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "brake has no gesture 'flap' (its gestures: bend, stopped)" in err
+    assert not out.exists()
+
+
+def test_help_lists_every_command_with_a_whole_summary(capsys):
+    """`fishmotion --help`: each command's one-line summary is a whole sentence, not cut at an abbreviation's
+    period ("Fig.") or at click's 45 characters ("...")."""
+    assert main(["--help"]) == 0
+    listed = capsys.readouterr().out.split("Commands:")[1].strip().splitlines()
+    assert {line.split()[0] for line in listed} == {"demo", "figure", "live", "motion", "species", "tank"}
+    for line in listed:
+        assert line.rstrip().endswith(".") and not line.rstrip().endswith("..."), line

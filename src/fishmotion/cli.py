@@ -84,7 +84,7 @@ def species_cmd():
         )
 
 
-@cli.command()
+@cli.command(short_help="Draw a figure: envelope, controllable-wave, speed, trajectories.")
 @click.argument("name")
 @click.option("--out", "out", required=True, help="PNG file to write.")
 @click.option("--species", default="rainbow-trout", show_default=True)
@@ -98,7 +98,7 @@ def figure(name, out, species):
     click.echo(f"wrote {out}", err=True)
 
 
-@cli.command()
+@cli.command(short_help="The paper's tank (100 fish, 11 obstacles) rendered to a video.")
 @click.option("--out", "out", default="fishmotion-demo.mp4", show_default=True,
               help="Video (.mp4, .gif) or snapshot sheet (.png).")
 @click.option("--scenario", default="paper-fig13", show_default=True, help="A shipped scenario or a TOML file.")
@@ -153,7 +153,7 @@ def _parse_size(text: str) -> tuple[int, int]:
     return int(w), int(h)
 
 
-@cli.command()
+@cli.command(short_help="Simulate a tank of autonomous fish; write their kinematics.")
 @click.argument("scenario", default="paper-fig13")
 @click.option("--out", "out", required=True, help=OUTPUT_HELP)
 @click.option("--fish", default=None, type=int, help="Number of fish (default: the scenario's).")

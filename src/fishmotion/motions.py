@@ -193,6 +193,10 @@ def with_gestures_file(motion: Motion, path: str | Path) -> Motion:
     missing = needed - set(probe.gestures)
     if missing:
         raise FishmotionError(f"gestures file {path}: lacks gesture {sorted(missing)[0]!r} used by {motion.name}")
+    unknown = set(raw["gestures"]) - set(motion.gestures)
+    if unknown:  # a misspelt name would otherwise change nothing, silently
+        raise FishmotionError(f"gestures file {path}: {motion.name} has no gesture {sorted(unknown)[0]!r} "
+                              f"(its gestures: {', '.join(sorted(needed)) or 'none'})")
     merged = dict(motion.gestures)
     merged.update(probe.gestures)
     return Motion(**{**motion.__dict__, "gestures": merged})

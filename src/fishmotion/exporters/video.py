@@ -67,6 +67,8 @@ class _VideoWriter:
         self.samples = samples
         self.render_options = render
         self.file = AtomicFile(self.path)
+        if still and Path(still).suffix.lower() != ".png":
+            raise FishmotionError(f"cannot write still {str(still)!r}: a still is saved as PNG; name it .png")
         self.still = AtomicFile(Path(still)) if still else None
         self.timings = {"render": 0.0, "encode": 0.0}
         self.frames_written = 0  # frames rendered and encoded (in background mode, reported by the child on close)
