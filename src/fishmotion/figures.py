@@ -89,7 +89,9 @@ def _figure_trajectories(fig, species):
         for i, q in enumerate(p[0]):
             a.annotate(f"P{i}", (q[0], -q[2]), textcoords="offset points", xytext=(4, 4))
         a.plot(curve[:, 0], -curve[:, 2], color="tab:blue", lw=2)
-        a.set_aspect("equal")
+        # equal scales; the flat S-turn gets its panel's height too (shrunk to its own, its top labels met the title)
+        a.set_aspect("equal", adjustable="datalim")
+        a.margins(0.1)
         a.set_title(title)
         a.set_xlabel("x, m")
     ax[0].set_ylabel("−z (fish's left), m")
