@@ -87,6 +87,7 @@ def test_species_option_and_listing(tmp_path, capsys):
         ["demo", "--seconds", "1e9", "--out", "{dir}/x.mp4"],
         ["figure", "speed", "--out", "{dir}/x.jpg"],
         ["demo", "--seconds", "0.5", "--still", "{dir}/s.jpg", "--out", "{dir}/x.mp4"],  # a still is a PNG
+        ["demo", "--seconds", "0.5", "--still", "{dir}/s.png", "--out", "{dir}/x.png"],  # a sheet has no still
     ],
 )
 def test_bad_input_one_line_exit_2_nothing_written(tmp_path, capsys, args):
@@ -178,7 +179,7 @@ def test_gestures_file_naming_a_gesture_the_motion_lacks_exit_2(tmp_path, capsys
     out = tmp_path / "x.csv"
     assert main(["motion", "brake", "--gestures", str(bad), "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "brake has no gesture 'flap' (its gestures: bend, stopped)" in err
+    assert err.count("\n") == 1 and "brake has no gesture 'flap' (its gestures: bend, stopped, straight)" in err
     assert not out.exists()
 
 

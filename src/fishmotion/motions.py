@@ -196,7 +196,7 @@ def with_gestures_file(motion: Motion, path: str | Path) -> Motion:
     unknown = set(raw["gestures"]) - set(motion.gestures)
     if unknown:  # a misspelt name would otherwise change nothing, silently
         raise FishmotionError(f"gestures file {path}: {motion.name} has no gesture {sorted(unknown)[0]!r} "
-                              f"(its gestures: {', '.join(sorted(needed)) or 'none'})")
+                              f"(its gestures: {', '.join(sorted(motion.gestures))})")
     merged = dict(motion.gestures)
     merged.update(probe.gestures)
     return Motion(**{**motion.__dict__, "gestures": merged})

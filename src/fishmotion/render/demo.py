@@ -27,6 +27,8 @@ def run_demo(out="fishmotion-demo.mp4", scenario="paper-fig13", fish=100, second
     if suffix not in DEMO_SUFFIXES:
         raise FishmotionError(f"demo writes video or a snapshot sheet: --out must end in "
                               f"{', '.join(DEMO_SUFFIXES)}, got {str(out)!r}")
+    if still and suffix == ".png":
+        raise FishmotionError("--still saves a frame of a video: with a snapshot sheet (.png) out, leave it out")
     check_run(seconds, fps)
     sc = load_scenario(scenario, fish=fish, seconds=seconds, seed=seed, fps=fps)
     sim = tank_simulation(sc)

@@ -170,4 +170,5 @@ def _separate(world, rng, species, position, heading, lengths, fixed, origin, ro
         earlier[redo] = rank + np.arange(len(redo))  # redrawn fish yield to those kept
         rank += len(redo)
     raise FishmotionError(f"scenario {origin}: fish: too many fish for the tank; no room to keep them apart "
-                          f"({n - len(redo)} of {n} placed a body length apart after {rounds} rounds)")
+                          f"({int((~fixed).sum()) - len(redo)} of {int((~fixed).sum())} placed at random a body "
+                          f"length apart after {rounds} rounds)")
