@@ -5,8 +5,9 @@
 
 A tank step is the whole recipe — sense, decide (candidate paths swept against world and neighbours), play,
 propel, and the guarantee checks — with poses computed only at recorded frames (30 fps), timed after the first
-1 s (when freshly placed fish all make their first decision at once, then climb or dive to their
-preferred heights). Rows: 100 fish in paper-fig13
+3 s (--settle): freshly placed fish all make their first decision at once, then climb or dive to their
+preferred heights, and only then meet each other as they will go on doing (large-10k: 67 steps/s timed
+after 1 s, 51–55 after 3, 6 and 9 s, in one process). Rows: 100 fish in paper-fig13
 (11 cubes); 1k fish in large-10k's tank (44 obstacles, a tenth of its density); 10k in large-10k; 100k in
 large-100k (100 obstacles); the large ones decide ten times a second (their scenario's decision_interval_s).
 Mesa runs its BoidFlockers example (2-D, vision 10, default rules) at the density of its defaults (100 boids
@@ -36,8 +37,9 @@ ROWS = (  # fish, scenario, simulated seconds measured
 )
 
 # simulated seconds run before timing: freshly placed fish all decide at once, then climb or dive to their
-# preferred heights (large-10k: 8,000 climbs and dives in the first 0.5 s, ~1,000 a half second later on)
-SETTLE_S = 1.0
+# preferred heights (large-10k: 8,000 climbs and dives in the first 0.5 s, ~1,000 a half second later on); the
+# step costs a quarter more once they meet each other (sessions before the ninth timed after 1 s)
+SETTLE_S = 3.0
 
 MESA = r"""
 import json, os, sys, time, types
@@ -61,13 +63,13 @@ print(json.dumps({"steps_per_s": steps / (time.perf_counter() - t0), "version": 
 """
 
 
-def run_tank(n, scenario, seconds):
+def run_tank(n, scenario, seconds, settle=SETTLE_S):
     from fishmotion.tank import load_scenario, tank_simulation
 
     t0 = time.perf_counter()
     sim = tank_simulation(load_scenario(scenario, fish=n, seconds=seconds))
     setup = time.perf_counter() - t0
-    sim.run(SETTLE_S, 30.0, [])  # the first decisions of freshly placed fish (all at once) are not steady state
+    sim.run(settle, 30.0, [])  # the first decisions of freshly placed fish (all at once) are not steady state
     sim.timings.clear()
     sim.brain.timings.clear()
     steps0 = sim.steps
@@ -96,18 +98,20 @@ def main():
     ap.add_argument("--max-fish", type=int, default=100_000)
     ap.add_argument("--mesa", default=str(ROOT / ".venv-bench" / "bin" / "python"), help="Python with mesa")
     ap.add_argument("--mesa-budget", type=float, default=60.0, help="seconds one Mesa row may take")
+    ap.add_argument("--settle", type=float, default=SETTLE_S, help="simulated seconds run before timing")
     args = ap.parse_args()
     mesa = Path(args.mesa)
     if not mesa.exists():
         print(f"(no {mesa}: python -m venv .venv-bench && .venv-bench/bin/pip install mesa — Mesa column skipped)")
     run_tank(50, "paper-fig13", 0.2)  # compile the numba kernels (cached on disk after the first run)
+    print(f"timed after {args.settle:g} simulated s")
     print(f"{'fish':>8} {'fishmotion steps/s':>19} {'CPU ms/step':>12} {'mesa boids steps/s':>19} {'ratio':>8}  "
           "violations  time per stage (share of wall time)")
     mesa_prev = None
     for n, scenario, seconds in ROWS:
         if n > args.max_fish:
             continue
-        r = run_tank(n, scenario, seconds)
+        r = run_tank(n, scenario, seconds, args.settle)
         m_text, ratio = "-", ""
         if mesa.exists():
             estimate = None if mesa_prev is None else mesa_prev[1] * (n / mesa_prev[0]) ** 2
