@@ -51,15 +51,19 @@ def _segment_distance(a0, a1, b0, b1, samples=201):
     return np.linalg.norm(p - (b0 + w * u), axis=1).min()
 
 
-@pytest.mark.parametrize("name, seed", [("paper-50", 3), ("paper-50", 1), ("paper-fig13", 2)])
-def test_random_placement_keeps_every_pair_apart(name, seed):
+@pytest.mark.parametrize("name, seed, fish", [("paper-50", 3, None), ("paper-50", 1, None), ("paper-fig13", 2, None),
+                                             ("paper-fig13", 1, 200)])
+def test_random_placement_keeps_every_pair_apart(name, seed, fish):
     """Every pair of randomly placed fish: the body with the 2 L of water ahead of each keeps 1 L from the other's
     (place.py). paper-50 seed 3 once placed two trout with their heads 22 mm apart: two fish redrawn in different
     rounds could get the same rank, and then neither checked the other; and the check sampled 5 points of a
-    segment, passing pairs down to ~0.93 L."""
+    segment, passing pairs down to ~0.93 L. 200 trout in paper-fig13's tank take 125 rounds of redrawing (seed 1;
+    those redrawn late are checked against all kept before them); until redrawing went on while it gained, it gave
+    up after 80 rounds with ~190 placed."""
     from fishmotion.tank.place import FRONT_LENGTHS, GAP_LENGTHS
 
-    sc = load_scenario(name, seed=seed)
+    sc = load_scenario(name, seed=seed, fish=fish)
+    assert sc.n_fish == (fish or sc.n_fish)
     L = 0.105  # rainbow trout, the only species of both scenarios
     forward = np.stack([np.cos(sc.heading), np.zeros_like(sc.heading), -np.sin(sc.heading)], axis=1)
     fronts, tails = sc.position + FRONT_LENGTHS * L * forward, sc.position - L * forward

@@ -1,8 +1,8 @@
 """Placing fish in the tank: at given positions (checked), or at random clear of the world and of each other.
 
 Random placement draws all fish of a group at once, keeps those whose straight body has room in the water and
-keeps clear of the bodies already kept (neighbours from the uniform grid), and redraws the rest — a few rounds
-of vectorised rejection, never a loop over fish.
+keeps clear of the bodies already kept (neighbours from the uniform grid), and redraws the rest — rounds of
+vectorised rejection while they gain, never a loop over fish.
 """
 
 from __future__ import annotations
@@ -19,6 +19,11 @@ AHEAD_LENGTHS = 5.0  # and the straight run ahead of a randomly placed fish is f
 ROOM_LENGTHS = 0.5  # a placed body keeps this many body lengths from the world...
 GAP_LENGTHS = 1.0  # ...and from other bodies...
 FRONT_LENGTHS = 2.0  # ...and the water this far ahead of each from other bodies and their water ahead
+# Random fish are redrawn round after round (each round only those still too near another) while the fewest left
+# keeps falling: after this many rounds without a new fewest it gives up (until the ninth session: after 80
+# rounds in all, which left paper-fig13's tank at ~190 trout of 200); and after MAX_ROUNDS in any case
+STALL_ROUNDS = 80
+MAX_ROUNDS = 2_000
 
 
 def _body(position, heading, length):
@@ -137,8 +142,9 @@ def _check_room(world, lengths, origin):
                               f"{fit} fit kept a body length apart)")
 
 
-def _separate(world, rng, species, position, heading, lengths, fixed, origin, rounds=80):
-    """Redraw randomly placed fish whose bodies come within GAP_LENGTHS·L of another's."""
+def _separate(world, rng, species, position, heading, lengths, fixed, origin, stall=STALL_ROUNDS):
+    """Redraw randomly placed fish whose bodies come within GAP_LENGTHS·L of another's, round after round while
+    the fewest left to place keeps falling (it gives up after ``stall`` rounds without a new fewest)."""
     n = len(position)
     if n == 0:
         return species, position, heading
@@ -152,21 +158,30 @@ def _separate(world, rng, species, position, heading, lengths, fixed, origin, ro
     # are looked at first (given ones rank first and are never crowded), then only those redrawn
     redo = np.flatnonzero(~fixed)
     crowded = np.zeros(n, bool)
-    for _ in range(rounds):
-        _, f = _body(position, heading, lengths)
-        tails = position - f * lengths[:, None]
-        fronts = position + f * (FRONT_LENGTHS * lengths[:, None])  # and the water just ahead: no head-on start
-        mids = 0.5 * (fronts + tails)
+    fronts, tails, mids = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+
+    def segments(ids):  # the body and the water just ahead (no head-on start) of fish ids, as they are placed now
+        f = np.stack([np.cos(heading[ids]), np.zeros(len(ids)), -np.sin(heading[ids])], -1)
+        tails[ids] = position[ids] - f * lengths[ids, None]
+        fronts[ids] = position[ids] + f * (FRONT_LENGTHS * lengths[ids, None])
+        mids[ids] = 0.5 * (fronts[ids] + tails[ids])
+
+    segments(np.arange(n))
+    fewest, since, rounds = n + 1, 0, 0
+    while since < stall and rounds < MAX_ROUNDS:
+        rounds += 1
         grid = build_grid(mids, world.size, cell)
         _crowded(redo, fronts, tails, mids, earlier, grid.start, grid.order, grid.cell, grid.dims,
                  GAP_LENGTHS * lengths, crowded)
         redo = redo[crowded[redo]]
         if len(redo) == 0:
             return species, position, heading
+        fewest, since = (len(redo), 0) if len(redo) < fewest else (fewest, since + 1)
         for sp in np.unique(species[redo]):  # once per species
             idx = redo[species[redo] == sp]
             p, h = _draw(world, rng, len(idx), lengths[idx[0]], f"scenario {origin}: fish")
             position[idx], heading[idx] = p, h
+        segments(redo)
         earlier[redo] = rank + np.arange(len(redo))  # redrawn fish yield to those kept
         rank += len(redo)
     raise FishmotionError(f"scenario {origin}: fish: too many fish for the tank; no room to keep them apart "
