@@ -26,8 +26,13 @@ STALL_ROUNDS = 80
 MAX_ROUNDS = 2_000
 
 
+def _forward(heading):
+    """(K, 3) unit forward vectors of level fish at headings (K,) rad (left positive, +X_w at 0)."""
+    return np.stack([np.cos(heading), np.zeros_like(heading), -np.sin(heading)], -1)
+
+
 def _body(position, heading, length):
-    f = np.stack([np.cos(heading), np.zeros_like(heading), -np.sin(heading)], -1)
+    f = _forward(heading)
     back = np.linspace(0.0, 1.0, BODY_POINTS)[None, :, None] * length[:, None, None]
     return position[:, None, :] - f[:, None, :] * back, f
 
@@ -161,7 +166,7 @@ def _separate(world, rng, species, position, heading, lengths, fixed, origin, st
     fronts, tails, mids = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
 
     def segments(ids):  # the body and the water just ahead (no head-on start) of fish ids, as they are placed now
-        f = np.stack([np.cos(heading[ids]), np.zeros(len(ids)), -np.sin(heading[ids])], -1)
+        f = _forward(heading[ids])
         tails[ids] = position[ids] - f * lengths[ids, None]
         fronts[ids] = position[ids] + f * (FRONT_LENGTHS * lengths[ids, None])
         mids[ids] = 0.5 * (fronts[ids] + tails[ids])
@@ -184,6 +189,7 @@ def _separate(world, rng, species, position, heading, lengths, fixed, origin, st
         segments(redo)
         earlier[redo] = rank + np.arange(len(redo))  # redrawn fish yield to those kept
         rank += len(redo)
+    drawn = int((~fixed).sum())
     raise FishmotionError(f"scenario {origin}: fish: too many fish for the tank; no room to keep them apart "
-                          f"({int((~fixed).sum()) - len(redo)} of {int((~fixed).sum())} placed at random a body "
-                          f"length apart after {rounds} rounds)")
+                          f"({drawn - len(redo)} of {drawn} placed at random a body length apart after {rounds} "
+                          "rounds)")
