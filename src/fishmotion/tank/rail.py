@@ -193,7 +193,7 @@ class Rail:
         self._hold(sim, sensed, near_world[sensed], near_fish[sensed])
         held[sensed] = True
         if measured:
-            self.sensed = tuple(a.copy() for a in now)
+            self.sensed = now  # the guard makes these arrays anew at each check: they stay as read
         ids = np.flatnonzero(due & ~held)
         self.next_check[ids] = sim.steps + self.every
         self.anchor[ids], self.window[ids] = st.position[ids], go[ids]
