@@ -19,14 +19,25 @@ def test_predicted_heads_lie_in_their_boxes():
     nb = Neighbours(build_grid(st.position, sim.scene.size, grid_cell_size(sim.scene.size, NEIGHBOUR_CELL_M)),
                     st.position, np.ascontiguousarray(st.forward), st.speed, length, 0.1 * length, 1.0, st.path,
                     st.path_arc, st.path_s, st.on_path)
-    box = nb.boxes
-    out = np.empty(6)
+    box = np.empty_like(nb.boxes)
+    box[nb.grid.order] = nb.boxes  # the boxes are in the grid's order: row q is fish order[q]
+    out, before = np.empty(6), np.empty(6)
     worst = -np.inf  # largest excess of a predicted head over its box, m (≤ 0: inside)
+    # and the predicted head moves no faster than the fish swims, within the arc table's error (BOX_SLACK): the
+    # sweep skips predictions on that bound (`_sweep_one`)
+    faster = -np.inf  # largest excess of a move between predictions over |speed|·Δτ, m
+    taus = np.linspace(0.0, nb.horizon, 41)
     for f in range(st.n):
-        for tau in np.linspace(0.0, nb.horizon, 41):
+        for k, tau in enumerate(taus):
             _predict(f, tau, nb.position, nb.forward, nb.speed, nb.path, nb.arc, nb.path_s, nb.on_path, out)
             worst = max(worst, (box[f, :3] - out[:3]).max(), (out[:3] - box[f, 3:]).max())
+            for earlier in taus[:k:7]:
+                _predict(f, earlier, nb.position, nb.forward, nb.speed, nb.path, nb.arc, nb.path_s, nb.on_path,
+                         before)
+                moved = np.linalg.norm(out[:3] - before[:3])
+                faster = max(faster, moved - abs(st.speed[f]) * (tau - earlier))
     assert worst <= 0.0
+    assert faster <= BOX_SLACK
     # and the box is not the whole tank: no wider than the distance swum in the horizon plus twice the slack
     width = box[:, 3:] - box[:, :3]
     assert (width <= 2 * (st.speed[:, None] * nb.horizon + 2 * BOX_SLACK) + 1e-9).all()

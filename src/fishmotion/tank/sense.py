@@ -39,6 +39,7 @@ MAX_NEAR = 2048  # neighbours considered per path (the nearest cells fill it fir
 FISH_FROM_SAMPLE = 0  # neighbours are checked from this sample on
 PARALLEL_FROM = 256  # paths; below this one thread is faster than starting the pool
 FEW_PATHS = 50  # a sweep of fewer paths than the fish over this makes no boxes of predicted heads (`Neighbours`)
+ROUNDING_M = 1e-9  # m, far above a distance's rounding: a bound this much looser never skips a tie
 BOX_SLACK = 0.01  # m added around a fish's box of predicted heads (the arc table's error, far less, and rounding)
 NO_BOXES = np.empty((0, 6))  # a sweep without the neighbours' boxes (`sweep`)
 
@@ -141,6 +142,15 @@ def point_segment(px, py, pz, ax, ay, az, bx, by, bz):
     return np.sqrt(dx * dx + dy * dy + dz * dz)
 
 
+@numba.njit(cache=True, inline="always")
+def _chord_d2(px, py, pz, ax, ay, az, ux, uy, uz, inv_uu):
+    """Squared distance from point p to the segment a + s·u, s in [0, 1], inv_uu = 1/|u|² (0 for a point)."""
+    wx, wy, wz = px - ax, py - ay, pz - az
+    t = min(max((wx * ux + wy * uy + wz * uz) * inv_uu, 0.0), 1.0)
+    dx, dy, dz = wx - t * ux, wy - t * uy, wz - t * uz
+    return dx * dx + dy * dy + dz * dz
+
+
 @numba.njit(cache=True)
 def segment_segment(ax, ay, az, bx, by, bz, cx, cy, cz, dx, dy, dz):
     """Distance between segments a-b and c-d: the closest parameters minimise |a + s·u − c − t·v|² over the unit
@@ -235,14 +245,14 @@ def _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, out
 
 
 def _prediction_boxes(ids, horizon, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, out):
-    """out[f] (6,) for f in ids: lower and upper corner of a box holding every head `_predict` gives for fish f
+    """out[q] (6,) for f = ids[q]: lower and upper corner of a box holding every head `_predict` gives for fish f
     and τ in [0, horizon], as its state is now."""
     for q in numba.prange(ids.shape[0]):
         f = ids[q]
         go = nb_speed[f] * horizon  # below 0 for a fish backing off
         for a in range(3):
-            out[f, a] = min(nb_pos[f, a], nb_pos[f, a] + nb_fwd[f, a] * go)
-            out[f, 3 + a] = max(nb_pos[f, a], nb_pos[f, a] + nb_fwd[f, a] * go)
+            out[q, a] = min(nb_pos[f, a], nb_pos[f, a] + nb_fwd[f, a] * go)
+            out[q, 3 + a] = max(nb_pos[f, a], nb_pos[f, a] + nb_fwd[f, a] * go)
         if nb_on[f]:
             # on its path: within the control points' hull (a Bezier lies in it), then straight on from the end
             # along the end tangent; and never farther from the head than it swims (BOX_SLACK covers the
@@ -258,12 +268,12 @@ def _prediction_boxes(ids, horizon, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, n
                 if over > 0.0:
                     low = min(low, p[3, a] + tip[a] * over)
                     high = max(high, p[3, a] + tip[a] * over)
-                out[f, a] = max(low, nb_pos[f, a] - abs(go) - BOX_SLACK) - BOX_SLACK
-                out[f, 3 + a] = min(high, nb_pos[f, a] + abs(go) + BOX_SLACK) + BOX_SLACK
+                out[q, a] = max(low, nb_pos[f, a] - abs(go) - BOX_SLACK) - BOX_SLACK
+                out[q, 3 + a] = min(high, nb_pos[f, a] + abs(go) + BOX_SLACK) + BOX_SLACK
         else:
             for a in range(3):
-                out[f, a] -= BOX_SLACK
-                out[f, 3 + a] += BOX_SLACK
+                out[q, a] -= BOX_SLACK
+                out[q, 3 + a] += BOX_SLACK
 
 
 _boxes_serial, _boxes_parallel = serial_and_parallel(_prediction_boxes)
@@ -317,9 +327,9 @@ def _track_bodies(p, t0, head, tangent, swum, n, bl, body, start):
 
 
 @numba.njit(cache=True, inline="always")
-def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights, bed, kind, center,
-               half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body,
-               nb_path, nb_arc, nb_s, nb_on, nb_box, limits, out_world, out_fish, scratch):
+def _sweep_one(k, paths, span, bodies, speed, self_id, size, heights, bed, kind, center,
+               half, g_start, g_order, g_cell, g_dims, nb_head, nb_pos, nb_fwd, nb_speed, nb_body,
+               nb_path, nb_arc, nb_s, nb_on, nb_box, limits, out, scratch):
     # work arrays, one set per thread (`_scratch`): allocating them per path cost ~0.4 µs of 3–8
     vec, head, tangent, swum, body, o_kind, o_center, o_half, near = scratch
     boxed = nb_box.shape[0] > 0  # the neighbours' boxes of predicted heads, where made (`NO_BOXES`)
@@ -331,13 +341,14 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
     grown = min((1.0 + limits[3]) * bl, bl + bodies[k, 4] + 1e-9)
     p = paths[k]
     v = max(speed[k], 0.05)
-    polygon = extension[k]  # the control polygon and the extension: no shorter than the path swept
+    ext = span[k, 2]  # m of straight run after the span
+    polygon = ext  # the control polygon and the extension: no shorter than the path swept
     for c in range(3):
         polygon += np.sqrt((p[c + 1, 0] - p[c, 0]) ** 2 + (p[c + 1, 1] - p[c, 1]) ** 2 + (p[c + 1, 2] - p[c, 2]) ** 2)
     t0, t1 = span[k, 0], span[k, 1]
     spacing = SAMPLE_SPACING * bl
-    n_path = min(PATH_SAMPLES, max(2, int(np.ceil((t1 - t0) * (polygon - extension[k]) / spacing))))
-    n_ext = 0 if extension[k] <= 0.0 else min(EXTENSION_SAMPLES, max(1, int(np.ceil(extension[k] / spacing))))
+    n_path = min(PATH_SAMPLES, max(2, int(np.ceil((t1 - t0) * (polygon - ext) / spacing))))
+    n_ext = 0 if ext <= 0.0 else min(EXTENSION_SAMPLES, max(1, int(np.ceil(ext / spacing))))
     end, pred, tip, r, prev, lo, hi = vec[0, :3], vec[1], vec[2, :3], vec[3, :3], vec[4, :3], vec[5, :3], vec[6, :3]
     bezier_point(p, t1, end)  # where the straight run starts
     tx, ty, tz = bezier_tangent(p, t1, 0), bezier_tangent(p, t1, 1), bezier_tangent(p, t1, 2)
@@ -361,7 +372,7 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
             continue
         tx, ty, tz = tx / tn, ty / tn, tz / tn
         if m >= n_path:
-            e = extension[k] * (m - n_path + 1.0) / n_ext
+            e = ext * (m - n_path + 1.0) / n_ext
             r[0], r[1], r[2] = end[0] + tx * e, end[1] + ty * e, end[2] + tz * e
         s += np.sqrt((r[0] - prev[0]) ** 2 + (r[1] - prev[1]) ** 2 + (r[2] - prev[2]) ** 2)
         prev[0], prev[1], prev[2] = r[0], r[1], r[2]
@@ -381,7 +392,7 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
     # the path lies in the box of its control points (a Bezier lies in their convex hull) and the run after it
     body_reach = (1.0 + limits[3]) * bl + sw + OBSTACLE_MARGIN
     for a in range(3):
-        e = end[a] + tip[a] * extension[k]
+        e = end[a] + tip[a] * ext
         low, high = e, e
         for c in range(4):
             low = min(low, p[c, a])
@@ -421,23 +432,28 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
         dev = 0.0
         for m in range(1, last):
             dev = max(dev, point_segment(head[m, 0], head[m, 1], head[m, 2], ax, ay, az, bx, by, bz))
+        ux, uy, uz = bx - ax, by - ay, bz - az
+        uu = ux * ux + uy * uy + uz * uz
+        inv_uu = 1.0 / uu if uu > 0.0 else 0.0
+        far2 = (around + dev) ** 2  # a head farther from the chord lies farther than around from every sample
         i0, j0, k0 = cell_of(lo[0], lo[1], lo[2], g_cell, g_dims)
         i1, j1, k1 = cell_of(hi[0], hi[1], hi[2], g_cell, g_dims)
         for i in range(i0, i1 + 1):
             for j in range(j0, j1 + 1):
                 row = (i * g_dims[1] + j) * g_dims[2]  # cells k0 … k1 of a row hold one run of the grid's order
                 for q in range(g_start[row + k0], g_start[row + k1 + 1]):
-                    f = g_order[q]
-                    if f == self_id[k] or n_near >= MAX_NEAR or (nb_body[f, 2] >= 0.0 and nb_body[f, 2] < rank):
+                    # read in the grid's order (one sweep of memory per row, not a fish's rows here and there)
+                    if _chord_d2(nb_head[q, 0], nb_head[q, 1], nb_head[q, 2], ax, ay, az, ux, uy, uz, inv_uu) > far2:
                         continue
-                    if point_segment(nb_pos[f, 0], nb_pos[f, 1], nb_pos[f, 2], ax, ay, az, bx, by, bz) - dev > around:
+                    f = g_order[q]
+                    if f == self_id[k] or n_near >= MAX_NEAR or (nb_head[q, 3] >= 0.0 and nb_head[q, 3] < rank):
                         continue
                     # its predicted heads all lie in its box: a box farther than the bodies' margin from every
                     # sample (each within dev of the chord) cannot come near enough to be measured
-                    if boxed and _box_segment_far(nb_box[f], ax, ay, az, bx, by, bz,
+                    if boxed and _box_segment_far(nb_box[q], ax, ay, az, bx, by, bz,
                                                   dev + nb_body[f, 0] + grown + nb_body[f, 1] + sw):
                         continue
-                    near[n_near] = f
+                    near[n_near] = q
                     n_near += 1
     # the body points at the samples measured: all against the world, the first n_rel against fish
     n_body = n_ok if n_world else n_rel
@@ -458,12 +474,16 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
             if c < best_w:
                 best_w = c
     # each neighbour against the samples reached within the horizon (the first n_rel), one neighbour at a time
-    for q in range(n_near):
-        f = near[q]
+    for i in range(n_near):
+        q = near[i]
+        f = g_order[q]
         # |speed|: a fish backing off (rail.py) coasts backward
         px, py, pz, vf = nb_pos[f, 0], nb_pos[f, 1], nb_pos[f, 2], abs(nb_speed[f])
         ln, wf = nb_body[f, 0], nb_body[f, 1]
         hint = -1  # its last prediction's place in its arc table (tau grows with m)
+        # a point its predicted head passes and when (its head now, then its last prediction): at τ the head lies
+        # within vf·(τ − then) of it, and slack more (the linear arc table's error, which BOX_SLACK covers)
+        kx, ky, kz, then, slack = px, py, pz, 0.0, 0.0
         for m in range(max(FISH_FROM_SAMPLE, 0), n_rel):
             r0, r1, r2 = head[m, 0], head[m, 1], head[m, 2]
             tau = swum[m] / v
@@ -472,12 +492,19 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
             if (px - r0) ** 2 + (py - r1) ** 2 + (pz - r2) ** 2 > reach * reach:
                 continue
             reach -= vf * tau
-            if boxed and _box_distance(r0, r1, r2, nb_box[f]) > reach:  # its head cannot come within reach in its box
+            # nor can it lower the nearest found: this sample's body lies within bl of its head, the neighbour's
+            # within ln of its own (ROUNDING_M: never skip a tie)
+            useful = min(reach, best_f + bl + ln + wf + sw + ROUNDING_M)
+            known = useful + vf * (tau - then) + slack
+            if (kx - r0) ** 2 + (ky - r1) ** 2 + (kz - r2) ** 2 > known * known:
+                continue
+            if boxed and _box_distance(r0, r1, r2, nb_box[q]) > reach:  # its head cannot come within reach in its box
                 continue
             hint = _predict(f, tau, nb_pos, nb_fwd, nb_speed, nb_path, nb_arc, nb_s, nb_on, pred, hint)
             hx, hy, hz = pred[0], pred[1], pred[2]
-            # where it will be, the two bodies lie farther apart than the margin: not measured
-            if (hx - r0) ** 2 + (hy - r1) ** 2 + (hz - r2) ** 2 > reach * reach:
+            kx, ky, kz, then, slack = hx, hy, hz, tau, BOX_SLACK
+            # where it will be, the two bodies lie farther apart than the margin or the nearest found: not measured
+            if (hx - r0) ** 2 + (hy - r1) ** 2 + (hz - r2) ** 2 > useful * useful:
                 continue
             ex, ey, ez = hx - pred[3] * ln, hy - pred[4] * ln, hz - pred[5] * ln
             for b in range(BODY_SAMPLES):
@@ -485,8 +512,8 @@ def _sweep_one(k, paths, span, extension, bodies, speed, self_id, size, heights,
                 d -= sw * b / (BODY_SAMPLES - 1)
                 if d < best_f:
                     best_f = d
-    out_world[k] = best_w
-    out_fish[k] = best_f
+    out[k, 0] = best_w
+    out[k, 1] = best_f
 
 
 @numba.njit(cache=True, inline="always")
@@ -500,28 +527,36 @@ def _scratch(n_obstacles):
 
 
 @numba.njit(cache=True, parallel=True)
-def _sweep_parallel(parts, visit, paths, span, extension, bodies, speed, self_id, size, heights, bed, kind, center,
-        half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path, nb_arc, nb_s, nb_on,
-        nb_box, limits, out_world, out_fish):
+def _sweep_parallel(parts, visit, paths, span, bodies, speed, self_id, size, heights, bed, kind, center,
+        half, g_start, g_order, g_cell, g_dims, nb_head, nb_pos, nb_fwd, nb_speed, nb_body, nb_path, nb_arc, nb_s,
+        nb_on, nb_box, limits, out):
     n = visit.shape[0]
     for c in numba.prange(parts):  # one run of visit per thread (parts: the threads), with its own work arrays
         scratch = _scratch(kind.shape[0])
         for a in range(c * n // parts, (c + 1) * n // parts):
-            _sweep_one(visit[a], paths, span, extension, bodies, speed, self_id, size, heights, bed, kind, center,
-                       half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path,
-                       nb_arc, nb_s, nb_on, nb_box, limits, out_world, out_fish, scratch)
+            _sweep_one(visit[a], paths, span, bodies, speed, self_id, size, heights, bed, kind, center,
+                       half, g_start, g_order, g_cell, g_dims, nb_head, nb_pos, nb_fwd, nb_speed, nb_body, nb_path,
+                       nb_arc, nb_s, nb_on, nb_box, limits, out, scratch)
 
 
 @numba.njit(cache=True)
-def _sweep_serial(parts, visit, paths, span, extension, bodies, speed, self_id, size, heights, bed, kind, center,
-        half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path, nb_arc, nb_s, nb_on,
-        nb_box, limits, out_world, out_fish):
+def _sweep_serial(parts, visit, paths, span, bodies, speed, self_id, size, heights, bed, kind, center,
+        half, g_start, g_order, g_cell, g_dims, nb_head, nb_pos, nb_fwd, nb_speed, nb_body, nb_path, nb_arc, nb_s,
+        nb_on, nb_box, limits, out):
     # (parts: the parallel twin's, unused)
     scratch = _scratch(kind.shape[0])
     for a in range(visit.shape[0]):
-        _sweep_one(visit[a], paths, span, extension, bodies, speed, self_id, size, heights, bed, kind, center,
-                   half, g_start, g_order, g_cell, g_dims, nb_pos, nb_fwd, nb_speed, nb_body, nb_path,
-                   nb_arc, nb_s, nb_on, nb_box, limits, out_world, out_fish, scratch)
+        _sweep_one(visit[a], paths, span, bodies, speed, self_id, size, heights, bed, kind, center,
+                   half, g_start, g_order, g_cell, g_dims, nb_head, nb_pos, nb_fwd, nb_speed, nb_body, nb_path,
+                   nb_arc, nb_s, nb_on, nb_box, limits, out, scratch)
+
+
+@numba.njit(cache=True)
+def _in_order(order, position, rank, out):
+    """out[q] = (position, rank) of fish order[q]."""
+    for q in range(order.shape[0]):
+        f = order[q]
+        out[q, 0], out[q, 1], out[q, 2], out[q, 3] = position[f, 0], position[f, 1], position[f, 2], rank[f]
 
 
 @dataclass
@@ -549,20 +584,35 @@ class Neighbours:
         return np.ascontiguousarray(np.stack([self.length, self.width, rank], axis=1), dtype=float)
 
     @cached_property
+    def heads(self) -> np.ndarray:
+        """(N, 4) head x, y, z and yield rank of every fish in the grid's order (row q: fish grid.order[q]): a
+        sweep gathering neighbours reads a cell's fish in one sweep of memory."""
+        out = np.empty((len(self.speed), 4))
+        rank = np.full(len(self.speed), -1.0) if self.yield_rank is None else self.yield_rank
+        _in_order(self.grid.order, self.position, rank, out)
+        return out
+
+    @cached_property
     def boxes(self) -> np.ndarray:
-        """(N, 6) lower and upper corners of a box around each fish's predicted heads within the horizon. The
-        prediction reads the fish's state as it is (its path arrays are the state's): whoever starts a motion
-        while these are in use calls `restarted`."""
+        """(N, 6) lower and upper corners of a box around each fish's predicted heads within the horizon, in the
+        grid's order (row q: fish grid.order[q]). The prediction reads the fish's state as it is (its path arrays
+        are the state's): whoever starts a motion while these are in use calls `restarted`."""
         out = np.empty((len(self.speed), 6))
-        self._fill_boxes(np.arange(len(out)), out)
+        self._fill_boxes(self.grid.order, out)
         return out
 
     def restarted(self, ids) -> None:
         """Fish ids (K,) started a motion (a new path, or none): their boxes again, if made already."""
         if "boxes" in self.__dict__ and len(ids):
-            self._fill_boxes(np.ascontiguousarray(ids, dtype=np.int64), self.boxes)
+            rows = np.empty(len(self.speed), np.int64)
+            rows[self.grid.order] = np.arange(len(rows))
+            ids = np.ascontiguousarray(ids, dtype=np.int64)
+            part = np.empty((len(ids), 6))
+            self._fill_boxes(ids, part)
+            self.boxes[rows[ids]] = part
 
     def _fill_boxes(self, ids, out):
+        """out[q] (6,): the box of fish ids[q]."""
         kernel = _boxes_parallel if len(ids) >= PARALLEL_MIN_FISH else _boxes_serial
         kernel(ids, self.horizon, self.position, self.forward, self.speed, self.path, self.arc, self.path_s,
                self.on_path, out)
@@ -597,16 +647,16 @@ def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start
     instead of along the tangent at the head — nearer a body bent into its turn.
     """
     k = len(paths)
-    out_w = np.empty(k)
-    out_f = np.empty(k)
+    out = np.empty((2, k))  # clearances to the world and to fish, each row contiguous for the caller
     g = nb.grid
     limits = nb.limits
     if margin_lengths is not None:
         limits = limits.copy()
         limits[3] = margin_lengths
-    span = np.empty((k, 2))
+    span = np.empty((k, 3))  # Bezier parameters from and to, m of straight run after
     span[:, 0] = 0.0 if t_start is None else t_start
     span[:, 1] = 1.0 if t_end is None else t_end
+    span[:, 2] = extension
     kernel = _sweep_parallel if k >= PARALLEL_FROM else _sweep_serial
     body = np.ascontiguousarray(body, dtype=float)
     swing = TAIL_SWING * body if swing is None else np.ascontiguousarray(swing, dtype=float)
@@ -623,13 +673,13 @@ def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start
     # making them all (~0.5 ms at 10k fish) would cost a step's few rail windows more than it saves them; a box only
     # lets a sweep pass over a neighbour that cannot come near, so the result is the same
     boxes = nb.boxes if "boxes" in nb.__dict__ or k * FEW_PATHS >= len(nb.speed) else NO_BOXES
-    kernel(numba.get_num_threads(), visit, paths, span, np.ascontiguousarray(extension, dtype=float),
+    kernel(numba.get_num_threads(), visit, paths, span,
            np.ascontiguousarray(np.stack([body, swing, rank, world_too, need_f, np.full(k, float(train))], axis=1)),
            np.ascontiguousarray(speed, dtype=float),
            np.ascontiguousarray(self_id, dtype=np.int64), *world.arrays, g.start, g.order, g.cell, g.dims,
-           nb.position, nb.forward, nb.speed, nb.body, nb.path, nb.arc, nb.path_s, nb.on_path, boxes,
-           limits, out_w, out_f)
-    return out_w, out_f
+           nb.heads, nb.position, nb.forward, nb.speed, nb.body, nb.path, nb.arc, nb.path_s, nb.on_path, boxes,
+           limits, out.T)
+    return out[0], out[1]
 
 
 def straight_paths(position, forward, distance) -> np.ndarray:
