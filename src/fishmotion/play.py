@@ -91,9 +91,15 @@ def current_gesture(lib: MotionLibrary, state: FishState, out: np.ndarray | None
 
 def _stage_kernel(motion, stage, species, speed, phase, stage_time, stage_phase, path_s, path_arc, on_path_now,
                   end_kind, end_value, intensity, brake, fin_brake, reverse, on_path, cruise, threshold, burst,
-                  glide_drag, brake_drag, fin, still, done, target, drag, fin_out, fin_to, follow, wave):
+                  glide_drag, brake_drag, fin, still, ids, done, target, drag, fin_out, fin_to, follow, wave):
+    # every fish, or only fish ids where there are any (those whose stage has just changed)
     n_done = 0
-    for f in numba.prange(motion.shape[0]):
+    some = ids.shape[0] > 0
+    count = ids.shape[0] if some else motion.shape[0]
+    for q in numba.prange(count):
+        f = np.int64(q)
+        if some:
+            f = ids[q]
         m, s, sp = motion[f], stage[f], species[f]
         kind, value = end_kind[m, s], end_value[m, s]
         if kind == SECONDS:
@@ -125,17 +131,25 @@ def _stage_kernel(motion, stage, species, speed, phase, stage_time, stage_phase,
 _stage_serial, _stage_parallel = serial_and_parallel(_stage_kernel, error_model="numpy")
 
 
-def _stage_controls(lib: MotionLibrary, table: SpeciesTable, state: FishState):
-    """(done (N,) bool, how many are done, Controls) for the fish's current stages."""
+ALL = np.empty(0, np.int64)  # `_stage_controls` of every fish
+
+
+def _stage_controls(lib: MotionLibrary, table: SpeciesTable, state: FishState, ids=ALL, out=None):
+    """(done (N,) bool, how many are done, Controls) for the fish's current stages; with ids (K,), only those fish
+    are visited, their rows written into out's arrays (a `_stage_controls` result) and out returned."""
     n = state.n
-    done, follow = np.empty(n, bool), np.empty(n, bool)
-    target, drag, fin, fin_to, wave = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    kernel = _stage_parallel if n >= PARALLEL_MIN_FISH else _stage_serial
+    if out is None:
+        done, follow = np.empty(n, bool), np.empty(n, bool)
+        target, drag, fin, fin_to, wave = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    else:
+        done, _, c = out
+        target, drag, fin, fin_to, follow, wave = c.intensity, c.drag, c.fin_brake, c.fin_to, c.on_path, c.wave
+    kernel = _stage_parallel if max(len(ids), n if len(ids) == 0 else 0) >= PARALLEL_MIN_FISH else _stage_serial
     n_done = kernel(state.motion, state.stage, state.species, state.speed, state.phase, state.stage_time,
                     state.stage_phase, state.path_s, state.path_arc, state.on_path, lib.end_kind, lib.end_value,
                     lib.intensity, lib.brake, lib.fin_brake, lib.reverse, lib.on_path, table.cruise_speed_mps,
                     table.glide_threshold, table.burst_intensity, table.glide_drag, table.brake_drag,
-                    table.fin_brake, lib.still, done, target, drag, fin, fin_to, follow, wave)
+                    table.fin_brake, lib.still, ids, done, target, drag, fin, fin_to, follow, wave)
     return done, n_done, Controls(intensity=target, drag=drag, fin_brake=fin, on_path=follow, wave=wave,
                                   fin_to=fin_to)
 
@@ -164,11 +178,13 @@ def enter(lib: MotionLibrary, state: FishState, which: np.ndarray, motion, stage
 
 def play(lib: MotionLibrary, table: SpeciesTable, state: FishState, cruise_id: int = 0) -> Controls:
     """Advance stage programs by one stage change where due; return the controls for this step."""
-    done, n_done, controls = _stage_controls(lib, table, state)
+    first = _stage_controls(lib, table, state)
+    done, n_done, controls = first
     if n_done:
-        nxt = lib.next_stage[state.motion, state.stage]
-        finished = done & (nxt < 0)
-        state.on_path[finished] = False  # a finished motion cruises on in its new direction
-        enter(lib, state, done, np.where(finished, cruise_id, state.motion)[done], np.where(finished, 0, nxt)[done])
-        controls = _stage_controls(lib, table, state)[2]
+        ids = np.flatnonzero(done)
+        nxt = lib.next_stage[state.motion[ids], state.stage[ids]]
+        finished = nxt < 0
+        state.on_path[ids[finished]] = False  # a finished motion cruises on in its new direction
+        enter(lib, state, ids, np.where(finished, cruise_id, state.motion[ids]), np.where(finished, 0, nxt))
+        controls = _stage_controls(lib, table, state, ids, first)[2]  # the controls of their new stages
     return controls
