@@ -15,19 +15,21 @@ OUTPUT_HELP = "Output file; its suffix picks the format (.csv, .parquet, .glb, .
 
 
 @contextmanager
-def progress_bar(label: str):
+def progress_bar(label: str, unit: str = "frames"):
     """A rich progress bar on stderr (only on a terminal); yields a ``progress(done, total)`` callback, called
-    after every frame, which also ends the run should a SIGTERM's KeyboardInterrupt have been lost."""
+    after every frame (or other unit of work), which also ends the run should a SIGTERM's KeyboardInterrupt have
+    been lost."""
     if not sys.stderr.isatty():
         yield lambda done, total: _check_terminated()
         return
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-    with Progress(TextColumn(label), BarColumn(), TextColumn("{task.completed}/{task.total} frames"),
-                  TimeRemainingColumn(), console=Console(stderr=True), transient=True) as bar:
-        task = bar.add_task(label, total=None)
-        yield lambda done, total: (_check_terminated(), bar.update(task, completed=done, total=total))
+    with Progress(TextColumn("{task.description}"), BarColumn(), TimeRemainingColumn(), console=Console(stderr=True),
+                  transient=True) as bar:
+        task = bar.add_task(label, total=None)  # a pulsing bar until the first count
+        yield lambda done, total: (_check_terminated(), bar.update(task, completed=done, total=total,
+                                                                   description=f"{label} {done}/{total} {unit}"))
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -171,7 +173,8 @@ def tank(scenario, out, fish, seconds, fps, seed):
     from .exporters import exporter_for
     from .tank import load_scenario, summary, tank_simulation
 
-    sc = load_scenario(scenario, fish=fish, seconds=seconds, seed=seed, fps=fps)
+    with progress_bar("placing", "fish") as placed:
+        sc = load_scenario(scenario, fish=fish, seconds=seconds, seed=seed, fps=fps, progress=placed)
     check_run(sc.seconds, sc.fps)
     sink = exporter_for(out)
     sim = tank_simulation(sc)

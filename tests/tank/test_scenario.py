@@ -41,6 +41,18 @@ def test_random_placement_is_clear_and_fish_option_scales():
     assert sc.world.inside_obstacle(sc.position).max() < 0
 
 
+
+def test_placement_reports_its_rounds():
+    """load_scenario's progress(placed, total) after each round of random placement: the count placed never
+    falls and ends at every fish; the same placement as without a callback."""
+    calls = []
+    sc = load_scenario("paper-fig13", fish=200, seed=1, progress=lambda done, total: calls.append((done, total)))
+    assert len(calls) > 50  # 125 rounds for this seed (see below)
+    assert {total for _, total in calls} == {200}
+    done = [d for d, _ in calls]
+    assert done == sorted(done) and done[-1] == 200 and done[0] < 200
+    np.testing.assert_array_equal(sc.position, load_scenario("paper-fig13", fish=200, seed=1).position)
+
 def _segment_distance(a0, a1, b0, b1, samples=201):
     """Distance between segments a0-a1 and b0-b1 (3,) each, by dense sampling of the first against the second:
     never below the exact value."""

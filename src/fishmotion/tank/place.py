@@ -65,8 +65,9 @@ def _crowded(ids, heads, tails, mids, earlier, g_start, g_order, g_cell, g_dims,
                 break
 
 
-def place_fish(world, groups, names, seed, origin):
-    """(species (N,) int into ``names``, position (N, 3) m, heading (N,) rad) for the scenario's fish groups."""
+def place_fish(world, groups, names, seed, origin, progress=None):
+    """(species (N,) int into ``names``, position (N, 3) m, heading (N,) rad) for the scenario's fish groups;
+    ``progress(placed, total)`` after each round of random placement, if given."""
     rng = np.random.default_rng(seed)
     species, position, heading, fixed = [], [], [], []
     for g_index, g in enumerate(groups):  # once per group
@@ -88,7 +89,8 @@ def place_fish(world, groups, names, seed, origin):
     position = np.concatenate(position).reshape(-1, 3)
     heading = np.concatenate(heading)
     lengths = np.array([get_species(n).length_m for n in names])[species]
-    return (*_separate(world, rng, species, position, heading, lengths, np.concatenate(fixed), origin),)
+    return (*_separate(world, rng, species, position, heading, lengths, np.concatenate(fixed), origin,
+                       progress=progress),)
 
 
 def _check_given(world, p, h, length, where):
@@ -147,9 +149,10 @@ def _check_room(world, lengths, origin):
                               f"{fit} fit kept a body length apart)")
 
 
-def _separate(world, rng, species, position, heading, lengths, fixed, origin, stall=STALL_ROUNDS):
+def _separate(world, rng, species, position, heading, lengths, fixed, origin, stall=STALL_ROUNDS, progress=None):
     """Redraw randomly placed fish whose bodies come within GAP_LENGTHS·L of another's, round after round while
-    the fewest left to place keeps falling (it gives up after ``stall`` rounds without a new fewest)."""
+    the fewest left to place keeps falling (it gives up after ``stall`` rounds without a new fewest);
+    ``progress(placed, random fish)`` after each round."""
     n = len(position)
     if n == 0:
         return species, position, heading
@@ -172,6 +175,7 @@ def _separate(world, rng, species, position, heading, lengths, fixed, origin, st
         mids[ids] = 0.5 * (fronts[ids] + tails[ids])
 
     segments(np.arange(n))
+    drawn = len(redo)
     fewest, since, rounds = n + 1, 0, 0
     while since < stall and rounds < MAX_ROUNDS:
         rounds += 1
@@ -179,6 +183,8 @@ def _separate(world, rng, species, position, heading, lengths, fixed, origin, st
         _crowded(redo, fronts, tails, mids, earlier, grid.start, grid.order, grid.cell, grid.dims,
                  GAP_LENGTHS * lengths, crowded)
         redo = redo[crowded[redo]]
+        if progress is not None:
+            progress(drawn - len(redo), drawn)
         if len(redo) == 0:
             return species, position, heading
         fewest, since = (len(redo), 0) if len(redo) < fewest else (fewest, since + 1)
@@ -189,7 +195,6 @@ def _separate(world, rng, species, position, heading, lengths, fixed, origin, st
         segments(redo)
         earlier[redo] = rank + np.arange(len(redo))  # redrawn fish yield to those kept
         rank += len(redo)
-    drawn = int((~fixed).sum())
     raise FishmotionError(f"scenario {origin}: fish: too many fish for the tank; no room to keep them apart "
                           f"({drawn - len(redo)} of {drawn} placed at random a body length apart after {rounds} "
                           "rounds)")

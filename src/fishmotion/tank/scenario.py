@@ -251,9 +251,11 @@ def build_world(model: ScenarioModel) -> World:
 
 
 def load_scenario(name_or_path="paper-fig13", fish: int | None = None, seconds: float | None = None,
-                  seed: int | None = None, fps: float | None = None) -> Scenario:
+                  seed: int | None = None, fps: float | None = None, progress=None) -> Scenario:
     """Read, validate and place a scenario. ``fish`` scales the groups to that many fish in all (random
-    placement); ``seconds``, ``seed``, ``fps`` override the file's. FishmotionError (one line) on any problem."""
+    placement); ``seconds``, ``seed``, ``fps`` override the file's. ``progress(placed, total)``, if given, is
+    called after each round of random placement (hundreds of thousands of fish take rounds of seconds).
+    FishmotionError (one line) on any problem."""
     origin, text = _resolve(name_or_path)
     try:
         raw = tomllib.loads(text)
@@ -282,7 +284,7 @@ def load_scenario(name_or_path="paper-fig13", fish: int | None = None, seconds: 
         groups = [g.model_copy(update={"count": c, "positions": None, "headings_deg": None})
                   for g, c in zip(groups, counts, strict=True)]
     names = tuple(dict.fromkeys(g.species for g in groups))
-    species, position, heading = place_fish(world, groups, names, seed, origin)
+    species, position, heading = place_fish(world, groups, names, seed, origin, progress)
     if len(species) == 0:
         raise FishmotionError(f"scenario {origin}: fish: no fish to simulate")
     return Scenario(origin.removesuffix(".toml"), model, world, names, species, position, heading,
