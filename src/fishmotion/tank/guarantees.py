@@ -237,12 +237,10 @@ _measure_world_serial, _measure_world_parallel = serial_and_parallel(_measure_wo
 
 
 @numba.njit(cache=True)
-def _in_grid_order(order, mids, species, sorted_mids, sorted_species, rank):
-    """The middle points and species of the fish in the grid's order, and each fish's place in it."""
+def _in_grid_order(order, species, sorted_species, rank):
+    """The species of the fish in the grid's order, and each fish's place in it."""
     for q in range(order.shape[0]):
         f = order[q]
-        for a in range(3):
-            sorted_mids[q, a] = mids[f, a]
         sorted_species[q] = species[f]
         rank[f] = q
 
@@ -407,9 +405,9 @@ class Guard:
         n = len(self.mids)
         cell = grid_cell_size(self.world.size, (1.0 + LISTED) * self.pair_reach)
         self.mid_grid = build_grid(self.mids, self.world.size, cell, self.mid_grid)
-        self.sorted_mids, self.sorted_species = np.empty((n, 3)), np.empty(n, species.dtype)
+        self.sorted_mids, self.sorted_species = self.mid_grid.points, np.empty(n, species.dtype)
         self.rank = np.empty(n, np.int64)
-        _in_grid_order(self.mid_grid.order, self.mids, species, self.sorted_mids, self.sorted_species, self.rank)
+        _in_grid_order(self.mid_grid.order, species, self.sorted_species, self.rank)
         self.grid_of = self.checked_steps
 
     def _list_pairs(self, species, listed) -> None:

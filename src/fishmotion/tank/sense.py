@@ -46,13 +46,15 @@ NO_BOXES = np.empty((0, 6))  # a sweep without the neighbours' boxes (`sweep`)
 
 @dataclass
 class Grid:
-    """Fish sorted by cell: ``order`` (N,) fish ids, ``start`` (cells + 1,) offsets; cells of ``cell`` m."""
+    """Fish sorted by cell: ``order`` (N,) fish ids, ``start`` (cells + 1,) offsets; cells of ``cell`` m;
+    ``points`` (N, 3) the points in that order (a cell's are read in one sweep of memory)."""
 
     origin: np.ndarray
     cell: float
     dims: np.ndarray  # (3,) int
     start: np.ndarray
     order: np.ndarray
+    points: np.ndarray
 
 
 def grid_cell_size(size, wanted: float) -> float:
@@ -69,19 +71,21 @@ def build_grid(points, size, cell: float, reuse: Grid | None = None) -> Grid:
     n_cells = int(np.prod(dims))
     counts = None if reuse is None else reuse.start.base  # start is a view of the counting array
     if counts is not None and len(counts) == n_cells + 2 and len(reuse.order) == len(points):
-        order = reuse.order
+        order, in_order = reuse.order, reuse.points
         counts[:] = 0
     else:
         counts, order = np.zeros(n_cells + 2, np.int64), np.empty(len(points), np.int64)
-    _fill_grid(np.ascontiguousarray(points), cell, dims, counts, order)
-    return Grid(np.zeros(3), cell, dims, counts[:n_cells + 1], order)
+        in_order = np.empty((len(points), 3))
+    _fill_grid(np.ascontiguousarray(points), cell, dims, counts, order, in_order)
+    return Grid(np.zeros(3), cell, dims, counts[:n_cells + 1], order, in_order)
 
 
 @numba.njit(cache=True)
-def _fill_grid(points, cell, dims, counts, order):
-    """Counting sort of the points by cell into order; counts (cells + 2,) zeros on entry, its first cells + 1
-    the cells' start offsets on return (each cell's count sits two places on, so that filling moves every
-    offset onto the next cell's start: no copy of the offsets is needed)."""
+def _fill_grid(points, cell, dims, counts, order, in_order):
+    """Counting sort of the points by cell into order, and the points in that order into in_order; counts
+    (cells + 2,) zeros on entry, its first cells + 1 the cells' start offsets on return (each cell's count sits
+    two places on, so that filling moves every offset onto the next cell's start: no copy of the offsets is
+    needed)."""
     n = points.shape[0]
     ids = np.empty(n, np.int64)
     for f in range(n):
@@ -91,7 +95,10 @@ def _fill_grid(points, cell, dims, counts, order):
     for c in range(1, counts.shape[0]):
         counts[c] += counts[c - 1]
     for f in range(n):  # counts[c + 1] is cell c's next free place, and ends at cell c + 1's start
-        order[counts[ids[f] + 1]] = f
+        q = counts[ids[f] + 1]
+        order[q] = f
+        for a in range(3):
+            in_order[q, a] = points[f, a]
         counts[ids[f] + 1] += 1
 
 
@@ -328,7 +335,7 @@ def _track_bodies(p, t0, head, tangent, swum, n, bl, body, start):
 
 @numba.njit(cache=True, inline="always")
 def _sweep_one(k, paths, span, bodies, speed, self_id, size, heights, bed, kind, center,
-               half, g_start, g_order, g_cell, g_dims, nb_head, nb_pos, nb_fwd, nb_speed, nb_body,
+               half, g_start, g_order, g_cell, g_dims, g_points, nb_pos, nb_fwd, nb_speed, nb_body,
                nb_path, nb_arc, nb_s, nb_on, nb_box, limits, out, scratch):
     # work arrays, one set per thread (`_scratch`): allocating them per path cost ~0.4 µs of 3–8
     vec, head, tangent, swum, body, o_kind, o_center, o_half, near = scratch
@@ -443,10 +450,10 @@ def _sweep_one(k, paths, span, bodies, speed, self_id, size, heights, bed, kind,
                 row = (i * g_dims[1] + j) * g_dims[2]  # cells k0 … k1 of a row hold one run of the grid's order
                 for q in range(g_start[row + k0], g_start[row + k1 + 1]):
                     # read in the grid's order (one sweep of memory per row, not a fish's rows here and there)
-                    if _chord_d2(nb_head[q, 0], nb_head[q, 1], nb_head[q, 2], ax, ay, az, ux, uy, uz, inv_uu) > far2:
+                    if _chord_d2(g_points[q, 0], g_points[q, 1], g_points[q, 2], ax, ay, az, ux, uy, uz, inv_uu) > far2:
                         continue
                     f = g_order[q]
-                    if f == self_id[k] or n_near >= MAX_NEAR or (nb_head[q, 3] >= 0.0 and nb_head[q, 3] < rank):
+                    if f == self_id[k] or n_near >= MAX_NEAR or (nb_body[f, 2] >= 0.0 and nb_body[f, 2] < rank):
                         continue
                     # its predicted heads all lie in its box: a box farther than the bodies' margin from every
                     # sample (each within dev of the chord) cannot come near enough to be measured
@@ -528,35 +535,27 @@ def _scratch(n_obstacles):
 
 @numba.njit(cache=True, parallel=True)
 def _sweep_parallel(parts, visit, paths, span, bodies, speed, self_id, size, heights, bed, kind, center,
-        half, g_start, g_order, g_cell, g_dims, nb_head, nb_pos, nb_fwd, nb_speed, nb_body, nb_path, nb_arc, nb_s,
+        half, g_start, g_order, g_cell, g_dims, g_points, nb_pos, nb_fwd, nb_speed, nb_body, nb_path, nb_arc, nb_s,
         nb_on, nb_box, limits, out):
     n = visit.shape[0]
     for c in numba.prange(parts):  # one run of visit per thread (parts: the threads), with its own work arrays
         scratch = _scratch(kind.shape[0])
         for a in range(c * n // parts, (c + 1) * n // parts):
             _sweep_one(visit[a], paths, span, bodies, speed, self_id, size, heights, bed, kind, center,
-                       half, g_start, g_order, g_cell, g_dims, nb_head, nb_pos, nb_fwd, nb_speed, nb_body, nb_path,
+                       half, g_start, g_order, g_cell, g_dims, g_points, nb_pos, nb_fwd, nb_speed, nb_body, nb_path,
                        nb_arc, nb_s, nb_on, nb_box, limits, out, scratch)
 
 
 @numba.njit(cache=True)
 def _sweep_serial(parts, visit, paths, span, bodies, speed, self_id, size, heights, bed, kind, center,
-        half, g_start, g_order, g_cell, g_dims, nb_head, nb_pos, nb_fwd, nb_speed, nb_body, nb_path, nb_arc, nb_s,
+        half, g_start, g_order, g_cell, g_dims, g_points, nb_pos, nb_fwd, nb_speed, nb_body, nb_path, nb_arc, nb_s,
         nb_on, nb_box, limits, out):
     # (parts: the parallel twin's, unused)
     scratch = _scratch(kind.shape[0])
     for a in range(visit.shape[0]):
         _sweep_one(visit[a], paths, span, bodies, speed, self_id, size, heights, bed, kind, center,
-                   half, g_start, g_order, g_cell, g_dims, nb_head, nb_pos, nb_fwd, nb_speed, nb_body, nb_path,
+                   half, g_start, g_order, g_cell, g_dims, g_points, nb_pos, nb_fwd, nb_speed, nb_body, nb_path,
                    nb_arc, nb_s, nb_on, nb_box, limits, out, scratch)
-
-
-@numba.njit(cache=True)
-def _in_order(order, position, rank, out):
-    """out[q] = (position, rank) of fish order[q]."""
-    for q in range(order.shape[0]):
-        f = order[q]
-        out[q, 0], out[q, 1], out[q, 2], out[q, 3] = position[f, 0], position[f, 1], position[f, 2], rank[f]
 
 
 @dataclass
@@ -582,15 +581,6 @@ class Neighbours:
         """(N, 3) length m, width m and yield rank of every fish, as the sweep kernel takes them."""
         rank = np.full(len(self.speed), -1.0) if self.yield_rank is None else self.yield_rank
         return np.ascontiguousarray(np.stack([self.length, self.width, rank], axis=1), dtype=float)
-
-    @cached_property
-    def heads(self) -> np.ndarray:
-        """(N, 4) head x, y, z and yield rank of every fish in the grid's order (row q: fish grid.order[q]): a
-        sweep gathering neighbours reads a cell's fish in one sweep of memory."""
-        out = np.empty((len(self.speed), 4))
-        rank = np.full(len(self.speed), -1.0) if self.yield_rank is None else self.yield_rank
-        _in_order(self.grid.order, self.position, rank, out)
-        return out
 
     @cached_property
     def boxes(self) -> np.ndarray:
@@ -677,7 +667,7 @@ def sweep(world, paths, extension, body, speed, self_id, nb: Neighbours, t_start
            np.ascontiguousarray(np.stack([body, swing, rank, world_too, need_f, np.full(k, float(train))], axis=1)),
            np.ascontiguousarray(speed, dtype=float),
            np.ascontiguousarray(self_id, dtype=np.int64), *world.arrays, g.start, g.order, g.cell, g.dims,
-           nb.heads, nb.position, nb.forward, nb.speed, nb.body, nb.path, nb.arc, nb.path_s, nb.on_path, boxes,
+           g.points, nb.position, nb.forward, nb.speed, nb.body, nb.path, nb.arc, nb.path_s, nb.on_path, boxes,
            limits, out.T)
     return out[0], out[1]
 
