@@ -92,7 +92,8 @@ def current_gesture(lib: MotionLibrary, state: FishState, out: np.ndarray | None
 def _stage_kernel(motion, stage, species, speed, phase, stage_time, stage_phase, path_s, path_arc, on_path_now,
                   end_kind, end_value, intensity, brake, fin_brake, reverse, on_path, cruise, threshold, burst,
                   glide_drag, brake_drag, fin, still, ids, done, target, drag, fin_out, fin_to, follow, wave):
-    # every fish, or only fish ids where there are any (those whose stage has just changed)
+    # every fish, or only fish ids where there are any (those whose stage has just changed; an empty ids means
+    # every fish, so a caller with none to visit must not call)
     n_done = 0
     some = ids.shape[0] > 0
     count = ids.shape[0] if some else motion.shape[0]

@@ -41,7 +41,6 @@ def test_random_placement_is_clear_and_fish_option_scales():
     assert sc.world.inside_obstacle(sc.position).max() < 0
 
 
-
 def test_placement_reports_its_rounds():
     """load_scenario's progress(placed, total) after each round of random placement: the count placed never
     falls and ends at every fish; the same placement as without a callback."""
@@ -52,6 +51,7 @@ def test_placement_reports_its_rounds():
     done = [d for d, _ in calls]
     assert done == sorted(done) and done[-1] == 200 and done[0] < 200
     np.testing.assert_array_equal(sc.position, load_scenario("paper-fig13", fish=200, seed=1).position)
+
 
 def _segment_distance(a0, a1, b0, b1, samples=201):
     """Distance between segments a0-a1 and b0-b1 (3,) each, by dense sampling of the first against the second:

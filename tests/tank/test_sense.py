@@ -26,11 +26,16 @@ def test_predicted_heads_lie_in_their_boxes():
     # and the predicted head moves no faster than the fish swims, within the arc table's error (BOX_SLACK): the
     # sweep skips predictions on that bound (`_sweep_one`)
     faster = -np.inf  # largest excess of a move between predictions over |speed|·Δτ, m
+    # and from its head now (placed by the exact arc length; the prediction reads the linear arc table): within
+    # BOX_SLACK on a path, exactly (but for rounding) off one
+    from_head = {True: -np.inf, False: -np.inf}
     taus = np.linspace(0.0, nb.horizon, 41)
     for f in range(st.n):
         for k, tau in enumerate(taus):
             _predict(f, tau, nb.position, nb.forward, nb.speed, nb.path, nb.arc, nb.path_s, nb.on_path, out)
             worst = max(worst, (box[f, :3] - out[:3]).max(), (out[:3] - box[f, 3:]).max())
+            on = bool(st.on_path[f])
+            from_head[on] = max(from_head[on], np.linalg.norm(out[:3] - st.position[f]) - abs(st.speed[f]) * tau)
             for earlier in taus[:k:7]:
                 _predict(f, earlier, nb.position, nb.forward, nb.speed, nb.path, nb.arc, nb.path_s, nb.on_path,
                          before)
@@ -38,6 +43,7 @@ def test_predicted_heads_lie_in_their_boxes():
                 faster = max(faster, moved - abs(st.speed[f]) * (tau - earlier))
     assert worst <= 0.0
     assert faster <= BOX_SLACK
+    assert from_head[True] <= BOX_SLACK and from_head[False] <= 1e-12
     # and the box is not the whole tank: no wider than the distance swum in the horizon plus twice the slack
     width = box[:, 3:] - box[:, :3]
     assert (width <= 2 * (st.speed[:, None] * nb.horizon + 2 * BOX_SLACK) + 1e-9).all()

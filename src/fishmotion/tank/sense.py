@@ -489,8 +489,10 @@ def _sweep_one(k, paths, span, bodies, speed, self_id, size, heights, bed, kind,
         ln, wf = nb_body[f, 0], nb_body[f, 1]
         hint = -1  # its last prediction's place in its arc table (tau grows with m)
         # a point its predicted head passes and when (its head now, then its last prediction): at τ the head lies
-        # within vf·(τ − then) of it, and slack more (the linear arc table's error, which BOX_SLACK covers)
-        kx, ky, kz, then, slack = px, py, pz, 0.0, 0.0
+        # within vf·(τ − then) of it, and slack more where the prediction reads the linear arc table (its head now
+        # was placed by the exact arc length: the two differ by the table's error, which BOX_SLACK covers)
+        slack = BOX_SLACK if nb_on[f] else 0.0
+        kx, ky, kz, then = px, py, pz, 0.0
         for m in range(max(FISH_FROM_SAMPLE, 0), n_rel):
             r0, r1, r2 = head[m, 0], head[m, 1], head[m, 2]
             tau = swum[m] / v
@@ -502,7 +504,7 @@ def _sweep_one(k, paths, span, bodies, speed, self_id, size, heights, bed, kind,
             # nor can it lower the nearest found: this sample's body lies within bl of its head, the neighbour's
             # within ln of its own (ROUNDING_M: never skip a tie)
             useful = min(reach, best_f + bl + ln + wf + sw + ROUNDING_M)
-            known = useful + vf * (tau - then) + slack
+            known = useful + vf * (tau - then) + slack + ROUNDING_M
             if (kx - r0) ** 2 + (ky - r1) ** 2 + (kz - r2) ** 2 > known * known:
                 continue
             if boxed and _box_distance(r0, r1, r2, nb_box[q]) > reach:  # its head cannot come within reach in its box
