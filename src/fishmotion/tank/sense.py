@@ -596,12 +596,17 @@ class Neighbours:
     def restarted(self, ids) -> None:
         """Fish ids (K,) started a motion (a new path, or none): their boxes again, if made already."""
         if "boxes" in self.__dict__ and len(ids):
-            rows = np.empty(len(self.speed), np.int64)
-            rows[self.grid.order] = np.arange(len(rows))
             ids = np.ascontiguousarray(ids, dtype=np.int64)
             part = np.empty((len(ids), 6))
             self._fill_boxes(ids, part)
-            self.boxes[rows[ids]] = part
+            self.boxes[self.rows[ids]] = part
+
+    @cached_property
+    def rows(self) -> np.ndarray:
+        """(N,) each fish's row in the grid's order (the inverse of grid.order)."""
+        rows = np.empty(len(self.speed), np.int64)
+        rows[self.grid.order] = np.arange(len(rows))
+        return rows
 
     def _fill_boxes(self, ids, out):
         """out[q] (6,): the box of fish ids[q]."""
