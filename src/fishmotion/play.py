@@ -145,7 +145,7 @@ def _stage_controls(lib: MotionLibrary, table: SpeciesTable, state: FishState, i
     else:
         done, _, c = out
         target, drag, fin, fin_to, follow, wave = c.intensity, c.drag, c.fin_brake, c.fin_to, c.on_path, c.wave
-    kernel = _stage_parallel if max(len(ids), n if len(ids) == 0 else 0) >= PARALLEL_MIN_FISH else _stage_serial
+    kernel = _stage_parallel if (len(ids) or n) >= PARALLEL_MIN_FISH else _stage_serial
     n_done = kernel(state.motion, state.stage, state.species, state.speed, state.phase, state.stage_time,
                     state.stage_phase, state.path_s, state.path_arc, state.on_path, lib.end_kind, lib.end_value,
                     lib.intensity, lib.brake, lib.fin_brake, lib.reverse, lib.on_path, table.cruise_speed_mps,

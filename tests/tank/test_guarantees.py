@@ -176,7 +176,7 @@ def test_gaps_if_some_fish_moved_match_all_pairs(tmp_path):
     np.testing.assert_allclose(got[exact], ref[exact], rtol=0, atol=1e-12)
     np.testing.assert_array_equal(g.points, pose_now(g.table, g.library, st))  # the guard's points are as they were
     np.testing.assert_array_equal(g.mids, g.points[:, 8])  # and their middle points
-    np.testing.assert_array_equal(g.sorted_mids, g.points[g.mid_grid.order, 8])
+    np.testing.assert_array_equal(g.mid_grid.points, g.points[g.mid_grid.order, 8])
 
 
 def test_world_clearance_of_fish_near_the_world(tmp_path):

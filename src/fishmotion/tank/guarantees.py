@@ -28,7 +28,7 @@ import numpy as np
 
 from ..kernels import PARALLEL_MIN_FISH, serial_and_parallel
 from ..skeleton import pose_now, pose_points
-from .sense import build_grid, cells_around, grid_cell_size
+from .sense import ROUNDING_M, build_grid, cells_around, grid_cell_size
 from .world import CONSTRAINT_NAMES, _clearance_many, clearance_near
 
 MID = 8  # the middle of the 17 midline points
@@ -47,9 +47,6 @@ REACH_MARGIN = 1.5
 LISTED = 0.2
 GROUP = 2  # the midline points in groups of 2·GROUP + 1 around every 2·GROUP-th point, for the pair test
 GROUP_CENTRES = np.arange(GROUP, 17, 2 * GROUP)  # 2, 6, 10, 14: points 0-4, 4-8, 8-12, 12-16
-# m: far above the rounding of a clearance or an arc length (~1e-15 m): a point whose bound is farther than the
-# nearest so far by this cannot be the nearest (`_nearest_point`)
-ROUNDING_M = 1e-9
 
 
 @numba.njit(cache=True, inline="always")
@@ -308,9 +305,8 @@ class Guard:
     spare: np.ndarray = None  # (N, 17, 3) the points checked before, overwritten by the next check's
     mids: np.ndarray = None
     mid_grid: object = None
-    sorted_mids: np.ndarray = None  # (N, 3) the middle points, species (N,) in the grid's order, and rank (N,)
-    sorted_species: np.ndarray = None  # each fish's place in that order
-    rank: np.ndarray = None
+    sorted_species: np.ndarray = None  # (N,) species in the grid's order (its points: the middle points), and
+    rank: np.ndarray = None  # (N,) each fish's place in that order
     # (S,) m, the farthest a midline point of each species moves in a step (`step_reach`), and the distance below
     # which clearances and gaps are measured exactly: a gap that first reads finite is two steps from closing
     step_reach: np.ndarray = None
@@ -405,7 +401,7 @@ class Guard:
         n = len(self.mids)
         cell = grid_cell_size(self.world.size, (1.0 + LISTED) * self.pair_reach)
         self.mid_grid = build_grid(self.mids, self.world.size, cell, self.mid_grid)
-        self.sorted_mids, self.sorted_species = self.mid_grid.points, np.empty(n, species.dtype)
+        self.sorted_species = np.empty(n, species.dtype)
         self.rank = np.empty(n, np.int64)
         _in_grid_order(self.mid_grid.order, species, self.sorted_species, self.rank)
         self.grid_of = self.checked_steps
@@ -416,7 +412,7 @@ class Guard:
         g = self.mid_grid
         pairs = self.pair_room if self.pair_room is not None else np.empty((4 * len(self.mids), 2), np.int64)
         while True:
-            n = _list_pairs(g.order, self.sorted_species, self.sorted_mids, self.reach, g.start, g.cell, g.dims,
+            n = _list_pairs(g.order, self.sorted_species, g.points, self.reach, g.start, g.cell, g.dims,
                             self.exact_m + listed, pairs)
             if n <= len(pairs):
                 break
@@ -429,7 +425,7 @@ class Guard:
         (K, 17, 3) and every other fish's were as checked last (inf: no body within exact_m); for a trial step
         (`rail.Rail`). Exact where the gap is below exact_m − step_reach: the grid is of the points checked last."""
         self._grid_now(species)
-        all_points, mids, ranks = self.points, self.sorted_mids, self.rank[ids]
+        all_points, mids, ranks = self.points, self.mid_grid.points, self.rank[ids]
         kept, kept_mids = all_points[ids].copy(), mids[ranks].copy()
         all_points[ids], mids[ranks] = points, points[:, MID]  # in place for the call; the grid stays as it is
         out = np.full(len(all_points), np.inf)

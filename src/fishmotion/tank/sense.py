@@ -39,7 +39,8 @@ MAX_NEAR = 2048  # neighbours considered per path (the nearest cells fill it fir
 FISH_FROM_SAMPLE = 0  # neighbours are checked from this sample on
 PARALLEL_FROM = 256  # paths; below this one thread is faster than starting the pool
 FEW_PATHS = 50  # a sweep of fewer paths than the fish over this makes no boxes of predicted heads (`Neighbours`)
-ROUNDING_M = 1e-9  # m, far above a distance's rounding: a bound this much looser never skips a tie
+# m, far above the rounding of a distance or an arc length (~1e-15 m): a bound this much looser never skips a tie
+ROUNDING_M = 1e-9
 BOX_SLACK = 0.01  # m added around a fish's box of predicted heads (the arc table's error, far less, and rounding)
 NO_BOXES = np.empty((0, 6))  # a sweep without the neighbours' boxes (`sweep`)
 
