@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 import pytest
 
@@ -171,3 +172,135 @@ def test_a_body_along_the_head_track_clears_the_wall_a_turn_leaves(tmp_path):
     assert track_w[0] >= 0.06 - TAIL_SWING * length[0] - 1e-9
     run = straight_paths(st.position, st.forward, np.full(1, 0.5))
     np.testing.assert_allclose(sweep(world, run, *args)[0], sweep(world, run, *args, train=True)[0], atol=1e-12)
+
+
+@numba.njit(cache=True)
+def _predicted_bodies(tau, position, forward, speed, path, arc, path_s, on_path, length):
+    """(N, 2, 3) head and tail of every fish's predicted body in tau s (`_predict`)."""
+    out, pred = np.empty((position.shape[0], 2, 3)), np.empty(6)
+    for f in range(position.shape[0]):
+        _predict(f, tau, position, forward, speed, path, arc, path_s, on_path, pred)
+        for a in range(3):
+            out[f, 0, a], out[f, 1, a] = pred[a], pred[a] - pred[3 + a] * length[f]
+    return out
+
+
+def _every_neighbour_measured(paths, span, length, swing, speed, self_id, nb):
+    """The sweep's clearance to fish written out plainly, every neighbour measured at every sample within the
+    horizon (no pruning): per path, the smallest gap between its body (laid along the tangent behind each head
+    sample) and any other fish's predicted body (a segment head → head − length·forward, less its width)."""
+    from fishmotion.propel import bezier_point, bezier_tangent
+    from fishmotion.tank.sense import BODY_SAMPLES, EXTENSION_SAMPLES, PATH_SAMPLES, SAMPLE_SPACING
+
+    def unit(p, t):
+        v = np.array([bezier_tangent(p, t, a) for a in range(3)])
+        return v / np.linalg.norm(v)
+
+    out = np.full(len(paths), np.inf)
+    for k, p in enumerate(paths):
+        t0, t1, ext = span[k]
+        bl, v = length[k], max(speed[k], 0.05)
+        spacing = SAMPLE_SPACING * bl
+        polygon = np.linalg.norm(np.diff(p, axis=0), axis=1).sum()
+        n_path = min(PATH_SAMPLES, max(2, int(np.ceil((t1 - t0) * polygon / spacing))))
+        n_ext = 0 if ext <= 0 else min(EXTENSION_SAMPLES, max(1, int(np.ceil(ext / spacing))))
+        end, tip = np.empty(3), unit(p, t1)
+        bezier_point(p, t1, end)
+        heads, tangents = [], []
+        for m in range(n_path):
+            t = t0 + (t1 - t0) * (m + 1.0) / n_path
+            r = np.empty(3)
+            bezier_point(p, t, r)
+            heads.append(r)
+            tangents.append(unit(p, t))
+        for m in range(n_ext):
+            heads.append(end + tip * ext * (m + 1.0) / n_ext)
+            tangents.append(tip)
+        start = np.empty(3)
+        bezier_point(p, t0, start)
+        heads, tangents = np.array(heads), np.array(tangents)
+        swum = np.cumsum(np.linalg.norm(np.diff(np.vstack([start, heads]), axis=0), axis=1))
+        horizon = min(nb.horizon, swum[-1] / v)
+        back = bl * np.arange(BODY_SAMPLES) / (BODY_SAMPLES - 1)
+        allowance = swing[k] * np.arange(BODY_SAMPLES) / (BODY_SAMPLES - 1)
+        for m in np.flatnonzero(swum / v <= horizon):
+            body = heads[m] - tangents[m] * back[:, None]  # (B, 3)
+            ends = _predicted_bodies(swum[m] / v, nb.position, nb.forward, nb.speed, nb.path, nb.arc, nb.path_s,
+                                     nb.on_path, nb.length)
+            u = ends[:, 1] - ends[:, 0]  # (N, 3)
+            w = body[None] - ends[:, None, 0]  # (N, B, 3)
+            s = np.clip((w * u[:, None]).sum(-1) / np.maximum((u * u).sum(-1), 1e-300)[:, None], 0.0, 1.0)
+            gap = np.linalg.norm(w - s[..., None] * u[:, None], axis=-1) - nb.width[:, None] - allowance
+            gap[self_id[k]] = np.inf
+            out[k] = min(out[k], gap.min())
+    return out
+
+
+@pytest.mark.parametrize("fish", [100, 250])
+def test_a_sweep_measures_every_neighbour_that_matters(fish):
+    """Every bound the sweep skips neighbours, predictions and bodies on (grid cells, the samples' chord, boxes,
+    how far a head can swim by then, the nearest found so far) skips only what cannot be nearer: against every
+    neighbour measured at every sample, its clearance to fish is exact wherever that is below the margin it
+    promises (margin_lengths body lengths), and never below the plain value anywhere. Straight runs ahead of every
+    fish, and the rest of the path of each fish on one, in paper-fig13 with fish on turn paths, braking, coasting."""
+    from fishmotion.tank.decide import _path_t
+    from fishmotion.tank.sense import TAIL_SWING, straight_paths, sweep
+
+    sim = tank_simulation(load_scenario("paper-fig13", fish=fish, seconds=2))
+    sim.run(1.5, 30.0, [])
+    st = sim.state
+    length = sim.table.length_m[st.species]
+    nb = Neighbours(build_grid(st.position, sim.scene.size, grid_cell_size(sim.scene.size, NEIGHBOUR_CELL_M)),
+                    st.position, np.ascontiguousarray(st.forward), st.speed, length, 0.1 * length, 1.0, st.path,
+                    st.path_arc, st.path_s, st.on_path)
+    on = np.flatnonzero(st.on_path)
+    assert len(on) > 10
+    paths = np.concatenate([straight_paths(st.position, st.forward, 4 * length), st.path[on]])
+    ids = np.concatenate([np.arange(st.n), on])
+    t0 = np.concatenate([np.zeros(st.n), _path_t(on, np.ones(len(on), bool), st.path_arc, st.path_s)])
+    extension = np.concatenate([length, 2 * length[on]])
+    speed = np.abs(st.speed[ids])
+    _, fast = sweep(sim.scene, paths, extension, length[ids], speed, ids, nb, t_start=t0)
+    span = np.stack([t0, np.ones(len(ids)), extension], axis=1)
+    plain = _every_neighbour_measured(paths, span, length[ids], TAIL_SWING * length[ids], speed, ids, nb)
+    promised = nb.margin_lengths * length[ids]
+    assert (fast >= np.minimum(plain, 1e9) - 1e-9).all()  # 1e9: nothing measured
+    exact = plain < promised
+    assert exact.sum() > len(ids) // 4  # many paths have a neighbour within the margin
+    np.testing.assert_allclose(fast[exact], plain[exact], rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("below", [1e-6, -1e-6])
+def test_a_neighbour_just_within_the_margin_is_measured_where_every_bound_is_tight(tmp_path, below):
+    """Where the bounds are tight: a fish backing toward another's tail along its line, as fast as that one
+    swims, its tail end first — its head, the point the sweep's bounds start from, lies a whole body length
+    farther back than its nearest point, and the gap stays the same at every sample. A gap just within the
+    promised margin (margin_lengths body lengths) is measured exactly; one just beyond it reads as more."""
+    from fishmotion.tank.sense import TAIL_SWING, straight_paths, sweep
+
+    path = tmp_path / "open.toml"
+    path.write_text('seed = 1\n[tank]\nsize = [3.0, 1.2, 1.5]\n[[fish]]\npositions = [[1.5, 0.6, 0.75]]\n')
+    world = load_scenario(path, seconds=1).world
+    bl, wf, v, margin = 0.3, 0.03, 0.4, 1.0
+    sw = TAIL_SWING * bl
+    gap = margin * bl - below
+    head = np.array([1.6, 0.6, 0.75])  # the sweeping fish, along +x
+    # the other: facing −x, backing at v along +x; its tail end (head + bl·x) lies gap (+ widths) behind the
+    # sweeping fish's tail tip
+    other = head - np.array([bl + sw + gap + wf + bl, 0.0, 0.0])
+    position = np.array([head, other])
+    forward = np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])
+    speed = np.array([v, -v])
+    length, width = np.full(2, bl), np.full(2, wf)
+    nb = Neighbours(build_grid(position, world.size, grid_cell_size(world.size, NEIGHBOUR_CELL_M)), position,
+                    forward, speed, length, width, 1.0, np.zeros((2, 4, 3)), np.zeros((2, 65)), np.zeros(2),
+                    np.zeros(2, bool), margin)
+    paths = straight_paths(position[:1], forward[:1], np.full(1, 4 * bl))
+    _, fast = sweep(world, paths, np.zeros(1), length[:1], np.full(1, v), np.array([0]), nb)
+    plain = _every_neighbour_measured(paths, np.array([[0.0, 1.0, 0.0]]), length[:1], np.full(1, sw), np.full(1, v),
+                                      np.array([0]), nb)
+    assert plain[0] == pytest.approx(gap, abs=1e-12)
+    if gap < margin * bl:
+        assert fast[0] == pytest.approx(gap, abs=1e-12)
+    else:
+        assert fast[0] >= gap - 1e-12

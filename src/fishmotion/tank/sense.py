@@ -391,7 +391,9 @@ def _sweep_one(k, paths, span, bodies, speed, self_id, size, heights, bed, kind,
     # neighbours are predicted up to the horizon, or to when this fish has swum its last sample: a short window
     # asks only of near neighbours
     horizon = min(limits[0], s / v)  # s of neighbour prediction
-    nb_reach = limits[1] * horizon + limits[2]  # m a neighbour head can be from the path and still matter
+    # m a neighbour head can be from the path and still matter (BOX_SLACK: a prediction on a path reads the
+    # linear arc table, its head now the exact arc length)
+    nb_reach = limits[1] * horizon + limits[2] + BOX_SLACK
     around = nb_reach + grown + sw  # the same from the sampled head points
     best_w = 1e9
     best_f = 1e9
@@ -492,16 +494,17 @@ def _sweep_one(k, paths, span, bodies, speed, self_id, size, heights, bed, kind,
         # a point its predicted head passes and when (its head now, then its last prediction): at τ the head lies
         # within vf·(τ − then) of it, and slack more where the prediction reads the linear arc table (its head now
         # was placed by the exact arc length: the two differ by the table's error, which BOX_SLACK covers)
-        slack = BOX_SLACK if nb_on[f] else 0.0
+        on_slack = BOX_SLACK if nb_on[f] else 0.0
+        slack = on_slack
         kx, ky, kz, then = px, py, pz, 0.0
+        reach = ln + grown + wf + sw  # of its predicted head from this sample's, for the bodies to matter
         for m in range(max(FISH_FROM_SAMPLE, 0), n_rel):
             r0, r1, r2 = head[m, 0], head[m, 1], head[m, 2]
             tau = swum[m] / v
             # too far to reach this sample in time: skip the prediction
-            reach = vf * tau + ln + grown + wf + sw
-            if (px - r0) ** 2 + (py - r1) ** 2 + (pz - r2) ** 2 > reach * reach:
+            far = vf * tau + on_slack + reach + ROUNDING_M
+            if (px - r0) ** 2 + (py - r1) ** 2 + (pz - r2) ** 2 > far * far:
                 continue
-            reach -= vf * tau
             # nor can it lower the nearest found: this sample's body lies within bl of its head, the neighbour's
             # within ln of its own (ROUNDING_M: never skip a tie)
             useful = min(reach, best_f + bl + ln + wf + sw + ROUNDING_M)
