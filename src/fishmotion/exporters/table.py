@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
@@ -38,13 +39,14 @@ class _TableWriter:
 
     def open(self, info: RecordingInfo) -> None:
         lib = info.library
-        self.motion_names = np.array(lib.names, dtype=object)
-        # stage label per (motion, stage) pair, flattened; resolved once, indexed per frame
-        width = int(lib.n_stages.max())
-        labels = np.full((len(lib.names), width), "", dtype=object)
+        # names as Arrow strings, taken by index per frame in Arrow's C++ (building 1.7M Python strings a frame
+        # of 100k fish took 0.09 s a column); stage labels per (motion, stage) pair, flattened
+        self.motion_names = pa.array(list(lib.names), pa.string())
+        self.stage_width = width = int(lib.n_stages.max())
+        labels = [""] * (len(lib.names) * width)
         for m, motion in enumerate(lib.motions):
-            labels[m, : len(motion.stages)] = [s.name for s in motion.stages]
-        self.stage_names = labels
+            labels[m * width:m * width + len(motion.stages)] = [s.name for s in motion.stages]
+        self.stage_names = pa.array(labels, pa.string())
         n = info.n_fish
         self.fish = np.repeat(np.arange(n, dtype=np.int32), N_POINTS)
         self.point = np.tile(np.arange(N_POINTS, dtype=np.int8), n)
@@ -59,8 +61,9 @@ class _TableWriter:
             "fish": self.fish,
             "point": self.point,
             "x_m": pts[:, 0], "y_m": pts[:, 1], "z_m": pts[:, 2],
-            "motion": per_point(self.motion_names[frame.motion]),
-            "stage": per_point(self.stage_names[frame.motion, frame.stage]),
+            "motion": pc.take(self.motion_names, per_point(frame.motion.astype(np.int32))),
+            "stage": pc.take(self.stage_names, per_point((frame.motion * self.stage_width + frame.stage)
+                                                         .astype(np.int32))),
             "speed_mps": per_point(frame.speed),
             "heading_deg": per_point(frame.heading_deg),
             "pitch_deg": per_point(frame.pitch_deg),
@@ -95,5 +98,8 @@ class ParquetWriter(_TableWriter):
     def write(self, frame: Frame) -> None:
         table = self.table(frame)
         if self.writer is None:
-            self.writer = pq.ParquetWriter(str(self.file.tmp), SCHEMA, compression="zstd")
-        self.writer.write_table(table)
+            # dictionaries for the names only: tried on every float column too (the default), they were given
+            # up page by page, and a frame of 100k fish took 0.47 s to write, 0.28 s so (and 6 % smaller)
+            self.writer = pq.ParquetWriter(str(self.file.tmp), SCHEMA, compression="zstd",
+                                           use_dictionary=["motion", "stage"])
+        self.writer.write_table(table, row_group_size=max(1, table.num_rows))  # one, past Arrow's 1M-row default
