@@ -192,35 +192,3 @@ def test_help_lists_every_command_with_a_whole_summary(capsys):
     for line in listed:
         assert line.rstrip().endswith(".") and not line.rstrip().endswith("..."), line
 
-
-def test_a_frame_of_many_fish_is_one_row_group_with_each_fish_named(tmp_path):
-    """A frame of 70k fish (1.19M rows, past Arrow's 1M-row default group) is one row group, and every row carries
-    its own fish's motion and stage names (taken by index from the library's names)."""
-    import types
-
-    from fishmotion.exporters.table import ParquetWriter
-    from fishmotion.motions import default_library
-    from fishmotion.recording import Frame
-
-    n, lib = 70_000, default_library()
-    rng = np.random.default_rng(3)
-    motion = rng.integers(0, len(lib.names), n)
-    stage = rng.integers(0, 10**6, n) % lib.n_stages[motion]
-    frames = [Frame(i, 0.1 * i, rng.random((n, 3)), np.zeros((n, 3, 3)), rng.random((n, 17, 3)), np.zeros((n, 16)),
-                    np.zeros((n, 17)), rng.random(n), rng.random(n), rng.random(n), motion, stage, rng.random(n))
-              for i in range(2)]
-    out = tmp_path / "many.parquet"
-    writer = ParquetWriter(out)
-    writer.open(types.SimpleNamespace(library=lib, n_fish=n))
-    for frame in frames:
-        writer.write(frame)
-    writer.close()
-    assert pq.ParquetFile(out).num_row_groups == 2
-    table = pq.read_table(out)
-    rows = rng.integers(0, 17 * n, 2000)  # of the first frame
-    fish = table.column("fish").to_numpy()[rows]
-    assert (fish == rows // 17).all()
-    assert table.column("motion").take(rows).to_pylist() == [lib.names[m] for m in motion[fish]]
-    assert table.column("stage").take(rows).to_pylist() == [lib.motions[m].stages[s].name
-                                                            for m, s in zip(motion[fish], stage[fish], strict=True)]
-    np.testing.assert_array_equal(table.column("x_m").to_numpy()[:17 * n], frames[0].points[..., 0].ravel())

@@ -7,6 +7,7 @@ Parquet gets one row group per frame, so memory stays flat however many fish or 
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +37,8 @@ class _TableWriter:
     def __init__(self, path: Path):
         self.file = AtomicFile(path)
         self.writer = None
+        self.thread = ThreadPoolExecutor(max_workers=1, thread_name_prefix="fishmotion-table")
+        self.pending = None  # the write of the last frame's table, under way
 
     def open(self, info: RecordingInfo) -> None:
         lib = info.library
@@ -60,7 +63,7 @@ class _TableWriter:
             "time_s": np.full(len(pts), round(frame.time, 9)),
             "fish": self.fish,
             "point": self.point,
-            "x_m": pts[:, 0], "y_m": pts[:, 1], "z_m": pts[:, 2],
+            "x_m": pts[:, 0].copy(), "y_m": pts[:, 1].copy(), "z_m": pts[:, 2].copy(),
             "motion": pc.take(self.motion_names, per_point(frame.motion.astype(np.int32))),
             "stage": pc.take(self.stage_names, per_point((frame.motion * self.stage_width + frame.stage)
                                                          .astype(np.int32))),
@@ -71,12 +74,33 @@ class _TableWriter:
         }
         return pa.table(cols, schema=SCHEMA)
 
+    def write(self, frame: Frame) -> None:
+        """Make the frame's table now, and write it on the writer's thread while the next frames are simulated
+        (Arrow writes without the GIL): at most one table waits, so memory stays at two frames'."""
+        table = self.table(frame)  # of fresh arrays only: the simulation may reuse the frame's once this returns
+        self._wait()
+        self.pending = self.thread.submit(self._put, table)
+
+    def _wait(self) -> None:
+        if self.pending is not None:
+            pending, self.pending = self.pending, None
+            pending.result()  # the writer thread's error, raised here
+
     def abort(self) -> None:
+        try:
+            self._wait()
+        except Exception:  # noqa: BLE001 - the run is failing already; what matters now is leaving nothing behind
+            pass
+        self.thread.shutdown()
         if self.writer is not None:
             self.writer.close()
         self.file.discard()
 
     def close(self) -> None:
+        try:
+            self._wait()
+        finally:
+            self.thread.shutdown()
         if self.writer is not None:
             self.writer.close()
         self.file.commit()
@@ -85,8 +109,7 @@ class _TableWriter:
 class CsvWriter(_TableWriter):
     """CSV with a header row; meant for small runs (Parquet is the format for big tanks)."""
 
-    def write(self, frame: Frame) -> None:
-        table = self.table(frame)
+    def _put(self, table: pa.Table) -> None:
         if self.writer is None:
             self.writer = pacsv.CSVWriter(str(self.file.tmp), SCHEMA)
         self.writer.write_table(table)
@@ -95,8 +118,7 @@ class CsvWriter(_TableWriter):
 class ParquetWriter(_TableWriter):
     """Parquet, one row group per frame, zstd-compressed, dictionary-encoded names."""
 
-    def write(self, frame: Frame) -> None:
-        table = self.table(frame)
+    def _put(self, table: pa.Table) -> None:
         if self.writer is None:
             # dictionaries for the names only: tried on every float column too (the default), they were given
             # up page by page, and a frame of 100k fish took 0.47 s to write, 0.28 s so (and 6 % smaller)

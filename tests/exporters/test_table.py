@@ -1,0 +1,88 @@
+"""The kinematics table's writers: one row group a frame however many fish, names by fish, frames written on the
+writer's thread from the writer's own copy, and a failed write that leaves no file."""
+
+import types
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from fishmotion.cli import main
+from fishmotion.exporters.table import CsvWriter, ParquetWriter
+from fishmotion.motions import default_library
+from fishmotion.recording import Frame
+
+
+def _frames(n, count, seed=3):
+    lib = default_library()
+    rng = np.random.default_rng(seed)
+    motion = rng.integers(0, len(lib.names), n)
+    stage = rng.integers(0, 10**6, n) % lib.n_stages[motion]
+    return lib, [Frame(i, 0.1 * i, rng.random((n, 3)), np.zeros((n, 3, 3)), rng.random((n, 17, 3)),
+                       np.zeros((n, 16)), np.zeros((n, 17)), rng.random(n), rng.random(n), rng.random(n),
+                       motion.copy(), stage.copy(), rng.random(n)) for i in range(count)]
+
+
+def _write(writer, lib, frames):
+    writer.open(types.SimpleNamespace(library=lib, n_fish=len(frames[0].speed)))
+    for frame in frames:
+        writer.write(frame)
+    writer.close()
+
+
+def test_a_frame_of_many_fish_is_one_row_group_with_each_fish_named(tmp_path):
+    """A frame of 70k fish (1.19M rows, past Arrow's 1M-row default group) is one row group, and every row carries
+    its own fish's motion and stage names (taken by index from the library's names)."""
+    n = 70_000
+    lib, frames = _frames(n, 2)
+    motion, stage = frames[0].motion, frames[0].stage
+    out = tmp_path / "many.parquet"
+    _write(ParquetWriter(out), lib, frames)
+    assert pq.ParquetFile(out).num_row_groups == 2
+    table = pq.read_table(out)
+    rows = np.random.default_rng(4).integers(0, 17 * n, 2000)  # of the first frame
+    fish = table.column("fish").to_numpy()[rows]
+    assert (fish == rows // 17).all()
+    assert table.column("motion").take(rows).to_pylist() == [lib.names[m] for m in motion[fish]]
+    assert table.column("stage").take(rows).to_pylist() == [lib.motions[m].stages[s].name
+                                                            for m, s in zip(motion[fish], stage[fish], strict=True)]
+    np.testing.assert_array_equal(table.column("x_m").to_numpy()[:17 * n], frames[0].points[..., 0].ravel())
+
+
+
+@pytest.mark.parametrize("kind", [ParquetWriter, CsvWriter])
+def test_a_frame_changed_after_it_was_written_is_written_as_it_was(tmp_path, kind):
+    """The simulation reuses its arrays once a sink's write returns; the table is written later, on the writer's
+    thread, from arrays of its own."""
+    import pyarrow.csv as pacsv
+
+    lib, frames = _frames(50, 3)
+    expected = [f.points.copy() for f in frames]
+    out = tmp_path / f"t.{'parquet' if kind is ParquetWriter else 'csv'}"
+    writer = kind(out)
+    writer.open(types.SimpleNamespace(library=lib, n_fish=50))
+    for frame in frames:
+        writer.write(frame)
+        frame.points[:] = -1.0  # what the next step's pose does to the array
+        frame.speed[:] = -1.0
+    writer.close()
+    table = pq.read_table(out) if kind is ParquetWriter else pacsv.read_csv(out)
+    x = table.column("x_m").to_numpy().reshape(3, 50, 17)
+    np.testing.assert_array_equal(x, np.stack(expected)[..., 0])
+    assert (table.column("speed_mps").to_numpy() >= 0).all()
+
+
+def test_a_write_that_fails_on_the_writer_thread_fails_the_run_and_leaves_no_file(tmp_path, monkeypatch, capsys):
+    """A full disk, met on the writer's thread: the run ends with the error (one line), and nothing is left."""
+    import pyarrow.parquet
+
+    def full(self, table, row_group_size=None):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(pyarrow.parquet.ParquetWriter, "write_table", full)
+    out = tmp_path / "c.parquet"
+    status = main(["motion", "cruise", "--out", str(out), "--seconds", "1", "--fps", "10"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status != 0
+    assert len(err) == 1 and "No space left on device" in err[0]
+    assert list(tmp_path.iterdir()) == []
