@@ -86,3 +86,25 @@ def test_a_write_that_fails_on_the_writer_thread_fails_the_run_and_leaves_no_fil
     assert status != 0
     assert len(err) == 1 and "No space left on device" in err[0]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_file_that_cannot_be_finished_fails_the_run_and_leaves_no_file(tmp_path, monkeypatch, capsys):
+    """The disk fills as the last of the file (Parquet's footer) is written: one line, and no file left."""
+    import pyarrow.parquet
+
+    real, calls = pyarrow.parquet.ParquetWriter.close, []
+
+    def full(self):  # on close, and again on abort's; then as it is (the writer's own clean-up when collected)
+        calls.append(1)
+        if len(calls) <= 2:
+            raise OSError(28, "No space left on device")
+        real(self)
+
+    monkeypatch.setattr(pyarrow.parquet.ParquetWriter, "close", full)
+    out = tmp_path / "c.parquet"
+    status = main(["motion", "cruise", "--out", str(out), "--seconds", "1", "--fps", "10"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status != 0
+    assert len(err) == 1 and "No space left on device" in err[0]
+    assert list(tmp_path.iterdir()) == []
+    assert len(calls) >= 2  # the close, and abort's

@@ -2,7 +2,8 @@
 
 Columns: time_s, fish, point, x_m, y_m, z_m, motion, stage, speed_mps, heading_deg, pitch_deg, wave_intensity.
 Point 0 is the tip of the head, points 1–15 the centerline joints, point 16 the tip of the tail. Frames stream:
-Parquet gets one row group per frame, so memory stays flat however many fish or frames.
+Parquet gets one row group per frame, so memory stays flat however many fish or frames; each frame's table is
+written on a thread of its own while the simulation goes on to the next.
 """
 
 from __future__ import annotations
@@ -87,13 +88,17 @@ class _TableWriter:
             pending.result()  # the writer thread's error, raised here
 
     def abort(self) -> None:
+        # the run is failing already: errors here (a full disk) must not keep the file, or other sinks', behind
         try:
             self._wait()
-        except Exception:  # noqa: BLE001 - the run is failing already; what matters now is leaving nothing behind
+        except Exception:  # noqa: BLE001
             pass
-        self.thread.shutdown()
-        if self.writer is not None:
-            self.writer.close()
+        self.thread.shutdown()  # waits for a write still under way (one whose wait was interrupted)
+        try:
+            if self.writer is not None:
+                self.writer.close()
+        except Exception:  # noqa: BLE001
+            pass
         self.file.discard()
 
     def close(self) -> None:
