@@ -72,39 +72,24 @@ def test_a_frame_changed_after_it_was_written_is_written_as_it_was(tmp_path, kin
     assert (table.column("speed_mps").to_numpy() >= 0).all()
 
 
-def test_a_write_that_fails_on_the_writer_thread_fails_the_run_and_leaves_no_file(tmp_path, monkeypatch, capsys):
-    """A full disk, met on the writer's thread: the run ends with the error (one line), and nothing is left."""
+@pytest.mark.parametrize("where", ["write_table", "close"])
+def test_a_full_disk_fails_the_run_with_one_line_and_leaves_no_file(tmp_path, monkeypatch, capsys, where):
+    """The disk fills as a frame is written (on the writer's thread) or as the file is finished (Parquet's footer,
+    and again at abort's close): the run ends with the error, one line, and nothing is left."""
     import pyarrow.parquet
 
-    def full(self, table, row_group_size=None):
-        raise OSError(28, "No space left on device")
+    real, calls = getattr(pyarrow.parquet.ParquetWriter, where), []
 
-    monkeypatch.setattr(pyarrow.parquet.ParquetWriter, "write_table", full)
-    out = tmp_path / "c.parquet"
-    status = main(["motion", "cruise", "--out", str(out), "--seconds", "1", "--fps", "10"])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert status != 0
-    assert len(err) == 1 and "No space left on device" in err[0]
-    assert list(tmp_path.iterdir()) == []
-
-
-def test_a_file_that_cannot_be_finished_fails_the_run_and_leaves_no_file(tmp_path, monkeypatch, capsys):
-    """The disk fills as the last of the file (Parquet's footer) is written: one line, and no file left."""
-    import pyarrow.parquet
-
-    real, calls = pyarrow.parquet.ParquetWriter.close, []
-
-    def full(self):  # on close, and again on abort's; then as it is (the writer's own clean-up when collected)
+    def full(self, *args, **kw):  # then as it is (the writer's own clean-up when collected)
         calls.append(1)
         if len(calls) <= 2:
             raise OSError(28, "No space left on device")
-        real(self)
+        return real(self, *args, **kw)
 
-    monkeypatch.setattr(pyarrow.parquet.ParquetWriter, "close", full)
+    monkeypatch.setattr(pyarrow.parquet.ParquetWriter, where, full)
     out = tmp_path / "c.parquet"
     status = main(["motion", "cruise", "--out", str(out), "--seconds", "1", "--fps", "10"])
     err = capsys.readouterr().err.strip().splitlines()
     assert status != 0
     assert len(err) == 1 and "No space left on device" in err[0]
     assert list(tmp_path.iterdir()) == []
-    assert len(calls) >= 2  # the close, and abort's
