@@ -161,7 +161,7 @@ def test_a_pair_within_listing_distance_is_listed_wherever_the_grid_cells_fall(t
 
 def test_gaps_if_some_fish_moved_match_all_pairs(tmp_path):
     """The trial step's question — the gaps of some fish if they moved, the others staying — answered exactly
-    below exact_m less a step's reach (the grid is of the points checked last)."""
+    below exact_m less twice the farthest a moved point moved (the pairs are those listed at the last check)."""
     sim = _crowd(tmp_path)
     g, st = sim.guard, sim.state
     rng = np.random.default_rng(7)
@@ -171,12 +171,13 @@ def test_gaps_if_some_fish_moved_match_all_pairs(tmp_path):
     points[ids] = moved
     ref = _all_pair_gaps(points, g.radius[st.species])[ids]
     got = g.gaps_if(st.species, ids, moved)
-    exact = ref < g.exact_m - g.step_reach.max()
+    exact = ref < g.exact_m - 2 * np.linalg.norm(moved - g.points[ids], axis=2).max()
     assert exact.sum() >= 5
     np.testing.assert_allclose(got[exact], ref[exact], rtol=0, atol=1e-12)
+    assert (got >= ref - 1e-12).all()  # never below (inf where nothing listed is near)
     np.testing.assert_array_equal(g.points, pose_now(g.table, g.library, st))  # the guard's points are as they were
     np.testing.assert_array_equal(g.mids, g.points[:, 8])  # and their middle points
-    np.testing.assert_array_equal(g.mid_grid.points, g.points[g.mid_grid.order, 8])
+    assert (g.slot == -1).all()  # its scratch as it was
 
 
 def test_world_clearance_of_fish_near_the_world(tmp_path):

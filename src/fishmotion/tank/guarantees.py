@@ -81,32 +81,32 @@ def _gap_of_bodies(points, f, o, sf, so, radius, reach, best_a, best_b):
 
 
 @numba.njit(cache=True)
-def _body_gaps(ranks, points, order, species, mids, radius, reach, g_start, g_cell, g_dims, exact, out):
-    """out[f] = smallest surface gap between fish f = order[ranks[a]] and any other fish, where one is nearer
-    than exact m (else inf). The fish sorted into the grid g_* of their middle points (MID): order (N,) fish ids
-    by cell, and species (N,) and mids (N, 3) in that order (a cell's fish are read in one sweep of memory; the
-    points (N, 17, 3) of a fish only where its middle point is near). radius (S, 17) per species; reach
-    (S, 1 + groups): column 0 the farthest any body surface point lies from the middle point, then the same from
-    each group's centre point for the points of that group (the spine is inextensible: no farther than their arc
-    length). Two fish whose middle points — and then two groups whose centres — lie farther apart than their
-    reaches and the gap found so far cannot come nearer; the rest are measured point by point."""
-    for a in range(ranks.shape[0]):
-        qf = ranks[a]
-        f, sf = order[qf], species[qf]
-        best = exact  # no pair farther apart is measured
-        i0, i1, j0, j1, k0, k1 = cells_around(mids[qf, 0], mids[qf, 1], mids[qf, 2], g_cell, g_dims)
-        for i in range(i0, i1):  # the 27 cells around, a run of cells along k per row
-            for j in range(j0, j1):
-                c = (i * g_dims[1] + j) * g_dims[2]
-                for q in range(g_start[c + k0], g_start[c + k1]):
-                    so = species[q]
-                    d2 = (mids[qf, 0] - mids[q, 0]) ** 2 + (mids[qf, 1] - mids[q, 1]) ** 2 + \
-                        (mids[qf, 2] - mids[q, 2]) ** 2
-                    r = reach[sf, 0] + reach[so, 0] + best
-                    if q == qf or d2 >= r * r:
-                        continue
-                    best = _gap_of_bodies(points, f, order[q], sf, so, radius, reach, best, best)[0]
-        out[f] = best if best < exact else np.inf
+def _listed_gaps(pairs, ids, slot, points, species, radius, reach, exact, out):
+    """out[k] = the smallest surface gap between fish ids[k] and the fish it is listed in a pair with (pairs
+    (P, 2)), as fish ids[k] reckons it (`_gap_of_bodies`), where below exact (else inf); points (N, 17, 3).
+    radius (S, 17) per species; reach (S, 1 + groups): column 0 the farthest any body surface point lies from
+    the middle point, then the same from each group's centre point for the points of that group (the spine is
+    inextensible: no farther than their arc length). Two fish whose middle points lie farther apart than their
+    reaches and the gap found so far cannot come nearer. slot (N,) −1 on entry and on return."""
+    for k in range(ids.shape[0]):
+        slot[ids[k]] = k
+        out[k] = exact  # no pair farther apart is measured
+    for p in range(pairs.shape[0]):
+        for side in range(2):
+            f, o = pairs[p, side], pairs[p, 1 - side]
+            k = slot[f]
+            if k < 0:
+                continue
+            sf, so = species[f], species[o]
+            d2 = (points[f, MID, 0] - points[o, MID, 0]) ** 2 + (points[f, MID, 1] - points[o, MID, 1]) ** 2 + \
+                (points[f, MID, 2] - points[o, MID, 2]) ** 2
+            r = reach[sf, 0] + reach[so, 0] + out[k]
+            if d2 < r * r:
+                out[k] = _gap_of_bodies(points, f, o, sf, so, radius, reach, out[k], out[k])[0]
+    for k in range(ids.shape[0]):
+        slot[ids[k]] = -1
+        if out[k] >= exact:
+            out[k] = np.inf
 
 
 @numba.njit(cache=True)
@@ -233,15 +233,6 @@ def _measure_world(points, before, listed, species, arc, length, recheck, everyo
 _measure_world_serial, _measure_world_parallel = serial_and_parallel(_measure_world)
 
 
-@numba.njit(cache=True)
-def _in_grid_order(order, species, sorted_species, rank):
-    """The species of the fish in the grid's order, and each fish's place in it."""
-    for q in range(order.shape[0]):
-        f = order[q]
-        sorted_species[q] = species[f]
-        rank[f] = q
-
-
 _STEP_REACH = {}
 
 
@@ -304,9 +295,7 @@ class Guard:
     points: np.ndarray = None  # (N, 17, 3) the midline points checked last, their middle points (N, 3) and grid
     spare: np.ndarray = None  # (N, 17, 3) the points checked before, overwritten by the next check's
     mids: np.ndarray = None
-    mid_grid: object = None
-    sorted_species: np.ndarray = None  # (N,) species in the grid's order (its points: the middle points), and
-    rank: np.ndarray = None  # (N,) each fish's place in that order
+    mid_grid: object = None  # the grid of the middle points at the last listing of pairs (its arrays reused)
     # (S,) m, the farthest a midline point of each species moves in a step (`step_reach`), and the distance below
     # which clearances and gaps are measured exactly: a gap that first reads finite is two steps from closing
     step_reach: np.ndarray = None
@@ -315,7 +304,7 @@ class Guard:
     pairs: np.ndarray = None  # (P, 2) the pairs of fish that may come within exact_m (`_list_pairs`), listed when
     listed_mids: np.ndarray = None  # the middle points were these (N, 3)
     pair_room: np.ndarray = None  # the array pairs is the start of
-    grid_of: int = -1  # the check whose middle points mid_grid holds
+    slot: np.ndarray = None  # (N,) −1: scratch of `gaps_if`
 
     @classmethod
     def of(cls, world, table, library, tolerance):
@@ -393,26 +382,15 @@ class Guard:
         """m: no two bodies whose middle points lie farther apart than this come within exact_m."""
         return 2.0 * float(self.reach[:, 0].max()) + self.exact_m
 
-    def _grid_now(self, species) -> None:
-        """The grid of the middle points checked last (cells of pair_reach + listed), the points and species in its
-        order and each fish's place in it: made once per check, where asked for."""
-        if self.grid_of == self.checked_steps:
-            return
-        n = len(self.mids)
-        cell = grid_cell_size(self.world.size, (1.0 + LISTED) * self.pair_reach)
-        self.mid_grid = build_grid(self.mids, self.world.size, cell, self.mid_grid)
-        self.sorted_species = np.empty(n, species.dtype)
-        self.rank = np.empty(n, np.int64)
-        _in_grid_order(self.mid_grid.order, species, self.sorted_species, self.rank)
-        self.grid_of = self.checked_steps
-
     def _list_pairs(self, species, listed) -> None:
-        """List the pairs whose middle points lie within their reaches + exact_m + listed (`_list_pairs`)."""
-        self._grid_now(species)
-        g = self.mid_grid
+        """List the pairs whose middle points lie within their reaches + exact_m + listed (`_list_pairs`), from a
+        grid of the middle points checked last (cells of pair_reach + listed; the species in its order)."""
+        cell = grid_cell_size(self.world.size, (1.0 + LISTED) * self.pair_reach)
+        g = self.mid_grid = build_grid(self.mids, self.world.size, cell, self.mid_grid)
+        in_order = species[g.order]
         pairs = self.pair_room if self.pair_room is not None else np.empty((4 * len(self.mids), 2), np.int64)
         while True:
-            n = _list_pairs(g.order, self.sorted_species, g.points, self.reach, g.start, g.cell, g.dims,
+            n = _list_pairs(g.order, in_order, g.points, self.reach, g.start, g.cell, g.dims,
                             self.exact_m + listed, pairs)
             if n <= len(pairs):
                 break
@@ -423,19 +401,20 @@ class Guard:
     def gaps_if(self, species, ids, points) -> np.ndarray:
         """(K,) body gaps of fish ids (K,) (of species (N,) all fish's) if their midline points were points
         (K, 17, 3) and every other fish's were as checked last (inf: no body within exact_m); for a trial step
-        (`rail.Rail`). Exact where the gap is below exact_m − step_reach: the grid is of the points checked last."""
-        self._grid_now(species)
-        all_points, mids, ranks = self.points, self.mid_grid.points, self.rank[ids]
-        kept, kept_mids = all_points[ids].copy(), mids[ranks].copy()
-        all_points[ids], mids[ranks] = points, points[:, MID]  # in place for the call; the grid stays as it is
-        out = np.full(len(all_points), np.inf)
-        g = self.mid_grid
+        (`rail.Rail`). Read from the list of pairs, which holds every pair within exact_m as checked last: exact
+        where the gap is below exact_m less twice the farthest a point of ids moved."""
+        if self.slot is None or len(self.slot) != len(species):
+            self.slot = np.full(len(species), -1, np.int64)
+        all_points = self.points
+        kept = all_points[ids].copy()
+        all_points[ids] = points  # in place for the call
+        out = np.empty(len(ids))
         try:
-            _body_gaps(ranks, all_points, g.order, self.sorted_species, mids, self.radius, self.reach, g.start,
-                       g.cell, g.dims, self.exact_m, out)
+            _listed_gaps(self.pairs, np.ascontiguousarray(ids, dtype=np.int64), self.slot, all_points, species,
+                         self.radius, self.reach, self.exact_m, out)
         finally:
-            all_points[ids], mids[ranks] = kept, kept_mids
-        return out[ids]
+            all_points[ids] = kept
+        return out
 
     def world_clearance_of(self, points) -> np.ndarray:
         """(K,) smallest clearance to the world of the midline points (K, 17, 3)."""
