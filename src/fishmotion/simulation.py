@@ -132,6 +132,9 @@ class Simulation:
                 sink.close()
         except BaseException:
             for sink in opened:
-                sink.abort()
+                try:
+                    sink.abort()
+                except BaseException:  # noqa: BLE001 - a second Ctrl-C during one's clean-up: the others still clean up
+                    pass
             raise
         return info

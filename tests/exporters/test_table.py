@@ -72,24 +72,107 @@ def test_a_frame_changed_after_it_was_written_is_written_as_it_was(tmp_path, kin
     assert (table.column("speed_mps").to_numpy() >= 0).all()
 
 
+@pytest.mark.filterwarnings("error::pytest.PytestUnraisableExceptionWarning")
 @pytest.mark.parametrize("where", ["write_table", "close"])
 def test_a_full_disk_fails_the_run_with_one_line_and_leaves_no_file(tmp_path, monkeypatch, capsys, where):
     """The disk fills as a frame is written (on the writer's thread) or as the file is finished (Parquet's footer,
-    and again at abort's close): the run ends with the error, one line, and nothing is left."""
+    and again at abort's close): the run ends with the error, one line, nothing is left, and Arrow's writer does
+    not try again (and print) when it is collected."""
+    import gc
+
     import pyarrow.parquet
 
-    real, calls = getattr(pyarrow.parquet.ParquetWriter, where), []
-
-    def full(self, *args, **kw):  # then as it is (the writer's own clean-up when collected)
-        calls.append(1)
-        if len(calls) <= 2:
-            raise OSError(28, "No space left on device")
-        return real(self, *args, **kw)
+    def full(self, *args, **kw):
+        raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(pyarrow.parquet.ParquetWriter, where, full)
     out = tmp_path / "c.parquet"
     status = main(["motion", "cruise", "--out", str(out), "--seconds", "1", "--fps", "10"])
+    gc.collect()
     err = capsys.readouterr().err.strip().splitlines()
     assert status != 0
     assert len(err) == 1 and "No space left on device" in err[0]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_failed_write_of_the_last_frame_fails_the_run(tmp_path, monkeypatch, capsys):
+    """The last frame's write ends after the run's last step: its error comes out at close, and no file is left."""
+    import pyarrow.parquet
+
+    real, calls = pyarrow.parquet.ParquetWriter.write_table, []
+
+    def last_fails(self, *args, **kw):
+        calls.append(1)
+        if len(calls) == 11:  # 1 s at 10 fps: frames 0 … 10
+            raise OSError(28, "No space left on device")
+        return real(self, *args, **kw)
+
+    monkeypatch.setattr(pyarrow.parquet.ParquetWriter, "write_table", last_fails)
+    status = main(["motion", "cruise", "--out", str(tmp_path / "c.parquet"), "--seconds", "1", "--fps", "10"])
+    assert len(calls) == 11
+    assert status != 0 and "No space left on device" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_interrupt_during_a_write_and_again_during_the_clean_up_leaves_no_file(tmp_path, monkeypatch):
+    """Ctrl-C while a frame is being written: abort waits for that write, then removes the file. A second Ctrl-C
+    while it waits: the file is removed all the same (the write goes on into the removed file)."""
+    import time
+
+    import pyarrow.parquet
+
+    real = pyarrow.parquet.ParquetWriter.write_table
+
+    def slow(self, *args, **kw):
+        time.sleep(0.3)
+        return real(self, *args, **kw)
+
+    monkeypatch.setattr(pyarrow.parquet.ParquetWriter, "write_table", slow)
+    lib, frames = _frames(50, 1)
+    info = types.SimpleNamespace(library=lib, n_fish=50)
+    first = ParquetWriter(tmp_path / "t.parquet")
+    first.open(info)
+    first.write(frames[0])
+    assert not first.pending.done()  # under way
+    first.abort()
+    assert first.pending.done() and list(tmp_path.iterdir()) == []
+
+    second = ParquetWriter(tmp_path / "u.parquet")
+    second.open(info)
+    second.write(frames[0])
+    wait = second.thread.shutdown
+
+    def interrupted(*args, **kw):
+        raise KeyboardInterrupt
+
+    second.thread.shutdown = interrupted
+    with pytest.raises(KeyboardInterrupt):
+        second.abort()
+    assert list(tmp_path.iterdir()) == []
+    wait()  # the write under way ends, into the removed file
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_sink_whose_clean_up_is_interrupted_does_not_keep_the_others_from_theirs(tmp_path):
+    """The run fails; the first sink's abort is interrupted (a second Ctrl-C): the table after it still removes
+    its file, and the run's own error comes out."""
+    from fishmotion.api import motion_setup
+
+    class Failing:
+        def open(self, info):
+            pass
+
+        def write(self, frame):
+            if frame.index == 3:
+                raise RuntimeError("the run fails")
+
+        def close(self):
+            pass
+
+        def abort(self):
+            raise KeyboardInterrupt
+
+    sim = motion_setup("cruise")
+    with pytest.raises(RuntimeError, match="the run fails"):
+        sim.run(1.0, 10.0, [Failing(), ParquetWriter(tmp_path / "t.parquet")])
     assert list(tmp_path.iterdir()) == []

@@ -37,9 +37,9 @@ SCHEMA = pa.schema([
 class _TableWriter:
     def __init__(self, path: Path):
         self.file = AtomicFile(path)
-        self.writer = None
+        self.sink = self.writer = None  # the open temporary file, and Arrow's writer into it
         self.thread = ThreadPoolExecutor(max_workers=1, thread_name_prefix="fishmotion-table")
-        self.pending = None  # the write of the last frame's table, under way
+        self.pending = None  # the write of the last frame's table, under way or done
 
     def open(self, info: RecordingInfo) -> None:
         lib = info.library
@@ -54,6 +54,9 @@ class _TableWriter:
         n = info.n_fish
         self.fish = np.repeat(np.arange(n, dtype=np.int32), N_POINTS)
         self.point = np.tile(np.arange(N_POINTS, dtype=np.int8), n)
+        # made here, on this thread: the writer's thread only ever writes into them
+        self.sink = pa.OSFile(str(self.file.tmp), "wb")
+        self.writer = self._writer(self.sink)
 
     def table(self, frame: Frame) -> pa.Table:
         def per_point(values):
@@ -64,7 +67,7 @@ class _TableWriter:
             "time_s": np.full(len(pts), round(frame.time, 9)),
             "fish": self.fish,
             "point": self.point,
-            "x_m": pts[:, 0].copy(), "y_m": pts[:, 1].copy(), "z_m": pts[:, 2].copy(),
+            "x_m": pts[:, 0], "y_m": pts[:, 1], "z_m": pts[:, 2],  # strided: Arrow copies them
             "motion": pc.take(self.motion_names, per_point(frame.motion.astype(np.int32))),
             "stage": pc.take(self.stage_names, per_point((frame.motion * self.stage_width + frame.stage)
                                                          .astype(np.int32))),
@@ -84,49 +87,59 @@ class _TableWriter:
 
     def _wait(self) -> None:
         if self.pending is not None:
-            pending, self.pending = self.pending, None
-            pending.result()  # the writer thread's error, raised here
-
-    def abort(self) -> None:
-        # the run is failing already: errors here (a full disk) must not keep the file, or other sinks', behind
-        try:
-            self._wait()
-        except Exception:  # noqa: BLE001
-            pass
-        self.thread.shutdown()  # waits for a write still under way (one whose wait was interrupted)
-        try:
-            if self.writer is not None:
-                self.writer.close()
-        except Exception:  # noqa: BLE001
-            pass
-        self.file.discard()
+            self.pending.result()  # the writer thread's error, raised here
+            self.pending = None
 
     def close(self) -> None:
         try:
             self._wait()
         finally:
             self.thread.shutdown()
-        if self.writer is not None:
-            self.writer.close()
+        self.writer.close()
+        self.sink.close()
         self.file.commit()
+
+    def abort(self) -> None:
+        # the run is failing already: errors here (a full disk) must not keep the file, or other sinks', behind;
+        # and a second Ctrl-C, while this waits for a write under way, must not either
+        try:
+            self.thread.shutdown(cancel_futures=True)  # waits for a write under way
+        finally:
+            if self.pending is None or self.pending.done():  # else, interrupted: the thread still writes into it
+                self._release()
+            self.file.discard()
+
+    def _release(self) -> None:
+        writer, sink, self.writer, self.sink = self.writer, self.sink, None, None
+        try:
+            if writer is not None:
+                writer.close()
+        except Exception:  # noqa: BLE001
+            if hasattr(writer, "is_open"):  # pyarrow's ParquetWriter would try again when collected, and print
+                writer.is_open = False
+        finally:
+            if sink is not None:
+                sink.close()
 
 
 class CsvWriter(_TableWriter):
     """CSV with a header row; meant for small runs (Parquet is the format for big tanks)."""
 
+    def _writer(self, sink):
+        return pacsv.CSVWriter(sink, SCHEMA)
+
     def _put(self, table: pa.Table) -> None:
-        if self.writer is None:
-            self.writer = pacsv.CSVWriter(str(self.file.tmp), SCHEMA)
         self.writer.write_table(table)
 
 
 class ParquetWriter(_TableWriter):
-    """Parquet, one row group per frame, zstd-compressed, dictionary-encoded names."""
+    """Parquet, one row group per frame (up to Arrow's cap of 64Mi rows, 3.9M fish), zstd-compressed,
+    dictionary-encoded names."""
+
+    def _writer(self, sink):
+        # dictionaries for the names only: tried on every float column too (the default), they were given up
+        # page by page, and a frame of 100k fish took 0.47 s to write, 0.28 s so (and 6 % smaller)
+        return pq.ParquetWriter(sink, SCHEMA, compression="zstd", use_dictionary=["motion", "stage"])
 
     def _put(self, table: pa.Table) -> None:
-        if self.writer is None:
-            # dictionaries for the names only: tried on every float column too (the default), they were given
-            # up page by page, and a frame of 100k fish took 0.47 s to write, 0.28 s so (and 6 % smaller)
-            self.writer = pq.ParquetWriter(str(self.file.tmp), SCHEMA, compression="zstd",
-                                           use_dictionary=["motion", "stage"])
         self.writer.write_table(table, row_group_size=max(1, table.num_rows))  # one, past Arrow's 1M-row default
