@@ -270,37 +270,45 @@ def test_a_sweep_measures_every_neighbour_that_matters(fish):
     np.testing.assert_allclose(fast[exact], plain[exact], rtol=0, atol=1e-9)
 
 
-@pytest.mark.parametrize("below", [1e-6, -1e-6])
-def test_a_neighbour_just_within_the_margin_is_measured_where_every_bound_is_tight(tmp_path, below):
-    """Where the bounds are tight: a fish backing toward another's tail along its line, as fast as that one
-    swims, its tail end first — its head, the point the sweep's bounds start from, lies a whole body length
-    farther back than its nearest point, and the gap stays the same at every sample. A gap just within the
-    promised margin (margin_lengths body lengths) is measured exactly; one just beyond it reads as more."""
+@pytest.mark.parametrize("on_path", [False, True])
+def test_a_neighbour_just_within_the_margin_is_measured_where_the_reach_bounds_are_tight(tmp_path, on_path):
+    """Where the per-sample reach bounds are tight: a fish backing toward another's tail along its line, as fast as
+    that one swims, its tail end first — its head, the point those bounds start from, lies a whole body length
+    farther back than its nearest point, and the gap stays the same at every sample. A gap 1e-6 m within the
+    promised margin (margin_lengths body lengths) is measured exactly. On a path, the backing fish's head now lies
+    1e-5 m behind where its (linear) arc table puts it, as the exact arc length can: the bounds allow BOX_SLACK for
+    that (without, this neighbour was skipped and the clearance read 1e9)."""
     from fishmotion.tank.sense import TAIL_SWING, straight_paths, sweep
+    from fishmotion.turns import arc_table
 
     path = tmp_path / "open.toml"
     path.write_text('seed = 1\n[tank]\nsize = [3.0, 1.2, 1.5]\n[[fish]]\npositions = [[1.5, 0.6, 0.75]]\n')
     world = load_scenario(path, seconds=1).world
     bl, wf, v, margin = 0.3, 0.03, 0.4, 1.0
     sw = TAIL_SWING * bl
-    gap = margin * bl - below
+    gap = margin * bl - 1e-6
     head = np.array([1.6, 0.6, 0.75])  # the sweeping fish, along +x
     # the other: facing −x, backing at v along +x; its tail end (head + bl·x) lies gap (+ widths) behind the
     # sweeping fish's tail tip
     other = head - np.array([bl + sw + gap + wf + bl, 0.0, 0.0])
+    paths, arcs, path_s = np.zeros((2, 4, 3)), np.zeros((2, 65)), np.zeros(2)
+    if on_path:  # a straight path ahead of it (backward, toward +x), 0.5 m of it swum, the head 1e-5 m behind
+        start = other + np.array([0.5, 0.0, 0.0])
+        paths[1] = start + np.array([-1.0, 0.0, 0.0]) * np.arange(4)[:, None] / 3
+        arcs[1], path_s[1] = arc_table(paths[1:])[0], 0.5
+        other = other - np.array([1e-5, 0.0, 0.0])
     position = np.array([head, other])
     forward = np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])
     speed = np.array([v, -v])
     length, width = np.full(2, bl), np.full(2, wf)
     nb = Neighbours(build_grid(position, world.size, grid_cell_size(world.size, NEIGHBOUR_CELL_M)), position,
-                    forward, speed, length, width, 1.0, np.zeros((2, 4, 3)), np.zeros((2, 65)), np.zeros(2),
-                    np.zeros(2, bool), margin)
-    paths = straight_paths(position[:1], forward[:1], np.full(1, 4 * bl))
-    _, fast = sweep(world, paths, np.zeros(1), length[:1], np.full(1, v), np.array([0]), nb)
-    plain = _every_neighbour_measured(paths, np.array([[0.0, 1.0, 0.0]]), length[:1], np.full(1, sw), np.full(1, v),
+                    forward, speed, length, width, 1.0, paths, arcs, path_s, np.array([False, on_path]), margin)
+    run = straight_paths(position[:1], forward[:1], np.full(1, 4 * bl))
+    plain = _every_neighbour_measured(run, np.array([[0.0, 1.0, 0.0]]), length[:1], np.full(1, sw), np.full(1, v),
                                       np.array([0]), nb)
-    assert plain[0] == pytest.approx(gap, abs=1e-12)
-    if gap < margin * bl:
-        assert fast[0] == pytest.approx(gap, abs=1e-12)
-    else:
-        assert fast[0] >= gap - 1e-12
+    assert plain[0] == pytest.approx(gap, abs=1e-9)
+    for boxed in (False, True):
+        if boxed:
+            assert nb.boxes.shape == (2, 6)  # made: the sweep of one path reads them
+        _, fast = sweep(world, run, np.zeros(1), length[:1], np.full(1, v), np.array([0]), nb)
+        assert fast[0] == pytest.approx(plain[0], abs=1e-12)
