@@ -155,6 +155,25 @@ def _parse_size(text: str) -> tuple[int, int]:
     return int(w), int(h)
 
 
+def _check_room(sink, out, n_fish, n_frames) -> None:
+    """Refuse a table that cannot fit on its disk (a 100k-fish CSV takes ~210 MB a frame), before the run."""
+    import shutil
+    from pathlib import Path
+
+    least = getattr(sink, "least_bytes", None)
+    if least is None:
+        return
+    need, free = least(n_fish, n_frames), shutil.disk_usage(Path(out).resolve().parent).free
+    if need > free:
+        def size(b):
+            return f"{b / 1e9:.1f} GB" if b >= 1e9 else f"{b / 1e6:.1f} MB"
+
+        raise FishmotionError(
+            f"cannot write {out!r}: {n_fish} fish × 17 points × {n_frames} frames take at least {size(need)}, and "
+            f"its disk has {size(free)} free; use .parquet (~6× smaller than .csv), fewer frames (--fps) or fewer "
+            "seconds")
+
+
 @cli.command(short_help="Simulate a tank of autonomous fish; write their kinematics.")
 @click.argument("scenario", default="paper-fig13")
 @click.option("--out", "out", required=True, help=OUTPUT_HELP)
@@ -177,6 +196,7 @@ def tank(scenario, out, fish, seconds, fps, seed):
         sc = load_scenario(scenario, fish=fish, seconds=seconds, seed=seed, fps=fps, progress=placed)
     check_run(sc.seconds, sc.fps)
     sink = exporter_for(out)
+    _check_room(sink, out, sc.n_fish, int(round(sc.seconds * sc.fps)) + 1)
     sim = tank_simulation(sc)
     t0 = time.perf_counter()
     with progress_bar(f"tank {sc.name}") as progress:

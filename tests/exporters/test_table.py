@@ -176,3 +176,25 @@ def test_a_sink_whose_clean_up_is_interrupted_does_not_keep_the_others_from_thei
     with pytest.raises(RuntimeError, match="the run fails"):
         sim.run(1.0, 10.0, [Failing(), ParquetWriter(tmp_path / "t.parquet")])
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("suffix", [".parquet", ".csv"])
+def test_a_tank_table_that_cannot_fit_on_its_disk_is_refused_before_the_run(tmp_path, monkeypatch, capsys, suffix):
+    """The table's least size (a lower bound, checked against a real run's file) against the disk's free space:
+    more than is free, one line, exit 2, no file, before any step."""
+    import shutil
+
+    from fishmotion.exporters import exporter_for
+
+    out = tmp_path / f"t{suffix}"
+    assert main(["tank", "paper-fig13", "--fish", "20", "--seconds", "1", "--fps", "10", "--out", str(out)]) == 0
+    least = exporter_for(tmp_path / f"u{suffix}").least_bytes(20, 11)
+    assert 0.5 * out.stat().st_size < least <= out.stat().st_size  # a lower bound, and not a loose one
+    capsys.readouterr()
+    out.unlink()
+    usage = shutil.disk_usage(tmp_path)
+    monkeypatch.setattr(shutil, "disk_usage", lambda path: usage._replace(free=least - 1))
+    assert main(["tank", "paper-fig13", "--fish", "20", "--seconds", "1", "--fps", "10", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "MB free" in err[0] and "take at least" in err[0]
+    assert list(tmp_path.iterdir()) == []

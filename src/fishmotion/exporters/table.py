@@ -35,11 +35,19 @@ SCHEMA = pa.schema([
 
 
 class _TableWriter:
+    # bytes a row takes at least, below what real tank frames take (CSV 123–126, Parquet 20.6–21.3 at 1k–100k
+    # fish): a run whose table cannot fit on its disk is refused before it starts (`least_bytes`)
+    LEAST_BYTES_PER_ROW = 0
+
     def __init__(self, path: Path):
         self.file = AtomicFile(path)
         self.sink = self.writer = None  # the open temporary file, and Arrow's writer into it
         self.thread = ThreadPoolExecutor(max_workers=1, thread_name_prefix="fishmotion-table")
         self.pending = None  # the write of the last frame's table, under way or done
+
+    def least_bytes(self, n_fish: int, n_frames: int) -> int:
+        """A lower bound on the size of the table of n_fish fish over n_frames frames."""
+        return self.LEAST_BYTES_PER_ROW * N_POINTS * n_fish * n_frames
 
     def open(self, info: RecordingInfo) -> None:
         lib = info.library
@@ -125,6 +133,8 @@ class _TableWriter:
 class CsvWriter(_TableWriter):
     """CSV with a header row; meant for small runs (Parquet is the format for big tanks)."""
 
+    LEAST_BYTES_PER_ROW = 100
+
     def _writer(self, sink):
         return pacsv.CSVWriter(sink, SCHEMA)
 
@@ -135,6 +145,8 @@ class CsvWriter(_TableWriter):
 class ParquetWriter(_TableWriter):
     """Parquet, one row group per frame (up to Arrow's cap of 64Mi rows, 3.9M fish), zstd-compressed,
     dictionary-encoded names."""
+
+    LEAST_BYTES_PER_ROW = 15
 
     def _writer(self, sink):
         # dictionaries for the names only: tried on every float column too (the default), they were given up
