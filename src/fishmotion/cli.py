@@ -155,10 +155,12 @@ def _parse_size(text: str) -> tuple[int, int]:
     return int(w), int(h)
 
 
-def _check_room(sink, out, n_fish, n_frames) -> None:
+def _check_disk_room(sink, out, n_fish, n_frames) -> None:
     """Refuse a table that cannot fit on its disk (a 100k-fish CSV takes ~210 MB a frame), before the run."""
     import shutil
     from pathlib import Path
+
+    from .species import N_POINTS
 
     least = getattr(sink, "least_bytes", None)
     if least is None:
@@ -169,9 +171,9 @@ def _check_room(sink, out, n_fish, n_frames) -> None:
             return f"{b / 1e9:.1f} GB" if b >= 1e9 else f"{b / 1e6:.1f} MB"
 
         raise FishmotionError(
-            f"cannot write {out!r}: {n_fish} fish × 17 points × {n_frames} frames take at least {size(need)}, and "
-            f"its disk has {size(free)} free; use .parquet (~6× smaller than .csv), fewer frames (--fps) or fewer "
-            "seconds")
+            f"cannot write {out!r}: {n_fish} fish × {N_POINTS} points × {n_frames} frames take at least "
+            f"{size(need)}, and its disk has {size(free)} free; use .parquet (~6× smaller than .csv), fewer frames "
+            "(--fps) or fewer seconds")
 
 
 @cli.command(short_help="Simulate a tank of autonomous fish; write their kinematics.")
@@ -190,13 +192,14 @@ def tank(scenario, out, fish, seconds, fps, seed):
 
     from .api import check_run
     from .exporters import exporter_for
+    from .simulation import frame_count
     from .tank import load_scenario, summary, tank_simulation
 
     with progress_bar("placing", "fish") as placed:
         sc = load_scenario(scenario, fish=fish, seconds=seconds, seed=seed, fps=fps, progress=placed)
     check_run(sc.seconds, sc.fps)
     sink = exporter_for(out)
-    _check_room(sink, out, sc.n_fish, int(round(sc.seconds * sc.fps)) + 1)
+    _check_disk_room(sink, out, sc.n_fish, frame_count(sc.seconds, sc.fps))
     sim = tank_simulation(sc)
     t0 = time.perf_counter()
     with progress_bar(f"tank {sc.name}") as progress:

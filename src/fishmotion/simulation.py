@@ -29,6 +29,11 @@ def step_size(fps: float, max_dt: float = MAX_DT) -> tuple[float, int]:
     return 1.0 / (fps * steps), steps
 
 
+def frame_count(seconds: float, fps: float) -> int:
+    """Frames a run of ``seconds`` at ``fps`` records: t = 0 … seconds."""
+    return int(round(seconds * fps)) + 1
+
+
 class Simulation:
     """Fish in motion. ``behaviour(sim)``, if given, is called before each step to sense and decide (tank)."""
 
@@ -108,7 +113,7 @@ class Simulation:
         aborted (no partial files). ``progress(done, total)`` is called after each frame.
         """
         dt, per_frame = step_size(fps)
-        n_frames = int(round(seconds * fps)) + 1
+        n_frames = frame_count(seconds, fps)
         sinks = list(sinks)
         info = RecordingInfo(self.table, self.library, self.state.species.copy(), fps, dt, n_frames, self.scene, title)
         opened = []
