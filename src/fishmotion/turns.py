@@ -16,6 +16,8 @@ uniform Bezier parameter for that inversion.
 
 from __future__ import annotations
 
+from functools import cache
+
 import numba
 import numpy as np
 
@@ -90,7 +92,21 @@ def plan_paths(table: SpeciesTable, species, position, rotation, motion: str, si
     length = table.length_m[species]
     radius = np.array([s.turn_radius for s in table.species])[species] * length
     local = body_polygon(motion, length, radius, side, angle_deg, offset_m, height_m, sharp)
-    return position[:, None, :] + np.einsum("kij,kpj->kpi", rotation, local)
+    out = np.empty_like(local)
+    _to_world(np.asarray(position, float), np.asarray(rotation, float), local, out)
+    return out
+
+
+@numba.njit(cache=True)
+def _to_world(position, rotation, local, out):
+    """out[k, p] = position[k] + rotation[k] · local[k, p], for the (K, 4, 3) control points of K fish: NumPy's
+    einsum of the same took ~5 ms for the ~12k candidate paths of a 10k tank's decision pass. Summed as that einsum
+    sums (x·x + z·z) + y·y here, so paths are what they were to the bit."""
+    for k in range(local.shape[0]):
+        for p in range(local.shape[1]):
+            for i in range(3):
+                xz = rotation[k, i, 0] * local[k, p, 0] + rotation[k, i, 2] * local[k, p, 2]
+                out[k, p, i] = position[k, i] + (xz + rotation[k, i, 1] * local[k, p, 1])
 
 
 def bezier(paths, t):
@@ -115,21 +131,30 @@ def arc_table(paths, samples: int = ARC_SAMPLES, refine: int = 16):
     paths = np.ascontiguousarray(paths, dtype=float)
     out = np.empty((len(paths), samples))
     # ~13 µs a path: a tank starting motions for thousands of fish at once takes both cores
-    (_arc_tables_parallel if len(paths) >= PARALLEL_ARC_PATHS else _arc_tables_serial)(paths, samples, refine, out)
+    (_arc_tables_parallel if len(paths) >= PARALLEL_ARC_PATHS else _arc_tables_serial)(
+        paths, _bernstein((samples - 1) * refine), refine, out)
     return out
 
 
-def _arc_tables(paths, samples, refine, out):
-    fine = (samples - 1) * refine
+@cache
+def _bernstein(fine: int) -> np.ndarray:
+    """(fine + 1, 4) cubic Bernstein weights at t = i / fine, the same for every path (made once, not per point)."""
+    t = np.arange(fine + 1) / fine
+    u = 1.0 - t
+    weights = np.stack([u * u * u, 3.0 * u * u * t, 3.0 * u * t * t, t * t * t], axis=1)
+    weights.flags.writeable = False
+    return weights
+
+
+def _arc_tables(paths, weights, refine, out):
+    fine = weights.shape[0] - 1
     for k in numba.prange(paths.shape[0]):
         p = paths[k]
         x0, y0, z0 = p[0, 0], p[0, 1], p[0, 2]
         total = 0.0
         out[k, 0] = 0.0
         for i in range(1, fine + 1):
-            t = i / fine
-            u = 1.0 - t
-            b0, b1, b2, b3 = u * u * u, 3.0 * u * u * t, 3.0 * u * t * t, t * t * t
+            b0, b1, b2, b3 = weights[i, 0], weights[i, 1], weights[i, 2], weights[i, 3]
             x = b0 * p[0, 0] + b1 * p[1, 0] + b2 * p[2, 0] + b3 * p[3, 0]
             y = b0 * p[0, 1] + b1 * p[1, 1] + b2 * p[2, 1] + b3 * p[3, 1]
             z = b0 * p[0, 2] + b1 * p[1, 2] + b2 * p[2, 2] + b3 * p[3, 2]
