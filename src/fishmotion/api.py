@@ -97,9 +97,25 @@ def start_motion_of(lib: MotionLibrary, table: SpeciesTable, state: FishState, i
         state.stage_path[ids] = 0.0
 
 
+SIDES = {"left": 1.0, "right": -1.0}
+
+
+def side_sign(side):
+    """A side as start_motion takes it (+1 left, −1 right): "left" or "right" (as on the command line), or numbers
+    passed through."""
+    if isinstance(side, str):
+        if side not in SIDES:
+            raise FishmotionError(f"side must be left or right, got {side!r}")
+        return SIDES[side]
+    return side
+
+
 def motion_setup(name: str, species: str = "rainbow-trout", seed: int = 0, gestures: str | Path | None = None,
                  **params) -> Simulation:
-    """A Simulation of one fish at the origin, heading +X_w, upright, cruising, about to perform ``name``."""
+    """A Simulation of one fish at the origin, heading +X_w, upright, cruising, about to perform ``name``; side
+    may be "left" or "right" as well as ±1."""
+    if "side" in params:
+        params["side"] = side_sign(params["side"])
     sp = get_species(species)
     motion = shipped_motion(name)
     check_params(name, sp.max_turn_deg, params.get("angle"), params.get("offset"), params.get("height"))

@@ -11,7 +11,21 @@ import click
 from .errors import FishmotionError
 from .motions import MOTION_NAMES
 
-OUTPUT_HELP = "Output file; its suffix picks the format (.csv, .parquet, .glb, .mp4, .gif, .png)."
+OUTPUT_HELP = "Output file; its suffix picks the format (.csv, .parquet, .glb, .usda, .usdc, .usd, .mp4, .gif, .png)."
+
+
+def _frames_written(out, n_frames: int, fps: float) -> str:
+    """"N frames at F fps" as the file out holds them: a format with a top frame rate (GIF: 50) keeps every k-th
+    frame of a faster run, as its writer does."""
+    from math import ceil
+
+    from .exporters import exporter_class
+
+    top = getattr(exporter_class(out), "max_fps", None)
+    if top is None or fps <= top:
+        return f"{n_frames} frames at {fps:g} fps"
+    k = ceil(fps / top - 1e-9)
+    return f"{ceil(n_frames / k)} frames at {fps / k:g} fps (one in {k} of the run's {n_frames}: {top:g} fps at most)"
 
 
 @contextmanager
@@ -56,20 +70,18 @@ def motion(name, out, species, seconds, fps, angle, side, offset, height, gestur
     NAME is one of: cruise burst glide brake c-turn l-turn s-turn ascend descend.
     The fish starts at the origin heading +X, upright, cruising.
     """
-    from .api import write_motion
+    from .api import side_sign, write_motion
 
     if name not in MOTION_NAMES:
         raise FishmotionError(f"unknown motion {name!r}; choose one of: {', '.join(MOTION_NAMES)}")
-    if side not in ("left", "right"):
-        raise FishmotionError(f"--side must be left or right, got {side!r}")
-    params = {"side": 1.0 if side == "left" else -1.0}
+    params = {"side": side_sign(side)}
     for key, value in (("angle", angle), ("offset", offset), ("height", height)):
         if value is not None:
             params[key] = value
     with progress_bar(f"{name}") as progress:
         info = write_motion(name, out, seconds=seconds, fps=fps, species=species, seed=seed,
                             gestures=gestures, progress=progress, **params)
-    click.echo(f"wrote {out}: {info.n_frames} frames of {name} ({species}) at {fps:g} fps", err=True)
+    click.echo(f"wrote {out}: {name} ({species}), {_frames_written(out, info.n_frames, fps)}", err=True)
 
 
 @cli.command("species")
@@ -204,7 +216,7 @@ def tank(scenario, out, fish, seconds, fps, seed):
     t0 = time.perf_counter()
     with progress_bar(f"tank {sc.name}") as progress:
         info = sim.run(sc.seconds, sc.fps, [sink], progress=progress, title=f"tank {sc.name}")
-    click.echo(f"wrote {out}: {info.n_frames} frames of {sc.n_fish} fish ({sc.name})", err=True)
+    click.echo(f"wrote {out}: {sc.n_fish} fish ({sc.name}), {_frames_written(out, info.n_frames, sc.fps)}", err=True)
     click.echo(summary(sim, time.perf_counter() - t0), err=True)
 
 

@@ -32,15 +32,20 @@ def register(suffix: str, module: str, cls: str, what: str) -> None:
     EXPORTERS[suffix] = (module, cls, what)
 
 
-def exporter_for(path: str | Path, **options):
-    """A sink writing ``path``, by its suffix; FishmotionError for an unknown suffix."""
+def exporter_class(path: str | Path) -> type:
+    """The sink class that writes ``path``, by its suffix; FishmotionError for an unknown suffix."""
     suffix = Path(path).suffix.lower()
     if suffix not in EXPORTERS:
         choices = ", ".join(sorted(EXPORTERS))
         given = suffix or "(none)"
         raise FishmotionError(f"cannot write {str(path)!r}: unknown output suffix {given!r}; use {choices}")
     module, cls, _ = EXPORTERS[suffix]
-    return getattr(importlib.import_module(f".{module}", __name__), cls)(Path(path), **options)
+    return getattr(importlib.import_module(f".{module}", __name__), cls)
+
+
+def exporter_for(path: str | Path, **options):
+    """A sink writing ``path``, by its suffix; FishmotionError for an unknown suffix."""
+    return exporter_class(path)(Path(path), **options)
 
 
 class AtomicFile:
