@@ -88,6 +88,11 @@ def test_species_option_and_listing(tmp_path, capsys):
         ["figure", "speed", "--out", "{dir}/x.jpg"],
         ["demo", "--seconds", "0.5", "--still", "{dir}/s.jpg", "--out", "{dir}/x.mp4"],  # a still is a PNG
         ["demo", "--seconds", "0.5", "--still", "{dir}/s.png", "--out", "{dir}/x.png"],  # a sheet has no still
+        ["motion", "c-turn", "--side", "up", "--out", "{dir}/x.csv"],
+        ["motion", "l-turn", "--angle", "30", "--out", "{dir}/x.csv"],
+        ["demo", "--size", "²x120", "--out", "{dir}/x.mp4"],  # str.isdigit takes "²"; int() does not
+        ["demo", "--seconds", "0.5", "--fish", "5", "--camera", "follow:-1", "--out", "{dir}/x.mp4"],
+        ["demo", "--seconds", "0.5", "--fish", "5", "--camera", "orbit:2", "--out", "{dir}/x.mp4"],
     ],
 )
 def test_bad_input_one_line_exit_2_nothing_written(tmp_path, capsys, args):
@@ -192,3 +197,87 @@ def test_help_lists_every_command_with_a_whole_summary(capsys):
     for line in listed:
         assert line.rstrip().endswith(".") and not line.rstrip().endswith("..."), line
 
+
+
+def test_a_bare_command_shows_its_help(capsys):
+    assert main([]) == 0
+    assert "Commands:" in capsys.readouterr().out
+
+
+def test_side_by_name_in_the_python_api():
+    import fishmotion
+    from fishmotion.errors import FishmotionError
+
+    by_name = fishmotion.simulate_motion("c-turn", seconds=1, side="right").stack("heading_deg")
+    by_sign = fishmotion.simulate_motion("c-turn", seconds=1, side=-1).stack("heading_deg")
+    np.testing.assert_array_equal(by_name, by_sign)
+    assert by_name[-1] < -90  # a right turn: heading falls
+    with pytest.raises(FishmotionError, match="side must be left or right, got 'rigth'"):
+        fishmotion.simulate_motion("c-turn", side="rigth")
+
+
+def test_an_output_in_a_file_not_a_folder_and_an_output_that_is_an_input(tmp_path, capsys):
+    (tmp_path / "f").write_text("a file")
+    assert main(["motion", "glide", "--out", str(tmp_path / "f" / "x.csv")]) == 2
+    assert "'f' is a file, not a folder" in capsys.readouterr().err.replace(str(tmp_path) + "/", "")
+    row = ", ".join(["5"] * 17)
+    gestures = tmp_path / "g.csv"  # a gestures file (TOML) that happens to end in .csv
+    gestures.write_text(f"[gestures]\nbend = [{row}]\nstopped = [{row}]\n")
+    scenario = tmp_path / "s.csv"
+    scenario.write_text((tmp_path / "g.csv").read_text().replace("[gestures]", "# not read"))
+    before = {p.name: p.read_text() for p in tmp_path.iterdir() if p.is_file()}
+    for argv in (["motion", "brake", "--gestures", str(gestures), "--out", str(gestures)],
+                 ["tank", str(scenario), "--out", str(scenario)]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "it is the input file" in err, err
+    assert {p.name: p.read_text() for p in tmp_path.iterdir() if p.is_file()} == before
+
+
+def test_a_motion_table_that_cannot_fit_is_refused(tmp_path, capsys, monkeypatch):
+    import shutil
+
+    usage = shutil.disk_usage(tmp_path)
+    monkeypatch.setattr(shutil, "disk_usage", lambda path: usage._replace(free=10**9))  # 1 GB free
+    out = tmp_path / "day.csv"  # a day at 100 fps: 8.6M frames of 17 rows, at least 14.7 GB of CSV
+    assert main(["motion", "cruise", "--seconds", "86400", "--fps", "100", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "take at least 14.7 GB" in err and "has 1.0 GB free" in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_errors_while_writing_name_the_output(tmp_path, capsys, monkeypatch):
+    """A folder that refuses the temporary file (read-only; root ignores modes, so the refusal is simulated) and a
+    disk that fills during the run: one line naming the file asked for, exit 2, nothing left."""
+    import errno
+    import tempfile
+
+    from fishmotion.exporters.gltf import GlbWriter
+
+    out = tmp_path / "clip.glb"
+
+    def refused(*args, **kwargs):
+        raise PermissionError(errno.EACCES, "Permission denied", str(tmp_path / ".clip.glb.x.part.glb"))
+
+    with monkeypatch.context() as m:
+        m.setattr(tempfile, "mkstemp", refused)
+        assert main(["motion", "glide", "--out", str(out)]) == 2
+    assert capsys.readouterr().err == f"fishmotion: error: cannot write {str(out)!r}: Permission denied\n"
+
+    def full(self, frame):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(GlbWriter, "write", full)
+    assert main(["motion", "glide", "--out", str(out)]) == 2
+    assert capsys.readouterr().err == f"fishmotion: error: cannot write {str(out)!r}: No space left on device\n"
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_gif_above_50_fps_says_the_frames_it_holds(tmp_path, capsys):
+    out = tmp_path / "fast.gif"
+    assert main(["motion", "c-turn", "--seconds", "1", "--fps", "60", "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    with Image.open(out) as im:
+        frames = im.n_frames
+    assert frames == 31  # 61 frames at 60 fps, one in 2 kept
+    assert f"{frames} frames at 30 fps (one in 2 of the run's 61" in err, err

@@ -70,7 +70,9 @@ def motion(name, out, species, seconds, fps, angle, side, offset, height, gestur
     NAME is one of: cruise burst glide brake c-turn l-turn s-turn ascend descend.
     The fish starts at the origin heading +X, upright, cruising.
     """
-    from .api import side_sign, write_motion
+    from .api import check_run, side_sign, write_motion
+    from .exporters import exporter_class
+    from .simulation import frame_count
 
     if name not in MOTION_NAMES:
         raise FishmotionError(f"unknown motion {name!r}; choose one of: {', '.join(MOTION_NAMES)}")
@@ -78,7 +80,10 @@ def motion(name, out, species, seconds, fps, angle, side, offset, height, gestur
     for key, value in (("angle", angle), ("offset", offset), ("height", height)):
         if value is not None:
             params[key] = value
-    with progress_bar(f"{name}") as progress:
+    check_run(seconds, fps, seed)
+    _not_an_input(out, gestures)
+    _check_disk_room(exporter_class(out), out, 1, frame_count(seconds, fps))
+    with progress_bar(f"{name}") as progress, _writing(out):
         info = write_motion(name, out, seconds=seconds, fps=fps, species=species, seed=seed,
                             gestures=gestures, progress=progress, **params)
     click.echo(f"wrote {out}: {name} ({species}), {_frames_written(out, info.n_frames, fps)}", err=True)
@@ -108,7 +113,8 @@ def figure(name, out, species):
 
     if name not in FIGURES:
         raise FishmotionError(f"unknown figure {name!r}; choose one of: {', '.join(FIGURES)}")
-    draw_figure(name, out, species=species)
+    with _writing(out):
+        draw_figure(name, out, species=species)
     click.echo(f"wrote {out}", err=True)
 
 
@@ -116,7 +122,7 @@ def figure(name, out, species):
 @click.option("--out", "out", default="fishmotion-demo.mp4", show_default=True,
               help="Video (.mp4, .gif) or snapshot sheet (.png).")
 @click.option("--scenario", default="paper-fig13", show_default=True, help="A shipped scenario or a TOML file.")
-@click.option("--fish", default=100, show_default=True, type=int, help="Number of fish.")
+@click.option("--fish", default=None, type=int, help="Number of fish (default: the scenario's; paper-fig13: 100).")
 @click.option("--seconds", default=20.0, show_default=True, type=float, help="Length of the video.")
 @click.option("--fps", default=30.0, show_default=True, type=float, help="Frames per second.")
 @click.option("--size", default="1280x720", show_default=True, help="Picture size, WIDTHxHEIGHT pixels.")
@@ -127,7 +133,9 @@ def demo(out, scenario, fish, seconds, fps, size, camera, seed, still):
     """The paper's tank (Fig. 13: 100 fish, 11 obstacles) rendered to a video; prints a cost profile."""
     from .render.demo import cost_profile, run_demo
 
-    with progress_bar("demo") as progress:
+    _not_an_input(out, scenario)
+    _not_an_input(still, scenario)
+    with progress_bar("demo") as progress, _writing(out):
         sim, writer, wall = run_demo(out, scenario=scenario, fish=fish, seconds=seconds, fps=fps,
                                      size=_parse_size(size), camera=camera, seed=seed, still=still,
                                      progress=progress)
@@ -161,23 +169,51 @@ def live(scenario, fish, size, seed, frames, screenshot):
 
 def _parse_size(text: str) -> tuple[int, int]:
     """(width, height) from "1280x720"."""
-    w, sep, h = str(text).lower().partition("x")
-    if not (sep and w.isdigit() and h.isdigit()):
+    import re
+
+    match = re.fullmatch(r"([0-9]+)x([0-9]+)", str(text).lower())  # not str.isdigit, which takes "²"
+    if match is None:
         raise FishmotionError(f"--size must look like 1280x720, got {text!r}")
-    return int(w), int(h)
+    return int(match[1]), int(match[2])
+
+
+def _not_an_input(out, *inputs) -> None:
+    """Refuse an output that is one of the command's input files: the run would replace what it reads."""
+    from pathlib import Path
+
+    if out is None:
+        return
+    for given in inputs:
+        if given is not None and Path(str(given)).is_file() and Path(out).exists() and \
+                Path(out).samefile(str(given)):
+            raise FishmotionError(f"cannot write {str(out)!r}: it is the input file {str(given)!r}; write elsewhere")
+
+
+@contextmanager
+def _writing(out):
+    """An OSError while writing out (a full disk, a folder made read-only) becomes one line naming out."""
+    import os
+
+    try:
+        yield
+    except OSError as exc:
+        reason = exc.strerror or (os.strerror(exc.errno) if exc.errno else str(exc))
+        raise FishmotionError(f"cannot write {str(out)!r}: {reason}") from None
 
 
 def _check_disk_room(sink, out, n_fish, n_frames) -> None:
-    """Refuse a table that cannot fit on its disk (a 100k-fish CSV takes ~210 MB a frame), before the run."""
+    """Refuse a table that cannot fit on its disk (a 100k-fish CSV takes ~210 MB a frame), before the run; sink:
+    the writer of out, or its class."""
     import shutil
     from pathlib import Path
 
     from .species import N_POINTS
 
     least = getattr(sink, "least_bytes", None)
-    if least is None:
+    folder = Path(out).resolve().parent
+    if least is None or not folder.is_dir():  # (a missing folder is the writer's error to give)
         return
-    need, free = least(n_fish, n_frames), shutil.disk_usage(Path(out).resolve().parent).free
+    need, free = least(n_fish, n_frames), shutil.disk_usage(folder).free
     if need > free:
         def size(b):
             return f"{b / 1e9:.1f} GB" if b >= 1e9 else f"{b / 1e6:.1f} MB"
@@ -207,14 +243,15 @@ def tank(scenario, out, fish, seconds, fps, seed):
     from .simulation import frame_count
     from .tank import load_scenario, summary, tank_simulation
 
+    _not_an_input(out, scenario)
+    sink = exporter_for(out)  # a bad --out is refused before placement (seconds for 100k fish)
     with progress_bar("placing", "fish") as placed:
         sc = load_scenario(scenario, fish=fish, seconds=seconds, seed=seed, fps=fps, progress=placed)
     check_run(sc.seconds, sc.fps)
-    sink = exporter_for(out)
     _check_disk_room(sink, out, sc.n_fish, frame_count(sc.seconds, sc.fps))
     sim = tank_simulation(sc)
     t0 = time.perf_counter()
-    with progress_bar(f"tank {sc.name}") as progress:
+    with progress_bar(f"tank {sc.name}") as progress, _writing(out):
         info = sim.run(sc.seconds, sc.fps, [sink], progress=progress, title=f"tank {sc.name}")
     click.echo(f"wrote {out}: {sc.n_fish} fish ({sc.name}), {_frames_written(out, info.n_frames, sc.fps)}", err=True)
     click.echo(summary(sim, time.perf_counter() - t0), err=True)
@@ -224,8 +261,11 @@ _terminated = False  # a SIGTERM came
 
 
 def _interrupt(signum, frame):
+    import signal
+
     global _terminated
     _terminated = True
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second one (`kill` twice) must not cut the clean-up short
     raise KeyboardInterrupt  # SIGTERM cleans up like Ctrl-C: sinks discard their temporary files
 
 
@@ -242,6 +282,9 @@ def main(argv=None) -> int:
 
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _interrupt)
+    if not (sys.argv[1:] if argv is None else argv):  # a bare `fishmotion`: its help, not a usage error
+        click.echo(cli.get_help(click.Context(cli, info_name="fishmotion")))
+        return 0
     try:
         try:
             cli.main(args=argv, prog_name="fishmotion", standalone_mode=False)

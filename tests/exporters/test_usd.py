@@ -8,7 +8,7 @@ from gltf_helpers import many_fish
 
 pxr = pytest.importorskip("pxr", reason="usd-core not installed: pip install -e '.[usd]'")
 
-from pxr import Usd, UsdGeom, UsdSkel  # noqa: E402
+from pxr import Sdf, Tf, Usd, UsdGeom, UsdSkel  # noqa: E402
 
 from fishmotion import FishmotionError, get_species, simulate_motion  # noqa: E402
 from fishmotion.cli import main  # noqa: E402
@@ -204,3 +204,40 @@ def test_cli_writes_usda(tmp_path):
     stage = Usd.Stage.Open(str(out))
     assert stage.GetEndTimeCode() == 48 and stage.GetTimeCodesPerSecond() == 24
     assert set(tmp_path.iterdir()) == {out}  # no temporary file left behind
+
+
+def tf_error(text: str):
+    """A `Tf.Error` posted with ``text``, as usd-core's C++ posts them."""
+    try:
+        Tf.RaiseRuntimeError(text)
+    except Tf.ErrorException as exc:
+        return exc.args[0]
+
+
+@pytest.mark.parametrize("suffix, first, free, reason", [
+    (".usda", "Error occurred writing file: No space left on device", 10**9, "no space left on device"),
+    (".usdc", "Failed to write bytes", 0, "no space left on device"),  # a vague error, but the disk is full
+    (".usd", "Failed to write bytes", 10**9, "usd-core: Python runtime error: Failed to write bytes"),
+], ids=["usda-quoted-errno", "usdc-vague-full-disk", "usd-vague"])
+def test_a_failed_export_fails_the_run_with_one_line_and_leaves_no_file(tmp_path, monkeypatch, capsys, suffix, first,
+                                                                        free, reason):
+    """Export on a full disk writes part of the file, then raises `Tf.ErrorException` whose text holds every Tf
+    error posted (thousands of lines for a .usda): the run ends with one line naming the file, status 2, nothing
+    left behind."""
+    import shutil
+
+    flood = [tf_error(first)] + [tf_error("Failed to write bytes")] * 5000
+
+    def full(layer, path, *args, **kw):
+        with open(path, "wb") as f:
+            f.write(b"#usda 1.0\n")
+        usage = shutil.disk_usage(tmp_path)  # the disk fills as the file is written
+        monkeypatch.setattr(shutil, "disk_usage", lambda folder: usage._replace(free=free))
+        raise Tf.ErrorException(*flood)
+
+    monkeypatch.setattr(Sdf.Layer, "Export", full)
+    out = tmp_path / f"a{suffix}"
+    status = main(["motion", "cruise", "--out", str(out), "--seconds", "1", "--fps", "10"])
+    assert capsys.readouterr().err.strip().splitlines() == [f"fishmotion: error: cannot write {str(out)!r}: {reason}"]
+    assert status == 2
+    assert list(tmp_path.iterdir()) == []

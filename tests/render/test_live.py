@@ -22,6 +22,13 @@ def test_live_bad_size_is_one_line_before_any_window(size, capsys):
     assert len(err) == 1 and "out of range" in err[0] and "display" not in err[0]
 
 
+def test_live_screenshot_that_is_not_a_png_is_one_line_before_any_window(tmp_path, capsys):
+    assert main(["live", "--screenshot", str(tmp_path / "shot.jpg"), "--frames", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "must end in .png" in err[0]
+    assert list(tmp_path.iterdir()) == []
+
+
 def bare_view(**attributes) -> LiveView:
     view = object.__new__(LiveView)  # no window, no renderer: only what the method under test reads
     view.__dict__.update(attributes)

@@ -54,6 +54,8 @@ class AtomicFile:
 
     def __init__(self, path: Path):
         self.path = Path(path)
+        if self.path.parent.exists() and not self.path.parent.is_dir():
+            raise FishmotionError(f"cannot write {str(path)!r}: {str(self.path.parent)!r} is a file, not a folder")
         if not self.path.parent.is_dir():
             raise FishmotionError(f"cannot write {str(path)!r}: folder {str(self.path.parent)!r} does not exist")
         if self.path.is_dir():
@@ -63,8 +65,11 @@ class AtomicFile:
     @property
     def tmp(self) -> Path:
         if self._tmp is None:
-            fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".part" + self.path.suffix,
-                                       dir=self.path.parent)
+            try:
+                fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".part" + self.path.suffix,
+                                           dir=self.path.parent)
+            except OSError as exc:  # a read-only folder: name the file asked for, not the temporary one
+                raise FishmotionError(f"cannot write {str(self.path)!r}: {exc.strerror or exc}") from None
             os.close(fd)
             self._tmp = Path(tmp)
         return self._tmp

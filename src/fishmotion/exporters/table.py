@@ -45,9 +45,10 @@ class _TableWriter:
         self.thread = ThreadPoolExecutor(max_workers=1, thread_name_prefix="fishmotion-table")
         self.pending = None  # the write of the last frame's table, under way or done
 
-    def least_bytes(self, n_fish: int, n_frames: int) -> int:
+    @classmethod
+    def least_bytes(cls, n_fish: int, n_frames: int) -> int:
         """A lower bound on the size of the table of n_fish fish over n_frames frames."""
-        return self.LEAST_BYTES_PER_ROW * N_POINTS * n_fish * n_frames
+        return cls.LEAST_BYTES_PER_ROW * N_POINTS * n_fish * n_frames
 
     def open(self, info: RecordingInfo) -> None:
         lib = info.library

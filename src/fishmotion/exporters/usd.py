@@ -26,6 +26,9 @@ per fish and frame: 10 s at 30 fps of one trout is 180 KB / 570 KB, of a 100-fis
 
 from __future__ import annotations
 
+import errno
+import os
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -60,6 +63,25 @@ def _parents(pectoral_joint: int) -> np.ndarray:
     parent = np.arange(N_NODES) - 1
     parent[[LEFT_FIN_NODE, RIGHT_FIN_NODE]] = pectoral_joint + 1
     return parent
+
+
+# write failures whose system message (strerror) pxr quotes in its errors
+_WRITE_ERRNOS = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS, errno.EACCES, errno.EIO)
+
+
+def _reason(errors, folder: Path) -> str:
+    """One short line for a failed export from pxr's errors (`Tf.Error`): the system's reason where one quotes
+    it, else a full disk where ``folder``'s is (a failed flush or close can say only "Failed to write bytes"),
+    else the first error's own text."""
+    texts = [str(getattr(e, "commentary", e)) for e in errors]
+    for text in texts:
+        for code in _WRITE_ERRNOS:
+            if os.strerror(code) in text:
+                return os.strerror(code).lower()
+    if shutil.disk_usage(folder).free < 1 << 20:
+        return os.strerror(errno.ENOSPC).lower()
+    first = next((t.strip().splitlines()[0] for t in texts if t.strip()), "")
+    return f"usd-core: {first}" if first else "usd-core could not export the stage"
 
 
 def _usd_matrices(m) -> Vt.Matrix4dArray:
@@ -101,8 +123,12 @@ class UsdWriter(GlbWriter):
 
     def save(self, tmp: Path) -> None:
         stage = self.build()
-        if not stage.GetRootLayer().Export(str(tmp)):
-            raise OSError(f"usd-core could not write {str(self.path)!r}")
+        try:
+            ok = stage.GetRootLayer().Export(str(tmp))
+        except Tf.ErrorException as exc:  # its text is every Tf error posted: thousands of lines on a full disk
+            raise FishmotionError(f"cannot write {str(self.path)!r}: {_reason(exc.args, tmp.parent)}") from None
+        if not ok:
+            raise FishmotionError(f"cannot write {str(self.path)!r}: usd-core could not export the stage")
 
     def build(self) -> Usd.Stage:
         """The recording as an in-memory stage (see the module docstring)."""

@@ -119,10 +119,15 @@ def parse_camera(name: str) -> tuple[str, int]:
     base, _, arg = str(name).partition(":")
     if base not in CAMERAS:
         raise FishmotionError(f"unknown camera {name!r}; choose one of: {', '.join(CAMERAS)} (follow:K for fish K)")
+    if arg and base != "follow":
+        raise FishmotionError(f"camera {name!r}: only follow takes a fish (follow:K)")
     try:
-        return base, int(arg) if arg else 0
+        which = int(arg) if arg else 0
     except ValueError:
-        raise FishmotionError(f"camera {name!r}: the fish after ':' must be a whole number") from None
+        which = -1
+    if which < 0:
+        raise FishmotionError(f"camera {name!r}: the fish after ':' must be a whole number ≥ 0")
+    return base, which
 
 
 def camera_rig(name: str, info, aspect: float = 16 / 9):

@@ -17,7 +17,7 @@ from ..exporters import exporter_for
 DEMO_SUFFIXES = (".mp4", ".gif", ".png")
 
 
-def run_demo(out="fishmotion-demo.mp4", scenario="paper-fig13", fish=100, seconds=20.0, fps=30.0,
+def run_demo(out="fishmotion-demo.mp4", scenario="paper-fig13", fish=None, seconds=20.0, fps=30.0,
              size=(1280, 720), camera="front", seed=None, still=None, progress=None):
     """Simulate ``scenario`` and write it to ``out``; returns (simulation, writer, wall seconds)."""
     from ..api import check_run

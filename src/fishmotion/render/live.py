@@ -12,6 +12,7 @@ the camera (orbit, front, top, follow: the videos' smoothed `camera_rig` behind 
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -197,6 +198,8 @@ def run_live(scenario="paper-fig13", fish=None, size=(1280, 720), seed=None, fra
     from ..exporters.video import _check_size
 
     size = _check_size(size)  # before the window: a bad size is not a missing display
+    if screenshot and Path(screenshot).suffix.lower() != ".png":
+        raise FishmotionError(f"--screenshot saves a PNG: its name must end in .png, got {str(screenshot)!r}")
     try:
         import moderngl_window as mglw
         from moderngl_window.conf import settings
