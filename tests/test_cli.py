@@ -281,3 +281,10 @@ def test_a_gif_above_50_fps_says_the_frames_it_holds(tmp_path, capsys):
         frames = im.n_frames
     assert frames == 31  # 61 frames at 60 fps, one in 2 kept
     assert f"{frames} frames at 30 fps (one in 2 of the run's 61" in err, err
+
+
+def test_write_motion_returns_a_short_description(tmp_path):
+    import fishmotion
+
+    info = fishmotion.write_motion("glide", tmp_path / "glide.parquet", seconds=10)
+    assert repr(info) == "<RecordingInfo 'glide': 1 fish, 301 frames at 30 fps, dt 0.0047619 s>"  # not pages of arrays

@@ -32,6 +32,10 @@ class RecordingInfo:
     def n_fish(self) -> int:
         return len(self.species)
 
+    def __repr__(self) -> str:  # the species table and motion library would print as pages of arrays
+        title = f" {self.title!r}" if self.title else ""
+        return f"<RecordingInfo{title}: {self.n_fish} fish, {self.n_frames} frames at {self.fps:g} fps, dt {self.dt:g} s>"
+
 
 @dataclass(frozen=True)
 class Frame:
