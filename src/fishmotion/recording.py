@@ -34,7 +34,8 @@ class RecordingInfo:
 
     def __repr__(self) -> str:  # the species table and motion library would print as pages of arrays
         title = f" {self.title!r}" if self.title else ""
-        return f"<RecordingInfo{title}: {self.n_fish} fish, {self.n_frames} frames at {self.fps:g} fps, dt {self.dt:g} s>"
+        return (f"<RecordingInfo{title}: {self.n_fish} fish, {self.n_frames} frames at {self.fps:g} fps, "
+                f"dt {self.dt:g} s>")
 
 
 @dataclass(frozen=True)
