@@ -107,21 +107,109 @@ BAD = {
                           "fish: too many fish for the tank (100000; no more than"),
     # fewer than that, but more than random placement finds room for: after its rounds, with how many it placed
     "too many fish": (GOOD.replace("count = 5", "count = 300"), "no room to keep them apart ("),
+    # refused from the counts before any pose is drawn (drawing them first wanted ~30 GB)
+    "hundred million fish": (GOOD.replace("count = 5", "count = 100000000"),
+                             "fish: too many fish for the tank (100000000; no more than"),
+    "no positions": (GOOD.replace("count = 5", "positions = []"),
+                     "fish[0].positions: empty (leave it out to place `count` fish at random)"),
+    # random placement finds no pose at all: what it must keep clear of, said in full
+    "no room clear of the walls": (GOOD.replace("size = [3.0, 1.2, 1.5]", "size = [0.12, 1.2, 3.0]")
+                                   .replace("center = [1.0, 0.3, 0.7]", "center = [0.06, 0.3, 2.9]")
+                                   .replace("size = [0.3, 0.6, 0.3]", "size = [0.01, 0.01, 0.01]"),
+                                   "fish[0]: no room for 5 fish clear of the walls, the surface, the sea bed and the "
+                                   "obstacles"),
+    # the sea bed must lie below the surface everywhere (the fish are drawn between the two)
+    "flat sea bed at the surface": (GOOD + '[seabed]\nkind = "flat"\nbase = 1.2\n',
+                                    "seabed: rises to 1.2 m, not below the surface at 1.2 m (tank.size[1])"),
+    "mound above the surface": (GOOD + "[seabed]\nmounds = [{ center = [2.5, 0.7], radius = 0.3, height = 2.0 }]\n",
+                                "seabed: rises to 2 m, not below the surface at 1.2 m (tank.size[1])"),
+    "grid above the surface": (GOOD + '[seabed]\nkind = "grid"\nheights = [[0.1, 0.1], [0.1, 1.5]]\n',
+                               "seabed: rises to 1.5 m, not below"),
+    # grids too large to allocate, refused before they are
+    "sea bed too fine": (GOOD + "[seabed]\nresolution = 1e-6\nmounds = [{ center = [2.5, 0.7], radius = 0.3, "
+                         "height = 0.1 }]\n",
+                         "seabed.resolution: 1e-06 m over the 3 × 1.5 m floor (tank.size) makes 4,500,004,500,001 "
+                         "heights (no more than 10,000,000)"),
+    "sea bed over a huge floor": (GOOD.replace("size = [3.0, 1.2, 1.5]", "size = [1e6, 1.2, 1e6]")
+                                  + "[seabed]\nmounds = [{ center = [2.5, 0.7], radius = 0.3, height = 0.1 }]\n",
+                                  "seabed.resolution: 0.05 m over the 1e+06 × 1e+06 m floor (tank.size) makes"),
+    "long flat tank": (GOOD.replace("size = [3.0, 1.2, 1.5]", "size = [1e6, 1.2, 1e6]"),
+                       "tank.size: 1e+06 × 1.2 × 1e+06 m is too long for how thin it is: its lookup grids would "
+                       "take up to"),
+    "decision interval too long": (GOOD + "[behaviour]\ndecision_interval_s = 1e9\n",
+                                   "behaviour.decision_interval_s: must be at most 60"),
+    # the file's run is checked as the options are, and named as the file's entries (not --fps, --seconds)
+    "fps too high": (GOOD + "[run]\nfps = 1e6\n", "run.fps: must be between 0.1 and 1000"),
+    "seconds too long": (GOOD + "[run]\nseconds = 1e9\n", "run.seconds: must be at most 86400"),
+    "vector too short": (GOOD.replace("size = [3.0, 1.2, 1.5]", "size = [3.0, 1.2]"),
+                         "tank.size: needs 3 numbers, not 2"),
+    "pair too short": (GOOD + "[behaviour]\naltitude_m = [0.1]\n", "behaviour.altitude_m: needs 2 numbers, not 1"),
+    "position too short": (GOOD.replace("count = 5", "positions = [[0.5, 0.6]]"),
+                           "fish[0].positions[0]: needs 3 numbers, not 2"),
+    # given positions are wrong whatever the run does, also where --fish places every fish at random
+    "fish inside obstacle, --fish": (GOOD.replace("count = 5", "positions = [[0.2, 0.6, 0.2], [1.0, 0.3, 0.7]]"),
+                                     "fish[0].positions[1]: inside obstacles[0]", "--fish", "5"),
+    "fish outside the water, --fish": (GOOD.replace("count = 5", "positions = [[0.5, 1.5, 0.7]]"),
+                                       "fish[0].positions[0]: outside the water", "--fish", "5"),
 }
 
 
 @pytest.mark.parametrize("case", sorted(BAD))
 def test_bad_scenario_exits_2_with_one_line(case, tmp_path, capsys):
-    text, expected = BAD[case]
+    text, expected, *options = BAD[case]
     path = tmp_path / "bad.toml"
     path.write_text(text)
     out = tmp_path / "out.csv"
-    assert main(["tank", str(path), "--out", str(out), "--seconds", "0.1"]) == 2
+    assert main(["tank", str(path), "--out", str(out), "--seconds", "0.1", *options]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1, err
     assert err.startswith("fishmotion: error: scenario bad.toml: ")
     assert expected in err, err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("data", [GOOD.replace("seed = 1", "description = 'café'\nseed = 1").encode("latin-1"),
+                                  bytes(range(256))], ids=["latin-1", "binary"])
+def test_scenario_not_utf8_exits_2_with_one_line(data, tmp_path, capsys):
+    path = tmp_path / "bad.toml"
+    path.write_bytes(data)
+    out = tmp_path / "out.csv"
+    assert main(["tank", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert err.startswith("fishmotion: error: scenario bad.toml: not UTF-8 text (byte 0x"), err
+    assert not out.exists()
+
+
+def test_far_too_many_fish_are_refused_from_the_counts(tmp_path):
+    """A billion fish: refused by the capacity bound before a pose is drawn (drawing them first wanted ~100 GB)."""
+    from fishmotion.errors import FishmotionError
+
+    path = tmp_path / "good.toml"
+    path.write_text(GOOD)
+    with pytest.raises(FishmotionError, match=r"fish: too many fish for the tank \(1000000000; no more than"):
+        load_scenario(str(path), fish=10**9)
+
+
+def test_empty_scenario_name_is_unknown(tmp_path, capsys):
+    """'' is no file (as a path it is the working directory): the unknown-scenario line."""
+    from fishmotion.errors import FishmotionError
+
+    with pytest.raises(FishmotionError, match="unknown scenario ''"):
+        load_scenario("")
+    out = tmp_path / "out.csv"
+    assert main(["tank", "", "--out", str(out)]) == 2
+    assert capsys.readouterr().err.strip().startswith("fishmotion: error: unknown scenario ''")
+    assert not out.exists()
+
+
+def test_a_sea_bed_of_no_mounds_is_flat(tmp_path):
+    """[seabed] with a base only (kind "mounds", none given) is level: 2 × 2 heights, not a raster of the floor."""
+    path = tmp_path / "flat.toml"
+    path.write_text(GOOD + "[seabed]\nbase = 0.1\n")
+    bed = load_scenario(str(path)).world.seabed
+    assert bed.heights.shape == (2, 2)
+    np.testing.assert_allclose(bed.height_at([0.0, 1.7, 3.0], [0.0, 0.4, 1.5]), 0.1)
 
 
 @pytest.mark.parametrize("args", [["nope"], ["--fish", "0"], ["--seconds", "-1"], ["--fps", "0"]])

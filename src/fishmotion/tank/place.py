@@ -69,15 +69,16 @@ def place_fish(world, groups, names, seed, origin, progress=None):
     """(species (N,) int into ``names``, position (N, 3) m, heading (N,) rad) for the scenario's fish groups;
     ``progress(placed, total)`` after each round of random placement, if given."""
     rng = np.random.default_rng(seed)
+    # before any pose is drawn: a hundred million fish would take gigabytes and seconds to be refused
+    randomly = [g for g in groups if g.positions is None]
+    _check_room(world, np.array([g.count for g in randomly], float),
+                np.array([get_species(g.species).length_m for g in randomly]), origin)
     species, position, heading, fixed = [], [], [], []
     for g_index, g in enumerate(groups):  # once per group
         sp = names.index(g.species)
         length = get_species(g.species).length_m
         if g.positions is not None:
-            p = np.array(g.positions, float)
-            h = np.radians(np.array(g.headings_deg, float)) if g.headings_deg is not None else \
-                rng.uniform(-np.pi, np.pi, len(p))
-            _check_given(world, p, h, length, f"scenario {origin}: fish[{g_index}].positions")
+            p, h = _given(world, rng, g, g_index, origin)
             fixed.append(np.ones(len(p), bool))
         else:
             p, h = _draw(world, rng, g.count, length, f"scenario {origin}: fish[{g_index}]")
@@ -91,6 +92,24 @@ def place_fish(world, groups, names, seed, origin, progress=None):
     lengths = np.array([get_species(n).length_m for n in names])[species]
     return (*_separate(world, rng, species, position, heading, lengths, np.concatenate(fixed), origin,
                        progress=progress),)
+
+
+def check_given(world, groups, seed, origin):
+    """Check the fish that groups place at given positions, as `place_fish` does (headings not given drawn from
+    seed): for a run that places its fish otherwise (load_scenario's ``fish``), the file is wrong all the same."""
+    rng = np.random.default_rng(seed)
+    for g_index, g in enumerate(groups):  # once per group
+        if g.positions is not None:
+            _given(world, rng, g, g_index, origin)
+
+
+def _given(world, rng, g, g_index, origin):
+    """(position (K, 3), heading (K,)) of group g's given fish, checked."""
+    p = np.array(g.positions, float)
+    h = np.radians(np.array(g.headings_deg, float)) if g.headings_deg is not None else \
+        rng.uniform(-np.pi, np.pi, len(p))
+    _check_given(world, p, h, get_species(g.species).length_m, f"scenario {origin}: fish[{g_index}].positions")
+    return p, h
 
 
 def _check_given(world, p, h, length, where):
@@ -128,24 +147,27 @@ def _draw(world, rng, count, length, where, rounds=60):
         got_p = np.concatenate([got_p, p[ok]])[:count]
         got_h = np.concatenate([got_h, h[ok]])[:count]
     if len(got_p) < count:
-        raise FishmotionError(f"{where}: no room for {count} fish clear of the obstacles")
+        raise FishmotionError(f"{where}: no room for {count} fish clear of the walls, the surface, the sea bed "
+                              "and the obstacles")
     return got_p, got_h
 
 
-def _check_room(world, lengths, origin):
-    """Fail at once where the randomly placed fish (lengths (K,)) cannot all be kept apart at all: each one's
-    segment (its body and the water FRONT_LENGTHS ahead) keeps GAP_LENGTHS·L from every other's, so capsules of
-    half the least such gap around the segments are disjoint, and each lies in the tank (the segment's ends, and
-    so all of it, keep ROOM_LENGTHS·L from the walls, no less than that half gap). Their volumes summed may not
-    exceed the tank's. (Random placement gives up well below this bound; the bound only spares minutes of trying
-    where no placement exists.)"""
-    if len(lengths) == 0:
+def _check_room(world, counts, lengths, origin):
+    """Fail at once where the randomly placed fish (counts (G,) of lengths (G,) m, by group) cannot all be kept
+    apart at all: each one's segment (its body and the water FRONT_LENGTHS ahead) keeps GAP_LENGTHS·L from every
+    other's, so capsules of half the least such gap around the segments are disjoint, and each lies in the tank
+    (the segment's ends, and so all of it, keep ROOM_LENGTHS·L from the walls, no less than that half gap). Their
+    volumes summed may not exceed the tank's. (Random placement gives up well below this bound; the bound only
+    spares minutes of trying where no placement exists, and is taken from the counts: no pose drawn yet.)"""
+    counts, lengths = counts[counts > 0], lengths[counts > 0]
+    if len(counts) == 0:
         return
     r = 0.5 * GAP_LENGTHS * lengths.min()
-    capsules = np.pi * r * r * (1 + FRONT_LENGTHS) * lengths + 4.0 / 3.0 * np.pi * r ** 3
-    if capsules.sum() > np.prod(world.size):
-        fit = int(np.prod(world.size) / capsules.mean())
-        raise FishmotionError(f"scenario {origin}: fish: too many fish for the tank ({len(lengths)}; no more than "
+    capsules = np.pi * r * r * (1 + FRONT_LENGTHS) * lengths + 4.0 / 3.0 * np.pi * r ** 3  # one fish's, by group
+    n, taken = counts.sum(), (counts * capsules).sum()
+    if taken > np.prod(world.size):
+        fit = int(np.prod(world.size) / (taken / n))  # at the groups' mean capsule
+        raise FishmotionError(f"scenario {origin}: fish: too many fish for the tank ({int(n)}; no more than "
                               f"{fit} fit kept a body length apart)")
 
 
@@ -156,7 +178,6 @@ def _separate(world, rng, species, position, heading, lengths, fixed, origin, st
     n = len(position)
     if n == 0:
         return species, position, heading
-    _check_room(world, lengths[~fixed], origin)
     # a segment's points lie within half its length of its middle: two segments within gap of each other have
     # their middles within both half lengths and the gap
     cell = grid_cell_size(world.size, (1 + FRONT_LENGTHS + GAP_LENGTHS) * lengths.max())

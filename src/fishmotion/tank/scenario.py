@@ -20,13 +20,25 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from ..api import MAX_FPS, MAX_SECONDS, MIN_FPS
 from ..errors import FishmotionError
 from ..species import species_names
+from .sense import MAX_CELLS
 from .world import Obstacle, Seabed, World, grid_seabed, mound_seabed
 
 Pos = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 NonNeg = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 Num = Annotated[float, Field(allow_inf_nan=False)]
+# Brain.setup makes an array of decision batches ~10 per second of the interval: fish decide a few times a second,
+# and a minute keeps that array small where 1e9 s asked for 74 GiB
+MAX_DECISION_INTERVAL_S = 60.0
+# mound_seabed rasterises the bed at its resolution over the whole floor: 10 M heights are 80 MB (large-100k's bed
+# has 13,741); a finer grid or a larger floor is refused before it is allocated
+MAX_BED_HEIGHTS = 10_000_000
+# the lookup grids over the tank (sense.grid_cell_size, world.near_grid) keep to MAX_CELLS cells by its volume,
+# but an axis thinner than a cell still gets one cell across: a long flat tank gets many more. Up to 4× that
+# (an int64 per cell, refilled every step: 128 MB) for the cells' rounding up on thin axes
+MAX_GRID_CELLS = 4 * MAX_CELLS
 
 
 class _Model(BaseModel):
@@ -90,6 +102,8 @@ class FishModel(_Model):
     def _check(self):
         if self.species not in species_names():
             raise ValueError(f"species: unknown species {self.species!r}; choose one of: {', '.join(species_names())}")
+        if self.positions is not None and not self.positions:
+            raise ValueError("positions: empty (leave it out to place `count` fish at random)")
         if self.positions is not None:
             if self.count not in (0, len(self.positions)):
                 raise ValueError("count: must match the number of positions (or be left out)")
@@ -104,7 +118,8 @@ class FishModel(_Model):
 class BehaviourModel(_Model):
     """How fish sense and decide. Lengths in body lengths (L) where the name ends in ``_lengths``."""
 
-    decision_interval_s: Pos = 0.05  # each fish senses and decides this often (staggered)
+    # each fish senses and decides this often (staggered)
+    decision_interval_s: Annotated[Pos, Field(le=MAX_DECISION_INTERVAL_S)] = 0.05
     look_ahead_lengths: Pos = 2.5  # look-ahead = this·L + look_ahead_s·speed: it grows with speed
     look_ahead_s: Pos = 1.5
     clearance_lengths: Pos = 0.15  # body points must keep this·L + clearance_m from the world
@@ -125,6 +140,15 @@ class GuaranteesModel(_Model):
 class RunModel(_Model):
     seconds: Pos = 20.0
     fps: Pos = 30.0
+
+    @model_validator(mode="after")
+    def _check(self):
+        # the bounds the CLI puts on --seconds and --fps (api.check_run), here named as the file's entries
+        if not MIN_FPS <= self.fps <= MAX_FPS:
+            raise ValueError(f"fps: must be between {MIN_FPS:g} and {MAX_FPS:g}")
+        if self.seconds > MAX_SECONDS:
+            raise ValueError(f"seconds: must be at most {MAX_SECONDS:g} (a day)")
+        return self
 
 
 class ScenarioModel(_Model):
@@ -195,6 +219,10 @@ def _message(err) -> str:
         return "must be positive"
     if kind == "greater_than_equal" and ctx.get("ge") == 0:
         return "must not be negative"
+    if kind == "less_than_equal":
+        return f"must be at most {ctx['le']:g}"
+    if kind == "too_long" and ctx.get("field_type") == "Tuple":
+        return f"needs {ctx['max_length']} numbers, not {ctx['actual_length']}"
     if kind == "value_error":
         return str(ctx.get("error", err["msg"]))
     return err["msg"][0].lower() + err["msg"][1:]
@@ -204,9 +232,14 @@ def _validate(raw: dict, origin: str) -> ScenarioModel:
     try:
         return ScenarioModel.model_validate_json(json.dumps(raw, default=str), strict=True)
     except ValidationError as exc:
-        err = exc.errors()[0]
+        errors = exc.errors()
+        err = errors[0]
         msg = _message(err)
         loc = list(err["loc"])
+        if err["type"] == "missing" and isinstance(loc[-1], int):  # a vector too short: each missing item is one
+            short = [e["loc"][-1] for e in errors if e["type"] == "missing" and list(e["loc"][:-1]) == loc[:-1]]
+            loc.pop()
+            msg = f"needs {max(short) + 1} numbers, not {len(err['input'])}"
         if err["type"] == "value_error" and ": " in msg:  # our validators name the field
             key, msg = msg.split(": ", 1)
             loc.append(key)
@@ -217,22 +250,57 @@ def _validate(raw: dict, origin: str) -> ScenarioModel:
 
 def _resolve(name_or_path) -> tuple[str, str]:
     p = Path(str(name_or_path))
-    if p.suffix == ".toml" or p.exists():
+    if str(name_or_path) and (p.suffix == ".toml" or p.exists()):  # '' would be Path('.'), the directory
         try:
-            return p.name, p.read_text()
+            data = p.read_bytes()
         except OSError as exc:
             raise FishmotionError(f"scenario {p}: cannot read ({exc.strerror})") from None
+        try:  # TOML is UTF-8 whatever the locale
+            return p.name, data.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise FishmotionError(f"scenario {p.name}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset "
+                                  f"{exc.start})") from None
     if str(name_or_path) in scenario_names():
         f = _scenarios_dir() / f"{name_or_path}.toml"
-        return f"{name_or_path}.toml", f.read_text()
+        return f"{name_or_path}.toml", f.read_text(encoding="utf-8")
     raise FishmotionError(f"unknown scenario {str(name_or_path)!r}; give a .toml file or one of: "
                           f"{', '.join(scenario_names())}")
+
+
+def _check_grids(model: ScenarioModel, origin: str) -> None:
+    """Refuse a sea bed or a tank whose grids would not fit in memory, before any is allocated."""
+    size = np.array(model.tank.size)
+    bed = model.seabed
+    if bed is not None and bed.kind == "mounds" and bed.mounds:
+        # as mound_seabed rasterises: a height every resolution m along x and z, both ends (floats: no overflow)
+        heights = float(np.prod(np.ceil(size[[0, 2]] / bed.resolution) + 1))
+        if heights > MAX_BED_HEIGHTS:
+            raise FishmotionError(f"scenario {origin}: seabed.resolution: {bed.resolution:g} m over the "
+                                  f"{size[0]:g} × {size[2]:g} m floor (tank.size) makes {heights:,.0f} heights "
+                                  f"(no more than {MAX_BED_HEIGHTS:,})")
+    # every lookup grid's cell is at least the volume's share of MAX_CELLS (in logs: the volume may overflow)
+    finest = math.exp((float(np.log(size).sum()) - math.log(MAX_CELLS)) / 3)
+    cells = float(np.prod(np.maximum(1.0, np.ceil(size / finest))))
+    if cells > MAX_GRID_CELLS:
+        raise FishmotionError(f"scenario {origin}: tank.size: {size[0]:g} × {size[1]:g} × {size[2]:g} m is too "
+                              f"long for how thin it is: its lookup grids would take up to {cells:,.0f} cells "
+                              f"(no more than {MAX_GRID_CELLS:,})")
+
+
+def _check_world(world: World, origin: str) -> None:
+    top = world.seabed.top
+    if top >= world.size[1]:
+        raise FishmotionError(f"scenario {origin}: seabed: rises to {top:g} m, not below the surface at "
+                              f"{world.size[1]:g} m (tank.size[1])")
+    for i, o in enumerate(world.obstacles):
+        if np.any(o.center < 0) or np.any(o.center > world.size):
+            raise FishmotionError(f"scenario {origin}: obstacles[{i}].center: outside the tank")
 
 
 def build_world(model: ScenarioModel) -> World:
     size = np.array(model.tank.size)
     bed = model.seabed
-    if bed is None or bed.kind == "flat":
+    if bed is None or bed.kind == "flat" or (bed.kind == "mounds" and not bed.mounds):  # level: 2 × 2 suffice
         seabed = Seabed(np.full((2, 2), bed.base if bed else 0.0), size[0], size[2])
     elif bed.kind == "mounds":
         seabed = mound_seabed(size, bed.base, [(*m.center, m.radius, m.height) for m in bed.mounds], bed.resolution)
@@ -270,14 +338,14 @@ def load_scenario(name_or_path="paper-fig13", fish: int | None = None, seconds: 
         if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
             raise FishmotionError(f"{key} must be a positive number, got {value!r}")
     seed = model.seed if seed is None else seed
+    _check_grids(model, origin)
     world = build_world(model)
-    for i, o in enumerate(world.obstacles):
-        if np.any(o.center < 0) or np.any(o.center > world.size):
-            raise FishmotionError(f"scenario {origin}: obstacles[{i}].center: outside the tank")
-    from .place import place_fish
+    _check_world(world, origin)
+    from .place import check_given, place_fish
 
     groups = model.fish
     if fish is not None:
+        check_given(world, groups, seed, origin)  # the file's own fish are wrong whatever this run places
         total = sum(g.count for g in groups) or 1
         counts = [round(fish * g.count / total) for g in groups]
         counts[0] += fish - sum(counts)
