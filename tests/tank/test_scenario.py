@@ -181,6 +181,13 @@ def test_scenario_not_utf8_exits_2_with_one_line(data, tmp_path, capsys):
     assert not out.exists()
 
 
+def test_a_scenario_with_a_byte_order_mark_loads_as_without(tmp_path):
+    plain, marked = tmp_path / "plain.toml", tmp_path / "marked.toml"
+    plain.write_text(GOOD, encoding="utf-8")
+    marked.write_bytes(b"\xef\xbb\xbf" + GOOD.encode())  # as some Windows editors save UTF-8
+    np.testing.assert_array_equal(load_scenario(marked).position, load_scenario(plain).position)
+
+
 def test_far_too_many_fish_are_refused_from_the_counts(tmp_path):
     """A billion fish: refused by the capacity bound before a pose is drawn (drawing them first wanted ~100 GB)."""
     from fishmotion.errors import FishmotionError

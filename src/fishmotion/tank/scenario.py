@@ -255,8 +255,8 @@ def _resolve(name_or_path) -> tuple[str, str]:
             data = p.read_bytes()
         except OSError as exc:
             raise FishmotionError(f"scenario {p}: cannot read ({exc.strerror})") from None
-        try:  # TOML is UTF-8 whatever the locale
-            return p.name, data.decode("utf-8")
+        try:  # TOML is UTF-8 whatever the locale (a byte-order mark, as some Windows editors write, is dropped)
+            return p.name, data.decode("utf-8-sig")
         except UnicodeDecodeError as exc:
             raise FishmotionError(f"scenario {p.name}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset "
                                   f"{exc.start})") from None

@@ -285,8 +285,11 @@ def near_grid(size, kind, center, half, cell=NEAR_CELL):
     axes = [(np.arange(d) + 0.5) * cell for d in dims]
     centres = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
     radius = np.linalg.norm(half, axis=1)  # encloses a box, a sphere (half = r, r, r) and a cylinder
-    gap = np.linalg.norm(centres[:, None, :] - center[None, :, :], axis=2) - radius[None, :]
-    listed = gap <= NEAR_RANGE + cell * np.sqrt(3) / 2
+    listed = np.empty((len(centres), len(center)), bool)
+    for o in range(0, len(center), 64):  # 64 obstacles at a time: all at once took GBs for thousands of them
+        part = slice(o, o + 64)
+        gap = np.linalg.norm(centres[:, None, :] - center[None, part, :], axis=2) - radius[None, part]
+        listed[:, part] = gap <= NEAR_RANGE + cell * np.sqrt(3) / 2
     start = np.concatenate([[0], np.cumsum(listed.sum(axis=1))]).astype(np.int64)
     return float(cell), dims, start, np.nonzero(listed)[1].astype(np.int64)
 
