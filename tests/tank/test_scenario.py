@@ -151,6 +151,8 @@ BAD = {
                                      "fish[0].positions[1]: inside obstacles[0]", "--fish", "5"),
     "fish outside the water, --fish": (GOOD.replace("count = 5", "positions = [[0.5, 1.5, 0.7]]"),
                                        "fish[0].positions[0]: outside the water", "--fish", "5"),
+    "fish clearance without bound": (GOOD + "[behaviour]\nfish_clearance_lengths = 1e9\n",
+                                     "behaviour.fish_clearance_lengths: must be at most 10"),
 }
 
 

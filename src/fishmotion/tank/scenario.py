@@ -120,12 +120,14 @@ class BehaviourModel(_Model):
 
     # each fish senses and decides this often (staggered)
     decision_interval_s: Annotated[Pos, Field(le=MAX_DECISION_INTERVAL_S)] = 0.05
-    look_ahead_lengths: Pos = 2.5  # look-ahead = this·L + look_ahead_s·speed: it grows with speed
-    look_ahead_s: Pos = 1.5
-    clearance_lengths: Pos = 0.15  # body points must keep this·L + clearance_m from the world
+    # a sweep gathers the neighbours within reach of its path: where these grow without bound every sweep visits
+    # the whole tank (fish_clearance_lengths = 1e9 made a 10k tank ~100× slower), so each has a generous top
+    look_ahead_lengths: Annotated[Pos, Field(le=100)] = 2.5  # look-ahead = this·L + look_ahead_s·speed
+    look_ahead_s: Annotated[Pos, Field(le=60)] = 1.5
+    clearance_lengths: Annotated[Pos, Field(le=10)] = 0.15  # body points keep this·L + clearance_m from the world
     clearance_m: NonNeg = 0.015
-    fish_clearance_lengths: NonNeg = 0.5  # and this·L from the predicted bodies of other fish
-    neighbour_horizon_s: Pos = 1.0  # how far ahead neighbours' positions are predicted
+    fish_clearance_lengths: Annotated[NonNeg, Field(le=10)] = 0.5  # and this·L from other fish's predicted bodies
+    neighbour_horizon_s: Annotated[Pos, Field(le=60)] = 1.0  # how far ahead neighbours' positions are predicted
     spontaneous_turn_per_s: NonNeg = 0.06  # chance per second of an unprompted turn
     burst_per_s: NonNeg = 0.04  # chance per second of a burst-and-glide bout
     glide_end_per_s: NonNeg = 0.3  # chance per second a gliding fish goes back to cruising
