@@ -212,8 +212,9 @@ def test_side_by_name_in_the_python_api():
     by_sign = fishmotion.simulate_motion("c-turn", seconds=1, side=-1).stack("heading_deg")
     np.testing.assert_array_equal(by_name, by_sign)
     assert by_name[-1] < -90  # a right turn: heading falls
-    with pytest.raises(FishmotionError, match="side must be left or right, got 'rigth'"):
-        fishmotion.simulate_motion("c-turn", side="rigth")
+    for bad in ("rigth", 2, 0):  # a side of 2 turned 240°, past the trout's 180°; 0 not at all
+        with pytest.raises(FishmotionError, match=rf"side must be left or right \(or 1 or -1\), got '?{bad}'?"):
+            fishmotion.simulate_motion("c-turn", side=bad)
 
 
 def test_an_output_in_a_file_not_a_folder_and_an_output_that_is_an_input(tmp_path, capsys):
@@ -288,3 +289,43 @@ def test_write_motion_returns_a_short_description(tmp_path):
 
     info = fishmotion.write_motion("glide", tmp_path / "glide.parquet", seconds=10)
     assert repr(info) == "<RecordingInfo 'glide': 1 fish, 301 frames at 30 fps, dt 0.0047619 s>"  # not pages of arrays
+
+
+def test_a_gestures_file_with_a_byte_order_mark_reads_as_without(tmp_path):
+    import pyarrow.csv as pacsv
+
+    bent = ", ".join(["-10"] * 15 + ["0", "0"])
+    text = f"[gestures]\nbend = [{bent}]\nstopped = [{bent}]\n"
+    (tmp_path / "plain.toml").write_text(text)
+    (tmp_path / "marked.toml").write_bytes(b"\xef\xbb\xbf" + text.encode())  # as some Windows editors save UTF-8
+    tables = []
+    for name in ("plain", "marked"):
+        out = tmp_path / f"{name}.csv"
+        assert main(["motion", "brake", "--gestures", str(tmp_path / f"{name}.toml"), "--out", str(out)]) == 0
+        tables.append(pacsv.read_csv(out))
+    assert tables[0].equals(tables[1])
+
+
+def test_a_second_sigterm_does_not_cut_the_clean_up_short(tmp_path):
+    """`kill` twice in quick succession (as impatient users and some supervisors do): the first starts the clean-up,
+    the second is ignored, so the run still exits 130 with no file and no temporary file (a 1.1 GB .part file was
+    left when the second one interrupted the first's clean-up)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "day.parquet"
+    run = subprocess.Popen([sys.executable, "-m", "fishmotion.cli", "motion", "cruise", "--seconds", "86400",
+                            "--fps", "100", "--out", str(out)], stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not any(p.name.endswith(".part.parquet") for p in tmp_path.iterdir()):  # writing has begun
+        assert run.poll() is None and time.monotonic() < deadline, run.stderr.read() if run.poll() else "no file"
+        time.sleep(0.05)
+    time.sleep(1.0)
+    run.send_signal(signal.SIGTERM)
+    time.sleep(0.02)
+    run.send_signal(signal.SIGTERM)
+    assert run.wait(timeout=60) == 130
+    assert run.stderr.read().strip().splitlines()[-1] == "fishmotion: interrupted"
+    assert list(tmp_path.iterdir()) == []

@@ -219,3 +219,40 @@ def test_starting_motions_by_ids_is_starting_them_by_mask():
         start_motion_of(lib, table, by_ids, ids, lib.id(name), side=side[ids], **{k: v[ids] for k, v in extra.items()})
         for f in fields(FishState):
             np.testing.assert_array_equal(getattr(by_ids, f.name), getattr(by_mask, f.name), err_msg=f"{name} {f.name}")
+
+
+def test_control_points_in_the_world_are_position_plus_rotation_times_local_points():
+    """`_to_world` against the same sum written in NumPy, term by term ((x·x + z·z) + y·y, the order NumPy's
+    einsum took on our machine, so paths stayed bitwise what they were): equal to the bit, and to einsum itself
+    within rounding."""
+    from fishmotion.turns import _to_world
+
+    rng = np.random.default_rng(2)
+    k = 500
+    position, rotation, local = rng.normal(size=(k, 3)), rng.normal(size=(k, 3, 3)), rng.normal(size=(k, 4, 3))
+    out = np.empty((k, 4, 3))
+    _to_world(position, rotation, local, out)
+    r, q = rotation[:, None, :, :], local[:, :, None, :]  # (k, 1, i, j) and (k, p, 1, j)
+    expected = position[:, None, :] + ((r[..., 0] * q[..., 0] + r[..., 2] * q[..., 2]) + r[..., 1] * q[..., 1])
+    np.testing.assert_array_equal(out, expected)
+    np.testing.assert_allclose(out, position[:, None, :] + np.einsum("kij,kpj->kpi", rotation, local), rtol=0,
+                               atol=1e-14)
+
+
+@pytest.mark.parametrize("samples, refine", [(65, 16), (9, 3)])
+def test_arc_table_is_the_polyline_length_up_to_each_sample(samples, refine):
+    """The arc table against its definition written in NumPy (the polyline through (samples − 1)·refine + 1
+    points at uniform parameter, summed in order): equal to the bit."""
+    from fishmotion.turns import arc_table
+
+    paths = np.random.default_rng(3).normal(size=(40, 4, 3))
+    fine = (samples - 1) * refine
+    t = (np.arange(fine + 1) / fine)[None, :, None]
+    u = 1.0 - t
+    p = paths[:, None]
+    points = u * u * u * p[..., 0, :] + 3.0 * u * u * t * p[..., 1, :] + 3.0 * u * t * t * p[..., 2, :] + \
+        t * t * t * p[..., 3, :]
+    d = np.diff(points, axis=1)
+    total = np.cumsum(np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2 + d[..., 2] ** 2), axis=1)
+    expected = np.concatenate([np.zeros((len(paths), 1)), total[:, refine - 1::refine]], axis=1)
+    np.testing.assert_array_equal(arc_table(paths, samples, refine), expected)

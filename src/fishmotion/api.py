@@ -101,12 +101,15 @@ SIDES = {"left": 1.0, "right": -1.0}
 
 
 def side_sign(side):
-    """A side as start_motion takes it (+1 left, −1 right): "left" or "right" (as on the command line), or numbers
-    passed through."""
+    """A side as start_motion takes it, +1 (left) or −1 (right): "left" or "right" (as on the command line), or
+    numbers (a scalar or (N,)) that are ±1 each (a side of 2 mirrored the key frames twice as far, past the
+    species' largest turn)."""
     if isinstance(side, str):
         if side not in SIDES:
-            raise FishmotionError(f"side must be left or right, got {side!r}")
+            raise FishmotionError(f"side must be left or right (or 1 or -1), got {side!r}")
         return SIDES[side]
+    if not np.all(np.isin(np.asarray(side, float), (-1.0, 1.0))):
+        raise FishmotionError(f"side must be left or right (or 1 or -1), got {side!r}")
     return side
 
 

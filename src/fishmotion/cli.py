@@ -16,16 +16,15 @@ OUTPUT_HELP = "Output file; its suffix picks the format (.csv, .parquet, .glb, .
 
 def _frames_written(out, n_frames: int, fps: float) -> str:
     """"N frames at F fps" as the file out holds them: a format with a top frame rate (GIF: 50) keeps every k-th
-    frame of a faster run, as its writer does."""
+    frame of a faster run (its writer's `kept_every`)."""
     from math import ceil
 
     from .exporters import exporter_class
 
-    top = getattr(exporter_class(out), "max_fps", None)
-    if top is None or fps <= top:
+    k = getattr(exporter_class(out), "kept_every", lambda fps: 1)(fps)
+    if k == 1:
         return f"{n_frames} frames at {fps:g} fps"
-    k = ceil(fps / top - 1e-9)
-    return f"{ceil(n_frames / k)} frames at {fps / k:g} fps (one in {k} of the run's {n_frames}: {top:g} fps at most)"
+    return f"{ceil(n_frames / k)} frames at {fps / k:g} fps (one in {k} of the run's {n_frames})"
 
 
 @contextmanager
@@ -132,6 +131,7 @@ def figure(name, out, species):
 def demo(out, scenario, fish, seconds, fps, size, camera, seed, still):
     """The paper's tank (Fig. 13: 100 fish, 11 obstacles) rendered to a video; prints a cost profile."""
     from .render.demo import cost_profile, run_demo
+    from .simulation import frame_count
 
     _not_an_input(out, scenario)
     _not_an_input(still, scenario)
@@ -139,8 +139,9 @@ def demo(out, scenario, fish, seconds, fps, size, camera, seed, still):
         sim, writer, wall = run_demo(out, scenario=scenario, fish=fish, seconds=seconds, fps=fps,
                                      size=_parse_size(size), camera=camera, seed=seed, still=still,
                                      progress=progress)
-    click.echo(f"wrote {out}: {sim.state.n} fish, {sim.state.time:.1f} s at {fps:g} fps, made in {wall:.1f} s "
-               f"({wall / max(sim.state.time, 1e-9):.2f}x real time)")
+    n_frames = frame_count(sim.state.time, fps)
+    click.echo(f"wrote {out}: {sim.state.n} fish, {sim.state.time:.1f} s, {_frames_written(out, n_frames, fps)}, "
+               f"made in {wall:.1f} s ({wall / max(sim.state.time, 1e-9):.2f}x real time)")
     if still:
         click.echo(f"wrote {still}")
     click.echo("cost profile (as the paper's Table 3, share of the work):")
@@ -283,8 +284,7 @@ def main(argv=None) -> int:
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _interrupt)
     if not (sys.argv[1:] if argv is None else argv):  # a bare `fishmotion`: its help, not a usage error
-        click.echo(cli.get_help(click.Context(cli, info_name="fishmotion")))
-        return 0
+        argv = ["--help"]
     try:
         try:
             cli.main(args=argv, prog_name="fishmotion", standalone_mode=False)

@@ -1,4 +1,7 @@
-"""The one error type users see: bad input, reported as one line and exit status 2 by the CLI."""
+"""The one error type users see: bad input, reported as one line and exit status 2 by the CLI; and the reading of
+a user's text file (a scenario, a gestures file) with such errors."""
+
+from pathlib import Path
 
 
 class FishmotionError(ValueError):
@@ -6,3 +9,17 @@ class FishmotionError(ValueError):
 
     The message is one line that names the offending input; the CLI prints it and exits 2.
     """
+
+
+def read_user_text(path, what: str) -> str:
+    """The text of a user's UTF-8 file (TOML is UTF-8 whatever the locale; a byte-order mark, as some Windows editors
+    write, is dropped), or a FishmotionError naming it as ``what`` ("scenario bad.toml")."""
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise FishmotionError(f"{what}: cannot read ({exc.strerror})") from None
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise FishmotionError(f"{what}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})") \
+            from None

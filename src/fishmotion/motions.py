@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import FishmotionError
+from .errors import FishmotionError, read_user_text
 from .species import N_JOINTS
 
 # How a stage ends. Values are fractions of cruising speed, seconds, tail beats or path fractions.
@@ -179,13 +179,7 @@ def with_gestures_file(motion: Motion, path: str | Path) -> Motion:
     The file holds a ``[gestures]`` table with the same gesture names the motion uses; each 17 angles in degrees.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise FishmotionError(f"gestures file {path}: cannot read ({exc.strerror})") from None
-    except UnicodeDecodeError:
-        raise FishmotionError(f"gestures file {path}: not a UTF-8 text file") from None
-    raw = _read_toml(text, f"gestures file {path}")
+    raw = _read_toml(read_user_text(path, f"gestures file {path}"), f"gestures file {path}")
     if set(raw) - {"gestures"} or not isinstance(raw.get("gestures"), dict):
         raise FishmotionError(f"gestures file {path}: needs one [gestures] table and nothing else")
     probe = parse_motion({"gestures": raw["gestures"], "stages": [{}]}, f"gestures file {path}")

@@ -319,3 +319,26 @@ def test_mp4_is_bt709_and_decodes_to_the_rendered_picture(tmp_path):
 
     assert psnr(decoded_y, y) > 40  # crf 20
     assert psnr(decoded.astype(float), rgb) > 33  # and chroma at half resolution
+
+
+def test_a_background_writer_that_fails_ends_the_run_with_one_line_naming_the_file(tmp_path):
+    """The demo's video is written by a child process: when it fails (here its disk is full: every process
+    started with this sitecustomize makes GIF encoding raise ENOSPC), the parent stops feeding it and fails with
+    one line naming the file, exit 2, nothing left (it blocked for ever on the full frame queue before)."""
+    patch = tmp_path / "patch"
+    patch.mkdir()
+    (patch / "sitecustomize.py").write_text(
+        "import errno\n"
+        "import fishmotion.exporters.video as video\n"
+        "def full(self, image):\n"
+        "    raise OSError(errno.ENOSPC, 'No space left on device')\n"
+        "video.GifWriter._encode = full\n")
+    out = tmp_path / "out" / "demo.gif"
+    out.parent.mkdir()
+    env = {**os.environ, "PYTHONPATH": str(patch)}
+    run = subprocess.run([sys.executable, "-m", "fishmotion.cli", "demo", "--seconds", "3", "--fish", "5",
+                          "--size", "160x90", "--out", str(out)], env=env, capture_output=True, text=True,
+                         timeout=300)
+    assert run.returncode == 2, run.stderr
+    assert run.stderr == f"fishmotion: error: cannot write {str(out)!r}: No space left on device\n"
+    assert list(out.parent.iterdir()) == []

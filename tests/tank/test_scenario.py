@@ -108,8 +108,6 @@ BAD = {
     # fewer than that, but more than random placement finds room for: after its rounds, with how many it placed
     "too many fish": (GOOD.replace("count = 5", "count = 300"), "no room to keep them apart ("),
     # refused from the counts before any pose is drawn (drawing them first wanted ~30 GB)
-    "hundred million fish": (GOOD.replace("count = 5", "count = 100000000"),
-                             "fish: too many fish for the tank (100000000; no more than"),
     "no positions": (GOOD.replace("count = 5", "positions = []"),
                      "fish[0].positions: empty (leave it out to place `count` fish at random)"),
     # random placement finds no pose at all: what it must keep clear of, said in full
@@ -190,14 +188,25 @@ def test_a_scenario_with_a_byte_order_mark_loads_as_without(tmp_path):
     np.testing.assert_array_equal(load_scenario(marked).position, load_scenario(plain).position)
 
 
-def test_far_too_many_fish_are_refused_from_the_counts(tmp_path):
-    """A billion fish: refused by the capacity bound before a pose is drawn (drawing them first wanted ~100 GB)."""
+@pytest.mark.parametrize("count", [10**8, 10**9])
+def test_far_too_many_fish_are_refused_from_the_counts(tmp_path, monkeypatch, count):
+    """A hundred million or a billion fish, in a file or by --fish: refused by the capacity bound before a pose is
+    drawn (drawing them first wanted ~10 and ~100 GB; a draw here fails the test instead)."""
     from fishmotion.errors import FishmotionError
+    from fishmotion.tank import place
 
-    path = tmp_path / "good.toml"
+    def no_draw(*args, **kwargs):
+        raise AssertionError("poses drawn before the capacity check")
+
+    monkeypatch.setattr(place, "_draw", no_draw)
+    path = tmp_path / "many.toml"
+    path.write_text(GOOD.replace("count = 5", f"count = {count}"))
+    expected = rf"fish: too many fish for the tank \({count}; no more than"
+    with pytest.raises(FishmotionError, match=expected):
+        load_scenario(str(path))
     path.write_text(GOOD)
-    with pytest.raises(FishmotionError, match=r"fish: too many fish for the tank \(1000000000; no more than"):
-        load_scenario(str(path), fish=10**9)
+    with pytest.raises(FishmotionError, match=expected):
+        load_scenario(str(path), fish=count)
 
 
 def test_empty_scenario_name_is_unknown(tmp_path, capsys):
@@ -249,3 +258,13 @@ def test_summary_of_a_tank_before_its_first_step():
     assert "held still 0 times" in text
     assert "none measured (no step run)" in text
     assert "time per stage: none" in text
+
+
+def test_given_fish_without_headings_are_checked_by_their_heads_only_under_fish(tmp_path):
+    """A head 3 cm from a wall, its heading left to the draw: whether its body fits depends on the draws before
+    it, which a run with --fish (all placed at random) does not make; that run checks the head alone (the file's
+    own run checks the body at the heading it draws)."""
+    path = tmp_path / "near_wall.toml"
+    path.write_text(GOOD + '[[fish]]\nspecies = "rainbow-trout"\npositions = [[0.03, 0.6, 0.75]]\n')
+    for seed in range(1, 9):
+        assert load_scenario(path, fish=10, seed=seed).n_fish == 10

@@ -48,6 +48,12 @@ class _VideoWriter:
     default_size = (1280, 720)
     even = False  # the pixel format needs an even width and height
     max_fps: float | None = None  # the format's top frame rate; faster runs keep every k-th frame to stay under it
+
+    @classmethod
+    def kept_every(cls, fps: float) -> int:
+        """k: of frames at fps, every k-th is written (1 unless fps is above the format's top rate; a whole
+        divisor, so the frames kept are evenly spaced)."""
+        return 1 if cls.max_fps is None or fps <= cls.max_fps else int(np.ceil(fps / cls.max_fps - 1e-9))
     picture = "rgb"  # what _encode takes: "rgb" (h, w, 3) images or "yuv420p" planes (Renderer.render_yuv420)
 
     def __init__(self, path: Path, size=None, fps: float | None = None, camera="front", samples=None, still=None,
@@ -83,9 +89,7 @@ class _VideoWriter:
         fps = float(self.fps or info.fps)
         if not 0 < fps <= info.fps:
             raise FishmotionError(f"video fps must be in (0, {info.fps:g}] (the run's frame rate), got {fps:g}")
-        if self.max_fps is not None and fps > self.max_fps:
-            fps /= np.ceil(fps / self.max_fps - 1e-9)  # a whole divisor, so the frames kept are evenly spaced
-        self.out_fps = fps
+        self.out_fps = fps = fps / self.kept_every(fps)
         at = (info.n_frames - 1) / info.fps / 2 if self.still_at is None else self.still_at
         self.still_index = int(round(min(max(at, 0.0), (info.n_frames - 1) / info.fps) * info.fps))
         self.every = info.fps / fps  # take a frame whenever its index crosses a multiple of this
@@ -141,9 +145,13 @@ class _VideoWriter:
 
     def write(self, frame: Frame) -> None:
         if self.worker is not None:
-            self._worker_error(block=False)
-            self.inbox.put(("frame", frame))
-            return
+            while True:  # a child that failed reads no more: a full queue must not wait for it forever
+                self._worker_error(block=False)
+                try:
+                    self.inbox.put(("frame", frame), timeout=0.5)
+                    return
+                except queue.Full:
+                    continue
         if int(frame.index / self.every + 1e-9) != self.frames_written:
             return
         t0 = time.perf_counter()
@@ -254,7 +262,13 @@ def _worker(cls, path, options, info, inbox, outbox) -> None:
         if isinstance(exc, _ParentDied):
             outbox.cancel_join_thread()  # nobody will read it
             return
-        outbox.put(("error", str(exc) if isinstance(exc, FishmotionError) else f"{type(exc).__name__}: {exc}"))
+        if isinstance(exc, FishmotionError):
+            message = str(exc)
+        elif isinstance(exc, OSError):  # a full disk: name the file, as the command does for its own writes
+            message = f"cannot write {str(path)!r}: {exc.strerror or exc}"
+        else:
+            message = f"{type(exc).__name__}: {exc}"
+        outbox.put(("error", message))
 
 
 class Mp4Writer(_VideoWriter):

@@ -116,18 +116,14 @@ class _Smoothed:
 
 def parse_camera(name: str) -> tuple[str, int]:
     """('follow', 3) from 'follow:3'; FishmotionError for an unknown preset."""
-    base, _, arg = str(name).partition(":")
+    base, sep, arg = str(name).partition(":")
     if base not in CAMERAS:
         raise FishmotionError(f"unknown camera {name!r}; choose one of: {', '.join(CAMERAS)} (follow:K for fish K)")
-    if arg and base != "follow":
+    if sep and base != "follow":
         raise FishmotionError(f"camera {name!r}: only follow takes a fish (follow:K)")
-    try:
-        which = int(arg) if arg else 0
-    except ValueError:
-        which = -1
-    if which < 0:
+    if sep and not (arg.isascii() and arg.isdigit()):
         raise FishmotionError(f"camera {name!r}: the fish after ':' must be a whole number ≥ 0")
-    return base, which
+    return base, int(arg) if sep else 0
 
 
 def camera_rig(name: str, info, aspect: float = 16 / 9):

@@ -17,5 +17,5 @@ def offscreen_context():
     try:
         return moderngl.create_context(standalone=True, backend="egl", require=330)
     except Exception as exc:  # moderngl raises a bare Exception when EGL is missing
-        raise FishmotionError(f"no OpenGL context ({exc}); install EGL: apt-get install libegl1 libgl1 libgles2"
+        raise FishmotionError(f"no OpenGL context ({exc}); install EGL: apt-get install libegl1 libgl1"
                               ) from None

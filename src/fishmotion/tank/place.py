@@ -94,13 +94,15 @@ def place_fish(world, groups, names, seed, origin, progress=None):
                        progress=progress),)
 
 
-def check_given(world, groups, seed, origin):
-    """Check the fish that groups place at given positions, as `place_fish` does (headings not given drawn from
-    seed): for a run that places its fish otherwise (load_scenario's ``fish``), the file is wrong all the same."""
-    rng = np.random.default_rng(seed)
+def check_given(world, groups, origin):
+    """Check the fish that groups place at given positions, for a run that places its fish otherwise
+    (load_scenario's ``fish``): the file is wrong all the same. Their bodies are checked only where headings are
+    given: a drawn heading would depend on the draws before it, which that run does not make."""
     for g_index, g in enumerate(groups):  # once per group
         if g.positions is not None:
-            _given(world, rng, g, g_index, origin)
+            p = np.array(g.positions, float)
+            h = None if g.headings_deg is None else np.radians(np.array(g.headings_deg, float))
+            _check_given(world, p, h, get_species(g.species).length_m, f"scenario {origin}: fish[{g_index}].positions")
 
 
 def _given(world, rng, g, g_index, origin):
@@ -113,6 +115,8 @@ def _given(world, rng, g, g_index, origin):
 
 
 def _check_given(world, p, h, length, where):
+    """FishmotionError for the first of the given heads p (K, 3) out of the water or in an obstacle, or (where
+    headings h (K,) rad are given, not None) whose straight body reaches out of the water."""
     outside = (p[:, 0] < 0) | (p[:, 0] > world.size[0]) | (p[:, 2] < 0) | (p[:, 2] > world.size[2]) | \
         (p[:, 1] > world.size[1]) | (p[:, 1] < world.seabed.height_at(p[:, 0], p[:, 2]))
     inside = world.inside_obstacle(p)
@@ -121,6 +125,8 @@ def _check_given(world, p, h, length, where):
             raise FishmotionError(f"{where}[{i}]: outside the water")
         if inside[i] >= 0:
             raise FishmotionError(f"{where}[{i}]: inside obstacles[{inside[i]}]")
+    if h is None:  # (no headings: the heads only)
+        return
     body, _ = _body(p, h, np.full(len(p), length))
     clear = world.clearance(body).min(axis=1)
     bad = np.flatnonzero(clear < 0)

@@ -21,7 +21,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from ..api import MAX_FPS, MAX_SECONDS, MIN_FPS
-from ..errors import FishmotionError
+from ..errors import FishmotionError, read_user_text
 from ..species import species_names
 from .sense import MAX_CELLS
 from .world import Obstacle, Seabed, World, grid_seabed, mound_seabed
@@ -120,8 +120,10 @@ class BehaviourModel(_Model):
 
     # each fish senses and decides this often (staggered)
     decision_interval_s: Annotated[Pos, Field(le=MAX_DECISION_INTERVAL_S)] = 0.05
-    # a sweep gathers the neighbours within reach of its path: where these grow without bound every sweep visits
-    # the whole tank (fish_clearance_lengths = 1e9 made a 10k tank ~100× slower), so each has a generous top
+    # generous tops: a sweep gathers the neighbours within reach of its path and horizon, so where these grow
+    # without bound every sweep visits the whole tank (fish_clearance_lengths = 1e9 made a 10k tank ~100×
+    # slower); the world's clearances only make fewer paths free, clearance_lengths topped as the fish's for
+    # symmetry, clearance_m not at all
     look_ahead_lengths: Annotated[Pos, Field(le=100)] = 2.5  # look-ahead = this·L + look_ahead_s·speed
     look_ahead_s: Annotated[Pos, Field(le=60)] = 1.5
     clearance_lengths: Annotated[Pos, Field(le=10)] = 0.15  # body points keep this·L + clearance_m from the world
@@ -253,15 +255,7 @@ def _validate(raw: dict, origin: str) -> ScenarioModel:
 def _resolve(name_or_path) -> tuple[str, str]:
     p = Path(str(name_or_path))
     if str(name_or_path) and (p.suffix == ".toml" or p.exists()):  # '' would be Path('.'), the directory
-        try:
-            data = p.read_bytes()
-        except OSError as exc:
-            raise FishmotionError(f"scenario {p}: cannot read ({exc.strerror})") from None
-        try:  # TOML is UTF-8 whatever the locale (a byte-order mark, as some Windows editors write, is dropped)
-            return p.name, data.decode("utf-8-sig")
-        except UnicodeDecodeError as exc:
-            raise FishmotionError(f"scenario {p.name}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset "
-                                  f"{exc.start})") from None
+        return p.name, read_user_text(p, f"scenario {p.name}")
     if str(name_or_path) in scenario_names():
         f = _scenarios_dir() / f"{name_or_path}.toml"
         return f"{name_or_path}.toml", f.read_text(encoding="utf-8")
@@ -347,7 +341,7 @@ def load_scenario(name_or_path="paper-fig13", fish: int | None = None, seconds: 
 
     groups = model.fish
     if fish is not None:
-        check_given(world, groups, seed, origin)  # the file's own fish are wrong whatever this run places
+        check_given(world, groups, origin)  # the file's own fish are wrong whatever this run places
         total = sum(g.count for g in groups) or 1
         counts = [round(fish * g.count / total) for g in groups]
         counts[0] += fish - sum(counts)

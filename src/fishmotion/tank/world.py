@@ -285,13 +285,17 @@ def near_grid(size, kind, center, half, cell=NEAR_CELL):
     axes = [(np.arange(d) + 0.5) * cell for d in dims]
     centres = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
     radius = np.linalg.norm(half, axis=1)  # encloses a box, a sphere (half = r, r, r) and a cylinder
-    listed = np.empty((len(centres), len(center)), bool)
+    cells, items = [], []
     for o in range(0, len(center), 64):  # 64 obstacles at a time: all at once took GBs for thousands of them
         part = slice(o, o + 64)
         gap = np.linalg.norm(centres[:, None, :] - center[None, part, :], axis=2) - radius[None, part]
-        listed[:, part] = gap <= NEAR_RANGE + cell * np.sqrt(3) / 2
-    start = np.concatenate([[0], np.cumsum(listed.sum(axis=1))]).astype(np.int64)
-    return float(cell), dims, start, np.nonzero(listed)[1].astype(np.int64)
+        c, k = np.nonzero(gap <= NEAR_RANGE + cell * np.sqrt(3) / 2)
+        cells.append(c)
+        items.append(k + o)
+    cells, items = (np.concatenate(a).astype(np.int64) if a else np.zeros(0, np.int64) for a in (cells, items))
+    order = np.lexsort((items, cells))  # by cell, then obstacle: each cell's list in one run, as before
+    start = np.concatenate([[0], np.cumsum(np.bincount(cells, minlength=len(centres)))]).astype(np.int64)
+    return float(cell), dims, start, items[order]
 
 
 @numba.njit(cache=True)
