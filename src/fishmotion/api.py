@@ -29,15 +29,25 @@ MAX_FPS = 1000.0
 MIN_FPS = 0.1
 
 
-def check_run(seconds: float, fps: float, seed: int = 0) -> None:
-    """FishmotionError unless seconds and fps are positive finite numbers in range and seed is ≥ 0."""
+def run_problem(seconds: float, fps: float) -> tuple[str, str] | None:
+    """(which, what is wrong) where seconds or fps is not a positive finite number in range, else None: shared by
+    the command line's options (`check_run`) and a scenario file's [run] entries."""
     for name, value in (("seconds", seconds), ("fps", fps)):
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            raise FishmotionError(f"--{name} must be a positive number, got {value!r}")
+            return name, "must be a positive number"
     if not MIN_FPS <= fps <= MAX_FPS:
-        raise FishmotionError(f"--fps must be between {MIN_FPS:g} and {MAX_FPS:g}, got {fps!r}")
+        return "fps", f"must be between {MIN_FPS:g} and {MAX_FPS:g}"
     if seconds > MAX_SECONDS:
-        raise FishmotionError(f"--seconds must be at most {MAX_SECONDS:g} (a day), got {seconds!r}")
+        return "seconds", f"must be at most {MAX_SECONDS:g} (a day)"
+    return None
+
+
+def check_run(seconds: float, fps: float, seed: int = 0) -> None:
+    """FishmotionError unless seconds and fps are positive finite numbers in range and seed is ≥ 0."""
+    problem = run_problem(seconds, fps)
+    if problem is not None:
+        name, what = problem
+        raise FishmotionError(f"--{name} {what}, got {seconds if name == 'seconds' else fps!r}")
     if not (isinstance(seed, int) and seed >= 0):
         raise FishmotionError(f"--seed must be a whole number ≥ 0, got {seed!r}")
 

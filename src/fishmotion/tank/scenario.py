@@ -20,7 +20,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from ..api import MAX_FPS, MAX_SECONDS, MIN_FPS
+from ..api import run_problem
 from ..errors import FishmotionError, read_user_text
 from ..species import species_names
 from .sense import MAX_CELLS
@@ -147,11 +147,9 @@ class RunModel(_Model):
 
     @model_validator(mode="after")
     def _check(self):
-        # the bounds the CLI puts on --seconds and --fps (api.check_run), here named as the file's entries
-        if not MIN_FPS <= self.fps <= MAX_FPS:
-            raise ValueError(f"fps: must be between {MIN_FPS:g} and {MAX_FPS:g}")
-        if self.seconds > MAX_SECONDS:
-            raise ValueError(f"seconds: must be at most {MAX_SECONDS:g} (a day)")
+        problem = run_problem(self.seconds, self.fps)  # the command line's bounds, named as the file's entries
+        if problem is not None:
+            raise ValueError(": ".join(problem))
         return self
 
 
