@@ -233,6 +233,12 @@ def test_an_output_in_a_file_not_a_folder_and_an_output_that_is_an_input(tmp_pat
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and "it is the input file" in err, err
     assert {p.name: p.read_text() for p in tmp_path.iterdir() if p.is_file()} == before
+    import fishmotion
+    from fishmotion.errors import FishmotionError
+
+    with pytest.raises(FishmotionError, match="it is the input file"):  # the Python API refuses it as well
+        fishmotion.write_motion("brake", gestures, gestures=gestures)
+    assert {p.name: p.read_text() for p in tmp_path.iterdir() if p.is_file()} == before
 
 
 def test_a_motion_table_that_cannot_fit_is_refused(tmp_path, capsys, monkeypatch):

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import FishmotionError
-from .exporters import exporter_for
+from .exporters import exporter_for, not_an_input
 from .motions import MotionLibrary, default_library, shipped_motion, with_gestures_file
 from .play import enter
 from .recording import Recording
@@ -161,6 +161,7 @@ def write_motion(name: str, out: str | Path, seconds: float = 3.0, fps: float = 
                  species: str = "rainbow-trout", seed: int = 0, gestures=None, progress=None, **params):
     """Simulate ``name`` and write it to ``out`` (format from the suffix). Returns the RecordingInfo."""
     check_run(seconds, fps, seed)
+    not_an_input(out, gestures)
     sink = exporter_for(out)
     sim = motion_setup(name, species=species, seed=seed, gestures=gestures, **params)
     return sim.run(seconds, fps, [sink], progress=progress, title=name)

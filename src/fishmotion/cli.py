@@ -80,7 +80,6 @@ def motion(name, out, species, seconds, fps, angle, side, offset, height, gestur
         if value is not None:
             params[key] = value
     check_run(seconds, fps, seed)
-    _not_an_input(out, gestures)
     _check_disk_room(exporter_class(out), out, 1, frame_count(seconds, fps))
     with progress_bar(f"{name}") as progress, _writing(out):
         info = write_motion(name, out, seconds=seconds, fps=fps, species=species, seed=seed,
@@ -130,11 +129,12 @@ def figure(name, out, species):
 @click.option("--still", default=None, help="Also save the mid-run frame as this PNG.")
 def demo(out, scenario, fish, seconds, fps, size, camera, seed, still):
     """The paper's tank (Fig. 13: 100 fish, 11 obstacles) rendered to a video; prints a cost profile."""
+    from .exporters import not_an_input
     from .render.demo import cost_profile, run_demo
     from .simulation import frame_count
 
-    _not_an_input(out, scenario)
-    _not_an_input(still, scenario)
+    not_an_input(out, scenario)
+    not_an_input(still, scenario)
     with progress_bar("demo") as progress, _writing(out):
         sim, writer, wall = run_demo(out, scenario=scenario, fish=fish, seconds=seconds, fps=fps,
                                      size=_parse_size(size), camera=camera, seed=seed, still=still,
@@ -176,18 +176,6 @@ def _parse_size(text: str) -> tuple[int, int]:
     if match is None:
         raise FishmotionError(f"--size must look like 1280x720, got {text!r}")
     return int(match[1]), int(match[2])
-
-
-def _not_an_input(out, *inputs) -> None:
-    """Refuse an output that is one of the command's input files: the run would replace what it reads."""
-    from pathlib import Path
-
-    if out is None:
-        return
-    for given in inputs:
-        if given is not None and Path(str(given)).is_file() and Path(out).exists() and \
-                Path(out).samefile(str(given)):
-            raise FishmotionError(f"cannot write {str(out)!r}: it is the input file {str(given)!r}; write elsewhere")
 
 
 @contextmanager
@@ -240,11 +228,11 @@ def tank(scenario, out, fish, seconds, fps, seed):
     import time
 
     from .api import check_run
-    from .exporters import exporter_for
+    from .exporters import exporter_for, not_an_input
     from .simulation import frame_count
     from .tank import load_scenario, summary, tank_simulation
 
-    _not_an_input(out, scenario)
+    not_an_input(out, scenario)
     sink = exporter_for(out)  # a bad --out is refused before placement (seconds for 100k fish)
     with progress_bar("placing", "fish") as placed:
         sc = load_scenario(scenario, fish=fish, seconds=seconds, seed=seed, fps=fps, progress=placed)

@@ -48,6 +48,17 @@ def exporter_for(path: str | Path, **options):
     return exporter_class(path)(Path(path), **options)
 
 
+def not_an_input(out, *inputs) -> None:
+    """Refuse an output that is one of a run's input files (a scenario, a gestures file): the run would replace
+    what it reads."""
+    if out is None:
+        return
+    for given in inputs:
+        if given is not None and Path(str(given)).is_file() and Path(out).exists() and \
+                Path(out).samefile(str(given)):
+            raise FishmotionError(f"cannot write {str(out)!r}: it is the input file {str(given)!r}; write elsewhere")
+
+
 class AtomicFile:
     """A temporary file beside ``path`` (made on first use of ``tmp``), renamed onto it by ``commit`` or removed by
     ``discard``. Bad targets (a missing folder, a directory) are refused at construction, before any work."""
