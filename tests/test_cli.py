@@ -321,17 +321,22 @@ def test_a_second_sigterm_does_not_cut_the_clean_up_short(tmp_path):
     import sys
     import time
 
-    out = tmp_path / "day.parquet"
-    run = subprocess.Popen([sys.executable, "-m", "fishmotion.cli", "motion", "cruise", "--seconds", "86400",
+    out = tmp_path / "hour.parquet"  # an hour at 100 fps: minutes of writing, ~90 MB at most
+    run = subprocess.Popen([sys.executable, "-m", "fishmotion.cli", "motion", "cruise", "--seconds", "3600",
                             "--fps", "100", "--out", str(out)], stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 120
-    while not any(p.name.endswith(".part.parquet") for p in tmp_path.iterdir()):  # writing has begun
-        assert run.poll() is None and time.monotonic() < deadline, run.stderr.read() if run.poll() else "no file"
-        time.sleep(0.05)
-    time.sleep(1.0)
-    run.send_signal(signal.SIGTERM)
-    time.sleep(0.02)
-    run.send_signal(signal.SIGTERM)
-    assert run.wait(timeout=60) == 130
+    try:
+        deadline = time.monotonic() + 120
+        while not any(p.name.endswith(".part.parquet") for p in tmp_path.iterdir()):  # writing has begun
+            assert run.poll() is None and time.monotonic() < deadline, run.stderr.read() if run.poll() else "no file"
+            time.sleep(0.05)
+        time.sleep(1.0)
+        run.send_signal(signal.SIGTERM)
+        time.sleep(0.02)
+        run.send_signal(signal.SIGTERM)
+        assert run.wait(timeout=60) == 130
+    finally:
+        if run.poll() is None:  # a failed assertion must not leave it writing
+            run.kill()
+            run.wait()
     assert run.stderr.read().strip().splitlines()[-1] == "fishmotion: interrupted"
     assert list(tmp_path.iterdir()) == []

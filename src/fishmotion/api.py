@@ -118,8 +118,13 @@ def side_sign(side):
         if side not in SIDES:
             raise FishmotionError(f"side must be left or right (or 1 or -1), got {side!r}")
         return SIDES[side]
-    if not np.all(np.isin(np.asarray(side, float), (-1.0, 1.0))):
-        raise FishmotionError(f"side must be left or right (or 1 or -1), got {side!r}")
+    try:
+        values = np.asarray(side, float)
+    except (TypeError, ValueError):
+        values = np.array([np.nan])
+    if values.size == 0 or not np.all(np.isin(values, (-1.0, 1.0))):
+        shown = repr(side) if values.size <= 4 else f"{values.size} values, not all ±1"
+        raise FishmotionError(f"side must be left or right (or 1 or -1), got {shown}")
     return side
 
 

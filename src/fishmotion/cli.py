@@ -15,16 +15,12 @@ OUTPUT_HELP = "Output file; its suffix picks the format (.csv, .parquet, .glb, .
 
 
 def _frames_written(out, n_frames: int, fps: float) -> str:
-    """"N frames at F fps" as the file out holds them: a format with a top frame rate (GIF: 50) keeps every k-th
-    frame of a faster run (its writer's `kept_every`)."""
-    from math import ceil
-
+    """What the file out holds of a run of n_frames at fps: its writer's own words where it has them (a GIF keeps
+    every k-th frame above 50 fps, a sheet five snapshots), else "N frames at F fps"."""
     from .exporters import exporter_class
 
-    k = getattr(exporter_class(out), "kept_every", lambda fps: 1)(fps)
-    if k == 1:
-        return f"{n_frames} frames at {fps:g} fps"
-    return f"{ceil(n_frames / k)} frames at {fps / k:g} fps (one in {k} of the run's {n_frames})"
+    written = getattr(exporter_class(out), "written", None)
+    return written(n_frames, fps) if written is not None else f"{n_frames} frames at {fps:g} fps"
 
 
 @contextmanager
@@ -181,13 +177,12 @@ def _parse_size(text: str) -> tuple[int, int]:
 @contextmanager
 def _writing(out):
     """An OSError while writing out (a full disk, a folder made read-only) becomes one line naming out."""
-    import os
+    from .errors import write_error
 
     try:
         yield
     except OSError as exc:
-        reason = exc.strerror or (os.strerror(exc.errno) if exc.errno else str(exc))
-        raise FishmotionError(f"cannot write {str(out)!r}: {reason}") from None
+        raise write_error(out, exc) from None
 
 
 def _check_disk_room(sink, out, n_fish, n_frames) -> None:
@@ -227,7 +222,6 @@ def tank(scenario, out, fish, seconds, fps, seed):
     """
     import time
 
-    from .api import check_run
     from .exporters import exporter_for, not_an_input
     from .simulation import frame_count
     from .tank import load_scenario, summary, tank_simulation
@@ -236,7 +230,6 @@ def tank(scenario, out, fish, seconds, fps, seed):
     sink = exporter_for(out)  # a bad --out is refused before placement (seconds for 100k fish)
     with progress_bar("placing", "fish") as placed:
         sc = load_scenario(scenario, fish=fish, seconds=seconds, seed=seed, fps=fps, progress=placed)
-    check_run(sc.seconds, sc.fps)
     _check_disk_room(sink, out, sc.n_fish, frame_count(sc.seconds, sc.fps))
     sim = tank_simulation(sc)
     t0 = time.perf_counter()

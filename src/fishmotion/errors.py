@@ -23,3 +23,12 @@ def read_user_text(path, what: str) -> str:
     except UnicodeDecodeError as exc:
         raise FishmotionError(f"{what}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})") \
             from None
+
+
+def write_error(path, exc: OSError) -> FishmotionError:
+    """The one line for an OSError while writing ``path`` (a full disk, a folder that refuses it): the file asked
+    for and the system's reason, not errno or a temporary file's name."""
+    import os
+
+    reason = exc.strerror or (os.strerror(exc.errno) if exc.errno else str(exc))
+    return FishmotionError(f"cannot write {str(path)!r}: {reason}")

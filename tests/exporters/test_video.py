@@ -335,10 +335,47 @@ def test_a_background_writer_that_fails_ends_the_run_with_one_line_naming_the_fi
         "video.GifWriter._encode = full\n")
     out = tmp_path / "out" / "demo.gif"
     out.parent.mkdir()
-    env = {**os.environ, "PYTHONPATH": str(patch)}
+    env = child_env()
+    env["PYTHONPATH"] = os.pathsep.join([str(patch), env["PYTHONPATH"]])  # before any other sitecustomize
     run = subprocess.run([sys.executable, "-m", "fishmotion.cli", "demo", "--seconds", "3", "--fish", "5",
                           "--size", "160x90", "--out", str(out)], env=env, capture_output=True, text=True,
                          timeout=300)
     assert run.returncode == 2, run.stderr
-    assert run.stderr == f"fishmotion: error: cannot write {str(out)!r}: No space left on device\n"
+    # (the last line: a GL driver may print warnings of its own before it)
+    assert run.stderr.splitlines()[-1] == f"fishmotion: error: cannot write {str(out)!r}: No space left on device"
     assert list(out.parent.iterdir()) == []
+
+
+def test_a_full_disk_under_the_mp4_encoder_or_the_still_names_that_file(tmp_path, monkeypatch):
+    """The encoder thread's OSError, and one while saving the still, name the file asked for (not errno and the
+    temporary file's name, nor the video for the still's disk)."""
+    import errno
+
+    import av
+
+    out, still = tmp_path / "turn.mp4", tmp_path / "still.png"
+
+    class FullContainer:
+        def __init__(self, real):
+            self.real = real
+
+        def mux(self, packet):
+            raise OSError(errno.ENOSPC, "No space left on device", str(tmp_path / ".turn.mp4.x.part.mp4"))
+
+        def __getattr__(self, name):
+            return getattr(self.real, name)
+
+    real_open = av.open
+    monkeypatch.setattr(av, "open", lambda *a, **k: FullContainer(real_open(*a, **k)))
+    with pytest.raises(FishmotionError, match=rf"^cannot write {str(out)!r}: No space left on device$"):
+        run_motion(out, size=(160, 90))
+    monkeypatch.setattr(av, "open", real_open)
+    assert list(tmp_path.iterdir()) == []
+
+    def full(self, fp, *args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(Image.Image, "save", full)
+    with pytest.raises(FishmotionError, match=rf"^cannot write {str(still)!r}: No space left on device$"):
+        run_motion(out, size=(160, 90), still=str(still))
+    assert list(tmp_path.iterdir()) == []

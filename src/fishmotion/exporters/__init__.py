@@ -12,7 +12,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from ..errors import FishmotionError
+from ..errors import FishmotionError, write_error
 
 # suffix -> (module, class, what it writes)
 EXPORTERS = {
@@ -80,7 +80,7 @@ class AtomicFile:
                 fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".part" + self.path.suffix,
                                            dir=self.path.parent)
             except OSError as exc:  # a read-only folder: name the file asked for, not the temporary one
-                raise FishmotionError(f"cannot write {str(self.path)!r}: {exc.strerror or exc}") from None
+                raise write_error(self.path, exc) from None
             os.close(fd)
             self._tmp = Path(tmp)
         return self._tmp

@@ -34,6 +34,11 @@ def _stack_frames(frames: list[Frame]) -> Frame:
 
 
 class SheetWriter:
+    @classmethod
+    def written(cls, n_frames: int, fps: float) -> str:
+        """What the file holds of a run of n_frames at fps, for the command's last line."""
+        return f"{SNAPSHOTS} snapshots of the run's {n_frames} frames at {fps:g} fps"
+
     def __init__(self, path: Path, size=None, samples=None):
         from .video import _check_size
 

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FishmotionError
+from ..errors import FishmotionError, write_error
 from ..recording import Frame, RecordingInfo
 from . import AtomicFile
 
@@ -54,6 +54,14 @@ class _VideoWriter:
         """k: of frames at fps, every k-th is written (1 unless fps is above the format's top rate; a whole
         divisor, so the frames kept are evenly spaced)."""
         return 1 if cls.max_fps is None or fps <= cls.max_fps else int(np.ceil(fps / cls.max_fps - 1e-9))
+
+    @classmethod
+    def written(cls, n_frames: int, fps: float) -> str:
+        """What the file holds of a run of n_frames at fps, for the command's last line."""
+        k = cls.kept_every(fps)
+        if k == 1:
+            return f"{n_frames} frames at {fps:g} fps"
+        return f"{(n_frames + k - 1) // k} frames at {fps / k:g} fps (one in {k} of the run's {n_frames})"
     picture = "rgb"  # what _encode takes: "rgb" (h, w, 3) images or "yuv420p" planes (Renderer.render_yuv420)
 
     def __init__(self, path: Path, size=None, fps: float | None = None, camera="front", samples=None, still=None,
@@ -119,6 +127,11 @@ class _VideoWriter:
                 break
             except queue.Empty:
                 if not self.worker.is_alive():
+                    try:  # it may have reported and exited between the two looks
+                        kind, value = self.outbox.get(timeout=0.5)
+                        break
+                    except queue.Empty:
+                        pass
                     self._drop_worker()
                     raise FishmotionError("the video worker process died (scripts that use background=True "
                                           "need an `if __name__ == '__main__':` guard)") from None
@@ -159,7 +172,10 @@ class _VideoWriter:
             from PIL import Image
 
             image = self.renderer.render(frame)
-            Image.fromarray(image).save(self.still.tmp, format="PNG", optimize=True)
+            try:
+                Image.fromarray(image).save(self.still.tmp, format="PNG", optimize=True)
+            except OSError as exc:  # the still's disk, not the video's
+                raise write_error(self.still.path, exc) from None
             self._still_done = True
             picture = image if self.picture == "rgb" else self.renderer.yuv420()
         else:
@@ -265,7 +281,7 @@ def _worker(cls, path, options, info, inbox, outbox) -> None:
         if isinstance(exc, FishmotionError):
             message = str(exc)
         elif isinstance(exc, OSError):  # a full disk: name the file, as the command does for its own writes
-            message = f"cannot write {str(path)!r}: {exc.strerror or exc}"
+            message = str(write_error(path, exc))
         else:
             message = f"{type(exc).__name__}: {exc}"
         outbox.put(("error", message))
@@ -333,7 +349,7 @@ class Mp4Writer(_VideoWriter):
 
     def _encode(self, planes: np.ndarray) -> None:
         if self._error is not None:
-            raise FishmotionError(f"cannot encode {str(self.path)!r}: {self._error}")
+            raise _encode_error(self.path, self._error)
         self._queue.put(planes)
 
     def _finish(self) -> None:
@@ -352,7 +368,14 @@ class Mp4Writer(_VideoWriter):
         self._busy += time.perf_counter() - t0
         self.timings["encode"] = self._busy  # the encoder thread's own time, not the main thread's waits
         if self._error is not None:
-            raise FishmotionError(f"cannot encode {str(self.path)!r}: {self._error}")
+            raise _encode_error(self.path, self._error)
+
+
+def _encode_error(path, exc) -> FishmotionError:
+    """The encoder's error as one line: a full disk names the file (not the temporary one) and the reason."""
+    if isinstance(exc, OSError):
+        return write_error(path, exc)
+    return FishmotionError(f"cannot encode {str(path)!r}: {exc}")
 
 
 class GifWriter(_VideoWriter):

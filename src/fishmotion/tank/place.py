@@ -100,23 +100,24 @@ def check_given(world, groups, origin):
     given: a drawn heading would depend on the draws before it, which that run does not make."""
     for g_index, g in enumerate(groups):  # once per group
         if g.positions is not None:
-            p = np.array(g.positions, float)
-            h = None if g.headings_deg is None else np.radians(np.array(g.headings_deg, float))
-            _check_given(world, p, h, get_species(g.species).length_m, f"scenario {origin}: fish[{g_index}].positions")
+            _given(world, None, g, g_index, origin)
 
 
 def _given(world, rng, g, g_index, origin):
-    """(position (K, 3), heading (K,)) of group g's given fish, checked."""
+    """(position (K, 3), heading (K,)) of group g's given fish, checked; headings not given drawn from rng (None:
+    not drawn, and only the heads checked)."""
     p = np.array(g.positions, float)
-    h = np.radians(np.array(g.headings_deg, float)) if g.headings_deg is not None else \
-        rng.uniform(-np.pi, np.pi, len(p))
+    if g.headings_deg is not None:
+        h = np.radians(np.array(g.headings_deg, float))
+    else:
+        h = None if rng is None else rng.uniform(-np.pi, np.pi, len(p))
     _check_given(world, p, h, get_species(g.species).length_m, f"scenario {origin}: fish[{g_index}].positions")
     return p, h
 
 
 def _check_given(world, p, h, length, where):
     """FishmotionError for the first of the given heads p (K, 3) out of the water or in an obstacle, or (where
-    headings h (K,) rad are given, not None) whose straight body reaches out of the water."""
+    headings h (K,) rad are given, not None) whose straight body reaches out of the water or into an obstacle."""
     outside = (p[:, 0] < 0) | (p[:, 0] > world.size[0]) | (p[:, 2] < 0) | (p[:, 2] > world.size[2]) | \
         (p[:, 1] > world.size[1]) | (p[:, 1] < world.seabed.height_at(p[:, 0], p[:, 2]))
     inside = world.inside_obstacle(p)

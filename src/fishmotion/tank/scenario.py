@@ -20,7 +20,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from ..api import run_problem
+from ..api import check_run, run_problem
 from ..errors import FishmotionError, read_user_text
 from ..species import species_names
 from .sense import MAX_CELLS
@@ -328,9 +328,8 @@ def load_scenario(name_or_path="paper-fig13", fish: int | None = None, seconds: 
         if value is not None and (not isinstance(value, int) or value < (1 if key == "--fish" else 0)):
             raise FishmotionError(f"{key} must be {'a positive' if key == '--fish' else 'a non-negative'} "
                                   f"whole number, got {value!r}")
-    for key, value in (("--seconds", seconds), ("--fps", fps)):
-        if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            raise FishmotionError(f"{key} must be a positive number, got {value!r}")
+    # the run's options, before placement (seconds for 100k fish), by the command line's bounds
+    check_run(model.run.seconds if seconds is None else seconds, model.run.fps if fps is None else fps)
     seed = model.seed if seed is None else seed
     _check_grids(model, origin)
     world = build_world(model)
