@@ -15,11 +15,11 @@ from pathlib import Path
 import numpy as np
 
 from .errors import FishmotionError
-from .exporters import exporter_for, not_an_input
+from .exporters import check_disk_room, exporter_for, not_an_input
 from .motions import MotionLibrary, default_library, shipped_motion, with_gestures_file
 from .play import enter
 from .recording import Recording
-from .simulation import Simulation
+from .simulation import Simulation, frame_count
 from .species import SpeciesTable, get_species
 from .state import FishState, heading_rotation
 from .turns import DEFAULT_ANGLE_DEG, arc_table, check_params, plan_paths
@@ -168,5 +168,6 @@ def write_motion(name: str, out: str | Path, seconds: float = 3.0, fps: float = 
     check_run(seconds, fps, seed)
     not_an_input(out, gestures)
     sink = exporter_for(out)
+    check_disk_room(sink, out, 1, frame_count(seconds, fps))
     sim = motion_setup(name, species=species, seed=seed, gestures=gestures, **params)
     return sim.run(seconds, fps, [sink], progress=progress, title=name)

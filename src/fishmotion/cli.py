@@ -65,9 +65,7 @@ def motion(name, out, species, seconds, fps, angle, side, offset, height, gestur
     NAME is one of: cruise burst glide brake c-turn l-turn s-turn ascend descend.
     The fish starts at the origin heading +X, upright, cruising.
     """
-    from .api import check_run, side_sign, write_motion
-    from .exporters import exporter_class
-    from .simulation import frame_count
+    from .api import side_sign, write_motion
 
     if name not in MOTION_NAMES:
         raise FishmotionError(f"unknown motion {name!r}; choose one of: {', '.join(MOTION_NAMES)}")
@@ -75,8 +73,6 @@ def motion(name, out, species, seconds, fps, angle, side, offset, height, gestur
     for key, value in (("angle", angle), ("offset", offset), ("height", height)):
         if value is not None:
             params[key] = value
-    check_run(seconds, fps, seed)
-    _check_disk_room(exporter_class(out), out, 1, frame_count(seconds, fps))
     with progress_bar(f"{name}") as progress, _writing(out):
         info = write_motion(name, out, seconds=seconds, fps=fps, species=species, seed=seed,
                             gestures=gestures, progress=progress, **params)
@@ -185,29 +181,6 @@ def _writing(out):
         raise write_error(out, exc) from None
 
 
-def _check_disk_room(sink, out, n_fish, n_frames) -> None:
-    """Refuse a table that cannot fit on its disk (a 100k-fish CSV takes ~210 MB a frame), before the run; sink:
-    the writer of out, or its class."""
-    import shutil
-    from pathlib import Path
-
-    from .species import N_POINTS
-
-    least = getattr(sink, "least_bytes", None)
-    folder = Path(out).resolve().parent
-    if least is None or not folder.is_dir():  # (a missing folder is the writer's error to give)
-        return
-    need, free = least(n_fish, n_frames), shutil.disk_usage(folder).free
-    if need > free:
-        def size(b):
-            return f"{b / 1e9:.1f} GB" if b >= 1e9 else f"{b / 1e6:.1f} MB"
-
-        raise FishmotionError(
-            f"cannot write {out!r}: {n_fish} fish × {N_POINTS} points × {n_frames} frames take at least "
-            f"{size(need)}, and its disk has {size(free)} free; use .parquet (~6× smaller than .csv), fewer frames "
-            "(--fps) or fewer seconds")
-
-
 @cli.command(short_help="Simulate a tank of autonomous fish; write their kinematics.")
 @click.argument("scenario", default="paper-fig13")
 @click.option("--out", "out", required=True, help=OUTPUT_HELP)
@@ -222,7 +195,7 @@ def tank(scenario, out, fish, seconds, fps, seed):
     """
     import time
 
-    from .exporters import exporter_for, not_an_input
+    from .exporters import check_disk_room, exporter_for, not_an_input
     from .simulation import frame_count
     from .tank import load_scenario, summary, tank_simulation
 
@@ -230,7 +203,7 @@ def tank(scenario, out, fish, seconds, fps, seed):
     sink = exporter_for(out)  # a bad --out is refused before placement (seconds for 100k fish)
     with progress_bar("placing", "fish") as placed:
         sc = load_scenario(scenario, fish=fish, seconds=seconds, seed=seed, fps=fps, progress=placed)
-    _check_disk_room(sink, out, sc.n_fish, frame_count(sc.seconds, sc.fps))
+    check_disk_room(sink, out, sc.n_fish, frame_count(sc.seconds, sc.fps))
     sim = tank_simulation(sc)
     t0 = time.perf_counter()
     with progress_bar(f"tank {sc.name}") as progress, _writing(out):

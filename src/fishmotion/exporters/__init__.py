@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -57,6 +58,25 @@ def not_an_input(out, *inputs) -> None:
         if given is not None and Path(str(given)).is_file() and Path(out).exists() and \
                 Path(out).samefile(str(given)):
             raise FishmotionError(f"cannot write {str(out)!r}: it is the input file {str(given)!r}; write elsewhere")
+
+
+def check_disk_room(sink, out, n_fish, n_frames) -> None:
+    """Refuse a table that cannot fit on its disk (a 100k-fish CSV takes ~210 MB a frame) before the run: sink is
+    the writer made for out (which refused a missing folder), n_frames the run's."""
+    from ..species import N_POINTS
+
+    least = getattr(sink, "least_bytes", None)
+    if least is None:
+        return
+    need, free = least(n_fish, n_frames), shutil.disk_usage(Path(out).resolve().parent).free
+    if need > free:
+        def size(b):
+            return f"{b / 1e9:.1f} GB" if b >= 1e9 else f"{b / 1e6:.1f} MB"
+
+        raise FishmotionError(
+            f"cannot write {str(out)!r}: {n_fish} fish × {N_POINTS} points × {n_frames} frames take at least "
+            f"{size(need)}, and its disk has {size(free)} free; use .parquet (~6× smaller than .csv), fewer frames "
+            "(--fps) or fewer seconds")
 
 
 class AtomicFile:

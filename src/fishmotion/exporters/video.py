@@ -48,6 +48,7 @@ class _VideoWriter:
     default_size = (1280, 720)
     even = False  # the pixel format needs an even width and height
     max_fps: float | None = None  # the format's top frame rate; faster runs keep every k-th frame to stay under it
+    picture = "rgb"  # what _encode takes: "rgb" (h, w, 3) images or "yuv420p" planes (Renderer.render_yuv420)
 
     @classmethod
     def kept_every(cls, fps: float) -> int:
@@ -62,7 +63,6 @@ class _VideoWriter:
         if k == 1:
             return f"{n_frames} frames at {fps:g} fps"
         return f"{(n_frames + k - 1) // k} frames at {fps / k:g} fps (one in {k} of the run's {n_frames})"
-    picture = "rgb"  # what _encode takes: "rgb" (h, w, 3) images or "yuv420p" planes (Renderer.render_yuv420)
 
     def __init__(self, path: Path, size=None, fps: float | None = None, camera="front", samples=None, still=None,
                  still_at: float | None = None, background: bool = False, **render):

@@ -20,7 +20,6 @@ DEMO_SUFFIXES = (".mp4", ".gif", ".png")
 def run_demo(out="fishmotion-demo.mp4", scenario="paper-fig13", fish=None, seconds=20.0, fps=30.0,
              size=(1280, 720), camera="front", seed=None, still=None, progress=None):
     """Simulate ``scenario`` and write it to ``out``; returns (simulation, writer, wall seconds)."""
-    from ..api import check_run
     from ..tank import load_scenario, tank_simulation
 
     suffix = Path(out).suffix.lower()
@@ -29,7 +28,6 @@ def run_demo(out="fishmotion-demo.mp4", scenario="paper-fig13", fish=None, secon
                               f"{', '.join(DEMO_SUFFIXES)}, got {str(out)!r}")
     if still and suffix == ".png":
         raise FishmotionError("--still saves a frame of a video: with a snapshot sheet (.png) out, leave it out")
-    check_run(seconds, fps)
     sc = load_scenario(scenario, fish=fish, seconds=seconds, seed=seed, fps=fps)
     sim = tank_simulation(sc)
     if suffix == ".png":
