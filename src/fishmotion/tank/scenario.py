@@ -124,8 +124,8 @@ class BehaviourModel(_Model):
     # without bound every sweep visits the whole tank (fish_clearance_lengths = 1e9 made a 10k tank ~100×
     # slower); the world's clearances only make fewer paths free, clearance_lengths topped as the fish's for
     # symmetry, clearance_m not at all
-    look_ahead_lengths: Annotated[Pos, Field(le=100)] = 2.5  # look-ahead = this·L + look_ahead_s·speed
-    look_ahead_s: Annotated[Pos, Field(le=60)] = 1.5
+    look_ahead_lengths: Annotated[Pos, Field(le=100)] = 1.5  # look-ahead = this·L + look_ahead_s·speed
+    look_ahead_s: Annotated[Pos, Field(le=60)] = 0.75
     clearance_lengths: Annotated[Pos, Field(le=10)] = 0.15  # body points keep this·L + clearance_m from the world
     clearance_m: NonNeg = 0.015
     fish_clearance_lengths: Annotated[NonNeg, Field(le=10)] = 0.5  # and this·L from other fish's predicted bodies
