@@ -216,3 +216,46 @@ def test_brake_stops_when_the_speed_equation_says(name):
     assert took == pytest.approx(expected, abs=0.005)
     if name == "rainbow-trout":
         assert took == pytest.approx(0.92, abs=0.005)
+
+
+def test_a_fish_leaving_a_held_pose_lets_its_wave_die_down_in_place_first(species_name):
+    """A fish that left a still stage with its wave frozen (``relaxing``): its phase stays and the wave's level
+    falls to 0 at the square wave's edge rate (a fifth of a tail beat per unit), with no thrust, so it stays at
+    rest; then the wave beats again from nothing toward the stage's level, and the fish speeds up."""
+    sp = get_species(species_name)
+    table = SpeciesTable.of((sp,))
+    state = FishState(species=np.zeros(1, int), position=np.zeros((1, 3)), rotation=heading_rotation(np.zeros(1)),
+                      speed=np.zeros(1), phase=np.array([5.0]), intensity=np.array([1.6]))
+    state.relaxing[:] = True
+    controls = Controls(intensity=np.ones(1), drag=np.full(1, sp.glide_drag), fin_brake=np.zeros(1),
+                        on_path=np.zeros(1, bool))
+    dt = 1 / 200
+    omega = table.angular_frequency[0]
+    per_step = dt * omega / (2 * np.pi * 0.2)  # EDGE_BEATS = 0.2
+    steps = int(np.ceil(1.6 / per_step))
+    for k in range(steps):
+        propel(table, state, controls, dt)
+        assert state.phase[0] == 5.0 and state.speed[0] == 0.0 and np.all(state.position == 0.0)
+        assert state.intensity[0] == pytest.approx(max(1.6 - (k + 1) * per_step, 0.0), abs=1e-12)
+    assert state.intensity[0] == 0.0 and not state.relaxing[0]
+    propel(table, state, controls, dt)
+    assert state.phase[0] == pytest.approx(5.0 + omega * dt, rel=1e-12)
+    assert state.intensity[0] == pytest.approx(per_step, rel=1e-12)
+    assert state.speed[0] > 0.0
+
+
+def test_only_a_fish_leaving_a_still_stage_mid_beat_relaxes():
+    """`enter` marks a fish relaxing where it leaves a still stage (the brake's rest, where a held fish waits)
+    with its wave frozen above 0; not one braked to rest (its wave had died down), nor one leaving any other
+    stage."""
+    from fishmotion.motions import default_library
+    from fishmotion.play import enter
+
+    lib = default_library()
+    brake, cruise = lib.id("brake"), lib.id("cruise")
+    rest = lib.stage_names(brake).index("rest")
+    state = FishState(species=np.zeros(3, int), position=np.zeros((3, 3)), rotation=heading_rotation(np.zeros(3)),
+                      speed=np.zeros(3), intensity=np.array([1.6, 0.0, 1.0]),
+                      motion=np.array([brake, brake, cruise]), stage=np.array([rest, rest, 0]))
+    enter(lib, state, np.arange(3), lib.id("l-turn"), 0)
+    assert state.relaxing.tolist() == [True, False, False]

@@ -13,6 +13,8 @@ drives u back up to 0 at the same rate.
 I(t) is a square wave (Eq. 2, Fig. 4) whose level is set by the motion's stage: stages that make waves last whole
 tail beats (glide's "one normal wave" is a one-beat stage), and each edge ramps over a fifth of a tail beat so the
 body does not jump between poses. The level changes when the stage does, so short key steps of a turn get theirs.
+A fish leaving a held pose (``relaxing``, set by `fishmotion.play.enter`) first lets its frozen wave die down:
+its phase stays and its level falls to 0 at the edge rate, with no thrust; then it beats from nothing.
 
 Position: on a path the head tip advances by arc length u·Δt along the cubic Bezier (Eq. 5–6) and X_b is laid
 along its tangent (Eq. 7); off a path the fish coasts along X_b. Two numba kernels, parallel over fish from
@@ -148,8 +150,8 @@ def _speed_after(speed, level, drag, fin_brake, fin_to, length, cruise, dt):
     return u * length
 
 
-def _advance_kernel(dt, one_species, species, position, rotation, speed, phase, intensity, target, drag, fin_brake,
-                    fin_to, wave, follow, length, omega, cruise):
+def _advance_kernel(dt, one_species, species, position, rotation, speed, phase, intensity, relaxing, target, drag,
+                    fin_brake, fin_to, wave, follow, length, omega, cruise):
     """Every fish: wave phase, the square wave's edge, speed, and coasting when off a path.
 
     Three short loops without calls or branches, each over few arrays, so that each vectorises (one long loop
@@ -160,17 +162,22 @@ def _advance_kernel(dt, one_species, species, position, rotation, speed, phase, 
     if one_species >= 0:
         om, ln, cr = omega[one_species], length[one_species], cruise[one_species]
         for f in numba.prange(n):
-            phase[f] += om * dt * wave[f]
-            intensity[f] = _edge(intensity[f], target[f], om, dt * wave[f])
+            r = relaxing[f]  # the wave dies down in place (phase kept), making no thrust, then beats again
+            phase[f] += 0.0 if r else om * dt * wave[f]
+            intensity[f] = _edge(intensity[f], 0.0 if r else target[f], om, dt * wave[f])
+            relaxing[f] = r and intensity[f] > 0.0
         for f in numba.prange(n):
-            speed[f] = _speed_after(speed[f], intensity[f], drag[f], fin_brake[f], fin_to[f], ln, cr, dt * wave[f])
+            level = 0.0 if relaxing[f] else intensity[f]
+            speed[f] = _speed_after(speed[f], level, drag[f], fin_brake[f], fin_to[f], ln, cr, dt * wave[f])
     else:
         for f in numba.prange(n):
             s = species[f]
-            phase[f] += omega[s] * dt * wave[f]
-            intensity[f] = _edge(intensity[f], target[f], omega[s], dt * wave[f])
-            speed[f] = _speed_after(speed[f], intensity[f], drag[f], fin_brake[f], fin_to[f], length[s], cruise[s],
-                                    dt * wave[f])
+            r = relaxing[f]
+            phase[f] += 0.0 if r else omega[s] * dt * wave[f]
+            intensity[f] = _edge(intensity[f], 0.0 if r else target[f], omega[s], dt * wave[f])
+            relaxing[f] = r and intensity[f] > 0.0
+            speed[f] = _speed_after(speed[f], 0.0 if relaxing[f] else intensity[f], drag[f], fin_brake[f],
+                                    fin_to[f], length[s], cruise[s], dt * wave[f])
     for f in numba.prange(n):
         ds = 0.0 if follow[f] else speed[f] * dt * wave[f]
         for a in range(3):
@@ -207,7 +214,7 @@ def propel(table: SpeciesTable, state: FishState, controls: Controls, dt: float)
     advance = _advance_parallel if parallel else _advance_serial
     one_species = 0 if len(table.length_m) == 1 else -1
     advance(dt, one_species, state.species, state.position, state.rotation, state.speed, state.phase,
-            state.intensity, controls.intensity, controls.drag, controls.fin_brake,
+            state.intensity, state.relaxing, controls.intensity, controls.drag, controls.fin_brake,
             np.zeros(state.n) if controls.fin_to is None else controls.fin_to,
             np.ones(state.n) if controls.wave is None else controls.wave, controls.on_path,
             table.length_m, table.angular_frequency, table.cruise_speed_mps)

@@ -23,7 +23,8 @@ class FishState:
     gesture_gain (N,) signed scale of the motion's key frames (side and angle); path (N, 4, 3) m, Bezier control
     points; path_arc (N, 65) m, arc length at uniform t; path_s (N,) m travelled along the path; path_lo (N,)
     int, the index of path_arc's sample below path_s at the last step (where the next step looks first);
-    on_path (N,) bool; species (N,) int.
+    on_path (N,) bool; relaxing (N,) bool, a fish that left a held pose and lets its frozen wave die down before
+    it beats again (`fishmotion.play.enter`); species (N,) int.
     """
 
     species: np.ndarray
@@ -45,6 +46,7 @@ class FishState:
     path_s: np.ndarray = None
     path_lo: np.ndarray = None
     on_path: np.ndarray = None
+    relaxing: np.ndarray = None
     time: float = field(default=0.0)
 
     def __post_init__(self):
@@ -64,6 +66,7 @@ class FishState:
             path_s=np.zeros(n),
             path_lo=np.zeros(n, np.int64),
             on_path=np.zeros(n, bool),
+            relaxing=np.zeros(n, bool),
         )
         for key, value in defaults.items():
             if getattr(self, key) is None:

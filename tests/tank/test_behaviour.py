@@ -271,3 +271,37 @@ headings_deg = [0.0, -90.0, 0.0, 0.0, 0.0, 0.0]
         assert not backing and brain.tries[0] == tries + 1
     else:
         assert backing and brain.tries[0] == 0 and brain.chosen["back-off"] == 1
+
+
+def test_a_fish_held_bent_against_a_wall_swims_off(tank_run):
+    """A fish held mid-beat, its tail 1.2 mm from a wall and its head 56 mm (as fish 14 of paper-fig13 seed 3 was,
+    held 115 times from 25.6 s to the end of 30 s; here alone in an empty tank): resuming its frozen tail beat at
+    once swung the tail into the wall whatever it did next, and the rail held it for good. Letting the frozen
+    wave die down first frees it."""
+    from fishmotion.state import heading_rotation
+
+    def held_bent(sim):
+        st, lib = sim.state, sim.library
+        brake = lib.id("brake")
+        st.position[0] = [0.05632, 0.24369, 1.06229]
+        st.rotation[0] = heading_rotation(np.radians([-52.69]), np.radians([-1.728]))[0]
+        st.heading[0] = np.radians(-52.69)
+        st.speed[0] = 0.0
+        st.phase[0] = st.stage_phase[0] = 629.4851
+        st.intensity[0] = 1.6074  # the burst level of the C-turn it was held in
+        st.motion[0], st.stage[0] = brake, lib.stage_names(brake).index("rest")
+        st.stage_time[0] = 0.048
+        st.gesture_from[0] = np.radians([0.5345] * 2 + [1.069] * 2 + [1.6034] * 6 + [1.069] * 3 + [0.5345] * 2
+                                        + [28.505] * 2)
+        st.on_path[0] = False
+
+    sim, track = tank_run("""
+[[fish]]
+positions = [[0.05632, 0.24369, 1.06229]]
+""", seconds=8.0, setup=held_bent)
+    head = track["position"][:, 0]
+    # it swims off (~5 s and 55 holds in: each try bends it a little farther from the wall); before, it was held
+    # 161 times in these 8 s and its tail crept to 0.6 mm from the wall
+    assert np.linalg.norm(head[-1] - head[0]) > 2 * sim.table.length_m[0]
+    assert sim.brain.rail.held < 100
+    _no_violations(sim)
