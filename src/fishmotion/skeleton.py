@@ -160,6 +160,24 @@ def _pose_chunk(lo, hi, position, rotation, phase, intensity, gesture, g0, bent,
     along = np.empty(N_SEGMENTS)  # per segment, length × (cos ψ, sin ψ): its direction toward the head
     right = np.empty(N_SEGMENTS)
     _sincos_scaled(phase[lo:hi], intensity[lo:hi], sphi, cphi)
+    # the bent fish's turns Σ_{j<i} θ_j of segments 1 … 15, summed in order, then their sines and cosines in one
+    # vectorised pass (scalar libm calls, 15 a bent fish, were most of a turning tank's pose)
+    n_bent = 0
+    for k in range(hi - lo):
+        n_bent += bent[k]
+    turn = np.empty(n_bent * (N_SEGMENTS - 1))
+    at = 0
+    for k in range(hi - lo):
+        if bent[k]:
+            bend = 0.0
+            for i in range(1, N_SEGMENTS):
+                bend += gesture[lo + k - g0, i - 1]
+                turn[at] = bend
+                at += 1
+    sin_turn = np.empty(turn.shape[0])
+    cos_turn = np.empty(turn.shape[0])
+    _sincos_scaled(turn, np.ones(turn.shape[0]), sin_turn, cos_turn)
+    at = 0
     for f in range(lo, hi):
         k = f - lo
         s = species[f]
@@ -176,14 +194,13 @@ def _pose_chunk(lo, hi, position, rotation, phase, intensity, gesture, g0, bent,
             # lateral offset grows by dz (to the left), so sin ψ = −dz / |segment|
             along[i] = ds * q
             right[i] = -dz * q
-        if bent[k]:  # rotate segment i by −Σ_{j<i} θ_j (gestures add to the wave; few fish, so scalar)
-            bend = 0.0
+        if bent[k]:  # rotate segment i by −Σ_{j<i} θ_j (gestures add to the wave)
             for i in range(1, N_SEGMENTS):
-                bend += gesture[f - g0, i - 1]
-                if bend != 0.0:
-                    cb, sb = np.cos(bend), np.sin(bend)
+                if turn[at] != 0.0:
+                    cb, sb = cos_turn[at], sin_turn[at]
                     a, r = along[i], right[i]
                     along[i], right[i] = a * cb + r * sb, r * cb - a * sb
+                at += 1
         # the fish's frame in locals: the compiler cannot know `points` does not alias it
         px, py, pz = position[f, 0], position[f, 1], position[f, 2]
         fx, fy, fz = rotation[f, 0, 0], rotation[f, 1, 0], rotation[f, 2, 0]
