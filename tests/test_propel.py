@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from fishmotion import FishState, get_species, heading_rotation, simulate_motion
+from fishmotion.kernels import PARALLEL_MIN_FISH
 from fishmotion.play import Controls
 from fishmotion.propel import propel
 from fishmotion.species import SpeciesTable
@@ -218,30 +219,46 @@ def test_brake_stops_when_the_speed_equation_says(name):
         assert took == pytest.approx(0.92, abs=0.005)
 
 
-def test_a_fish_leaving_a_held_pose_lets_its_wave_die_down_in_place_first(species_name):
+@pytest.mark.parametrize("n, other_species", [(1, False), (1, True), (PARALLEL_MIN_FISH, False),
+                                              (PARALLEL_MIN_FISH, True)],
+                         ids=["serial", "serial-two-species", "parallel", "parallel-two-species"])
+def test_a_fish_leaving_a_held_pose_lets_its_wave_die_down_in_place_first(species_name, n, other_species):
     """A fish that left a still stage with its wave frozen (``relaxing``): its phase stays and the wave's level
     falls to 0 at the square wave's edge rate (a fifth of a tail beat per unit), with no thrust, so it stays at
-    rest; then the wave beats again from nothing toward the stage's level, and the fish speeds up."""
+    rest, and its stage's clock waits; then the wave beats again from nothing toward the stage's level, and the
+    fish speeds up. In each of the
+    integrator's four variants (one species or several, serial or parallel); the other fish, not relaxing, beat."""
     sp = get_species(species_name)
-    table = SpeciesTable.of((sp,))
-    state = FishState(species=np.zeros(1, int), position=np.zeros((1, 3)), rotation=heading_rotation(np.zeros(1)),
-                      speed=np.zeros(1), phase=np.array([5.0]), intensity=np.array([1.6]))
-    state.relaxing[:] = True
-    controls = Controls(intensity=np.ones(1), drag=np.full(1, sp.glide_drag), fin_brake=np.zeros(1),
-                        on_path=np.zeros(1, bool))
+    species = (get_species("goldfish" if species_name != "goldfish" else "rainbow-trout"), sp) if other_species \
+        else (sp,)
+    table = SpeciesTable.of(species)
+    s = len(species) - 1  # the relaxing fish's species
+    state = FishState(species=np.full(n, s), position=np.zeros((n, 3)), rotation=heading_rotation(np.zeros(n)),
+                      speed=np.zeros(n), phase=np.full(n, 5.0), intensity=np.full(n, 1.6))
+    if other_species:
+        state.species[1::2] = 0
+    relaxing = state.species == s
+    relaxing[1::3] = False  # some of its species beat at once
+    state.relaxing[:] = relaxing
+    controls = Controls(intensity=np.ones(n), drag=table.glide_drag[state.species], fin_brake=np.zeros(n),
+                        on_path=np.zeros(n, bool))
     dt = 1 / 200
-    omega = table.angular_frequency[0]
+    omega = table.angular_frequency[s]
     per_step = dt * omega / (2 * np.pi * 0.2)  # EDGE_BEATS = 0.2
     steps = int(np.ceil(1.6 / per_step))
     for k in range(steps):
         propel(table, state, controls, dt)
-        assert state.phase[0] == 5.0 and state.speed[0] == 0.0 and np.all(state.position == 0.0)
-        assert state.intensity[0] == pytest.approx(max(1.6 - (k + 1) * per_step, 0.0), abs=1e-12)
-    assert state.intensity[0] == 0.0 and not state.relaxing[0]
+        r = relaxing
+        assert np.all(state.phase[r] == 5.0) and np.all(state.speed[r] == 0.0) and np.all(state.position[r] == 0.0)
+        assert np.all(state.stage_time[r] == 0.0)  # the stage waits: its gesture does not bend the body in place
+        np.testing.assert_allclose(state.stage_time[~r], (k + 1) * dt, rtol=1e-12)
+        np.testing.assert_allclose(state.intensity[r], max(1.6 - (k + 1) * per_step, 0.0), rtol=0, atol=1e-12)
+        assert np.all(state.phase[~r] > 5.0) and np.all(state.speed[~r] > 0.0)
+    assert np.all(state.intensity[relaxing] == 0.0) and not state.relaxing.any()
     propel(table, state, controls, dt)
-    assert state.phase[0] == pytest.approx(5.0 + omega * dt, rel=1e-12)
-    assert state.intensity[0] == pytest.approx(per_step, rel=1e-12)
-    assert state.speed[0] > 0.0
+    np.testing.assert_allclose(state.phase[relaxing], 5.0 + omega * dt, rtol=1e-12)
+    np.testing.assert_allclose(state.intensity[relaxing], per_step, rtol=1e-12)
+    assert np.all(state.speed[relaxing] > 0.0)
 
 
 def test_only_a_fish_leaving_a_still_stage_mid_beat_relaxes():
@@ -257,5 +274,13 @@ def test_only_a_fish_leaving_a_still_stage_mid_beat_relaxes():
     state = FishState(species=np.zeros(3, int), position=np.zeros((3, 3)), rotation=heading_rotation(np.zeros(3)),
                       speed=np.zeros(3), intensity=np.array([1.6, 0.0, 1.0]),
                       motion=np.array([brake, brake, cruise]), stage=np.array([rest, rest, 0]))
-    enter(lib, state, np.arange(3), lib.id("l-turn"), 0)
+    assert not state.relaxing.any()  # a new state relaxes nowhere
+    enter(lib, state, np.arange(3), lib.id("cruise"), 0)
+    assert state.relaxing.tolist() == [True, False, False]
+    # one that swims on from rest and at once starts something else (a climb) relaxes on, its level still up
+    enter(lib, state, np.arange(3), lib.id("ascend"), 0)
+    assert state.relaxing.tolist() == [True, False, False]
+    # held again while relaxing, then swimming on: still relaxing
+    enter(lib, state, np.array([0]), brake, rest)
+    enter(lib, state, np.array([0]), lib.id("l-turn"), 0)
     assert state.relaxing.tolist() == [True, False, False]

@@ -171,8 +171,9 @@ def enter(lib: MotionLibrary, state: FishState, which: np.ndarray, motion, stage
     state.gesture_from[ids] = now
     # a fish leaving a still stage (held mid-beat: its wave frozen at the level it had) first lets that wave die
     # down where it is, then beats from nothing, as a fish that braked to rest does: resumed at once, the frozen
-    # tail beat swung a fish held bent against a wall 2.4-7.8 mm into it whatever it did next
-    state.relaxing[ids] = lib.still[state.motion[ids], state.stage[ids]] & (state.intensity[ids] > 0.0)
+    # tail beat swung a fish held bent against a wall 2.4-7.8 mm into it whatever it did next. A fish still
+    # relaxing stays so through further stage changes (one that swims on from rest may start a climb at once)
+    state.relaxing[ids] |= lib.still[state.motion[ids], state.stage[ids]] & (state.intensity[ids] > 0.0)
     state.motion[ids] = motion
     state.stage[ids] = stage
     state.stage_time[ids] = 0.0

@@ -14,7 +14,8 @@ I(t) is a square wave (Eq. 2, Fig. 4) whose level is set by the motion's stage: 
 tail beats (glide's "one normal wave" is a one-beat stage), and each edge ramps over a fifth of a tail beat so the
 body does not jump between poses. The level changes when the stage does, so short key steps of a turn get theirs.
 A fish leaving a held pose (``relaxing``, set by `fishmotion.play.enter`) first lets its frozen wave die down:
-its phase stays and its level falls to 0 at the edge rate, with no thrust; then it beats from nothing.
+its phase and its stage's clock stay and its level falls to 0 at the edge rate, with no thrust; then it beats from
+nothing.
 
 Position: on a path the head tip advances by arc length u·Δt along the cubic Bezier (Eq. 5–6) and X_b is laid
 along its tangent (Eq. 7); off a path the fish coasts along X_b. Two numba kernels, parallel over fish from
@@ -150,8 +151,8 @@ def _speed_after(speed, level, drag, fin_brake, fin_to, length, cruise, dt):
     return u * length
 
 
-def _advance_kernel(dt, one_species, species, position, rotation, speed, phase, intensity, relaxing, target, drag,
-                    fin_brake, fin_to, wave, follow, length, omega, cruise):
+def _advance_kernel(dt, one_species, species, position, rotation, speed, phase, intensity, relaxing, stage_time,
+                    target, drag, fin_brake, fin_to, wave, follow, length, omega, cruise):
     """Every fish: wave phase, the square wave's edge, speed, and coasting when off a path.
 
     Three short loops without calls or branches, each over few arrays, so that each vectorises (one long loop
@@ -162,7 +163,10 @@ def _advance_kernel(dt, one_species, species, position, rotation, speed, phase, 
     if one_species >= 0:
         om, ln, cr = omega[one_species], length[one_species], cruise[one_species]
         for f in numba.prange(n):
-            r = relaxing[f]  # the wave dies down in place (phase kept), making no thrust, then beats again
+            # relaxing: the wave dies down in place (phase kept), making no thrust, and the stage waits (its
+            # gesture does not bend the body where it lies); then the fish beats again from nothing
+            r = relaxing[f]
+            stage_time[f] += 0.0 if r else dt
             phase[f] += 0.0 if r else om * dt * wave[f]
             intensity[f] = _edge(intensity[f], 0.0 if r else target[f], om, dt * wave[f])
             relaxing[f] = r and intensity[f] > 0.0
@@ -173,6 +177,7 @@ def _advance_kernel(dt, one_species, species, position, rotation, speed, phase, 
         for f in numba.prange(n):
             s = species[f]
             r = relaxing[f]
+            stage_time[f] += 0.0 if r else dt
             phase[f] += 0.0 if r else omega[s] * dt * wave[f]
             intensity[f] = _edge(intensity[f], 0.0 if r else target[f], omega[s], dt * wave[f])
             relaxing[f] = r and intensity[f] > 0.0
@@ -214,12 +219,11 @@ def propel(table: SpeciesTable, state: FishState, controls: Controls, dt: float)
     advance = _advance_parallel if parallel else _advance_serial
     one_species = 0 if len(table.length_m) == 1 else -1
     advance(dt, one_species, state.species, state.position, state.rotation, state.speed, state.phase,
-            state.intensity, state.relaxing, controls.intensity, controls.drag, controls.fin_brake,
+            state.intensity, state.relaxing, state.stage_time, controls.intensity, controls.drag, controls.fin_brake,
             np.zeros(state.n) if controls.fin_to is None else controls.fin_to,
             np.ones(state.n) if controls.wave is None else controls.wave, controls.on_path,
             table.length_m, table.angular_frequency, table.cruise_speed_mps)
     on_path = _path_parallel if parallel else _path_serial
     on_path(dt, state.position, state.rotation, state.heading, state.speed, state.path, state.path_arc,
             state.path_s, state.path_lo, state.on_path, controls.on_path)
-    state.stage_time += dt
     state.time += dt

@@ -75,6 +75,7 @@ class FishState:
         self.position = np.asarray(self.position, float)
         self.rotation = np.asarray(self.rotation, float)
         self.speed = np.asarray(self.speed, float)
+        self.relaxing = np.asarray(self.relaxing, bool)  # read as a flag by the propel kernel
         if self.heading is None:
             self.heading = heading_pitch(self.rotation)[0]
 
