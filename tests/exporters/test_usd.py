@@ -2,6 +2,8 @@
 18-joint skeleton per fish, an animation over the recording's frames at its fps, joint transforms that reproduce the
 simulated midline, a skinned mesh whose tail follows the recorded tail tip; and USD's validators report no error."""
 
+import re
+
 import numpy as np
 import pytest
 from gltf_helpers import many_fish
@@ -217,7 +219,8 @@ def tf_error(text: str):
 @pytest.mark.parametrize("suffix, first, free, reason", [
     (".usda", "Error occurred writing file: No space left on device", 10**9, "no space left on device"),
     (".usdc", "Failed to write bytes", 0, "no space left on device"),  # a vague error, but the disk is full
-    (".usd", "Failed to write bytes", 10**9, "usd-core: Python runtime error: Failed to write bytes"),
+    # usd-core's own words, whatever prefix Tf gives an error raised from Python (as this test's are)
+    (".usd", "Failed to write bytes", 10**9, re.compile(r"usd-core: (.*: )?Failed to write bytes")),
 ], ids=["usda-quoted-errno", "usdc-vague-full-disk", "usd-vague"])
 def test_a_failed_export_fails_the_run_with_one_line_and_leaves_no_file(tmp_path, monkeypatch, capsys, suffix, first,
                                                                         free, reason):
@@ -238,6 +241,9 @@ def test_a_failed_export_fails_the_run_with_one_line_and_leaves_no_file(tmp_path
     monkeypatch.setattr(Sdf.Layer, "Export", full)
     out = tmp_path / f"a{suffix}"
     status = main(["motion", "cruise", "--out", str(out), "--seconds", "1", "--fps", "10"])
-    assert capsys.readouterr().err.strip().splitlines() == [f"fishmotion: error: cannot write {str(out)!r}: {reason}"]
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1
+    said = lines[0].removeprefix(f"fishmotion: error: cannot write {str(out)!r}: ")
+    assert reason.fullmatch(said) if isinstance(reason, re.Pattern) else said == reason, lines[0]
     assert status == 2
     assert list(tmp_path.iterdir()) == []
