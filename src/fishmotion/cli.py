@@ -133,7 +133,7 @@ def demo(out, scenario, fish, seconds, fps, size, camera, seed, still):
                                      progress=progress)
     n_frames = frame_count(sim.state.time, fps)
     click.echo(f"wrote {out}: {sim.state.n} fish, {sim.state.time:.1f} s, {_frames_written(out, n_frames, fps)}, "
-               f"made in {wall:.1f} s ({wall / max(sim.state.time, 1e-9):.2f}x real time)")
+               f"made in {wall:.1f} s ({wall / max(sim.state.time, 1e-9):.2f} s per simulated second)")
     if still:
         click.echo(f"wrote {still}")
     click.echo("cost profile (as the paper's Table 3, share of the work):")
