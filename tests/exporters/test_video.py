@@ -343,6 +343,9 @@ def test_a_background_writer_that_fails_ends_the_run_with_one_line_naming_the_fi
     assert run.returncode == 2, run.stderr
     # (the last line: a GL driver may print warnings of its own before it)
     assert run.stderr.splitlines()[-1] == f"fishmotion: error: cannot write {str(out)!r}: No space left on device"
+    # the queues to the child are let go before exit: let go during it, their semaphores made the resource
+    # tracker warn of a leak after that line (seen in 1 run of 6 to 16 before)
+    assert "resource_tracker" not in run.stderr
     assert list(out.parent.iterdir()) == []
 
 

@@ -151,10 +151,28 @@ class _VideoWriter:
 
     def _drop_worker(self) -> None:
         """Forget a child that has exited; whatever temporary files it left are removed here."""
-        self.inbox.cancel_join_thread()  # frames still queued for a dead child must not hold up this exit
+        self._release_queues()
         for tmp in self.worker_files:
             tmp.unlink(missing_ok=True)
         self.worker, self.worker_files = None, []
+
+    def _release_queues(self) -> None:
+        """Let go of the queues to a child that has exited, now rather than as the interpreter shuts down: a
+        queue's semaphores let go then were unlinked but not unregistered, and the resource tracker printed two
+        warnings after the run's one line (a failed demo, 1 run in 6 to 16). What the child left unread is read
+        here first, so that the thread feeding the queue can finish."""
+        inbox, outbox, self.inbox, self.outbox = self.inbox, self.outbox, None, None
+        try:
+            while True:
+                inbox.get(timeout=0.05)
+        except (queue.Empty, OSError, EOFError):
+            pass
+        inbox.cancel_join_thread()  # a feeder that cannot finish (a child killed mid-read) must not hold up the exit
+        feeder = getattr(inbox, "_thread", None)  # CPython's Queue: the thread that sends what was put
+        inbox.close()
+        outbox.close()
+        if feeder is not None:
+            feeder.join(timeout=5.0)
 
     def write(self, frame: Frame) -> None:
         if self.worker is not None:
@@ -191,6 +209,7 @@ class _VideoWriter:
             self.inbox.put(("close", None))
             _, (timings, frames) = self._worker_report(block=True)  # ("done", ...); errors are raised
             self.worker.join()
+            self._release_queues()
             self.worker, self.worker_files = None, []
             self.timings, self.frames_written = timings, frames
             return
