@@ -134,6 +134,16 @@ def _edge(level, target, omega, dt):
 
 
 @numba.njit(cache=True, inline="always")
+def _wave_step(relaxing, stage_time, phase, level, target, omega, dt, wave):
+    """(stage time, phase, level, relaxing) after dt: the phase on and the square wave's edge toward the stage's
+    target. A relaxing fish keeps its phase and its stage's clock while its level dies down to 0 (its frozen wave
+    relaxes in place, and its gesture does not bend the body where it lies), then beats from nothing."""
+    level = _edge(level, 0.0 if relaxing else target, omega, dt * wave)
+    return (stage_time + (0.0 if relaxing else dt), phase + (0.0 if relaxing else omega * dt * wave), level,
+            relaxing and level > 0.0)
+
+
+@numba.njit(cache=True, inline="always")
 def _speed_after(speed, level, drag, fin_brake, fin_to, length, cruise, dt):
     """Speed (m/s) after dt: Euler on du/dt = b·((I·u_c)² − u·|u|) ∓ a_fin in body lengths per second, the fins
     driving u toward fin_to (m/s, ≤ 0) and stopping there."""
@@ -163,24 +173,16 @@ def _advance_kernel(dt, one_species, species, position, rotation, speed, phase, 
     if one_species >= 0:
         om, ln, cr = omega[one_species], length[one_species], cruise[one_species]
         for f in numba.prange(n):
-            # relaxing: the wave dies down in place (phase kept), making no thrust, and the stage waits (its
-            # gesture does not bend the body where it lies); then the fish beats again from nothing
-            r = relaxing[f]
-            stage_time[f] += 0.0 if r else dt
-            phase[f] += 0.0 if r else om * dt * wave[f]
-            intensity[f] = _edge(intensity[f], 0.0 if r else target[f], om, dt * wave[f])
-            relaxing[f] = r and intensity[f] > 0.0
+            stage_time[f], phase[f], intensity[f], relaxing[f] = _wave_step(
+                relaxing[f], stage_time[f], phase[f], intensity[f], target[f], om, dt, wave[f])
         for f in numba.prange(n):
             level = 0.0 if relaxing[f] else intensity[f]
             speed[f] = _speed_after(speed[f], level, drag[f], fin_brake[f], fin_to[f], ln, cr, dt * wave[f])
     else:
         for f in numba.prange(n):
             s = species[f]
-            r = relaxing[f]
-            stage_time[f] += 0.0 if r else dt
-            phase[f] += 0.0 if r else omega[s] * dt * wave[f]
-            intensity[f] = _edge(intensity[f], 0.0 if r else target[f], omega[s], dt * wave[f])
-            relaxing[f] = r and intensity[f] > 0.0
+            stage_time[f], phase[f], intensity[f], relaxing[f] = _wave_step(
+                relaxing[f], stage_time[f], phase[f], intensity[f], target[f], omega[s], dt, wave[f])
             speed[f] = _speed_after(speed[f], 0.0 if relaxing[f] else intensity[f], drag[f], fin_brake[f],
                                     fin_to[f], length[s], cruise[s], dt * wave[f])
     for f in numba.prange(n):
