@@ -539,7 +539,9 @@ def _scratch(n_obstacles):
             np.empty(MAX_NEAR, np.int64))
 
 
-@numba.njit(cache=True, parallel=True)
+# error_model "numpy": no zero-division checks in the sweep's loops (its divisors are guarded); bitwise the same
+# clearances, 7 % less time (a 10k decision pass's captured sweeps on one thread, 158 → 146 ms, alternated)
+@numba.njit(cache=True, parallel=True, error_model="numpy")
 def _sweep_parallel(parts, visit, paths, span, bodies, speed, self_id, size, heights, bed, kind, center,
         half, g_start, g_order, g_cell, g_dims, g_points, nb_pos, nb_fwd, nb_speed, nb_body, nb_path, nb_arc, nb_s,
         nb_on, nb_box, limits, out):
@@ -552,7 +554,7 @@ def _sweep_parallel(parts, visit, paths, span, bodies, speed, self_id, size, hei
                        nb_arc, nb_s, nb_on, nb_box, limits, out, scratch)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _sweep_serial(parts, visit, paths, span, bodies, speed, self_id, size, heights, bed, kind, center,
         half, g_start, g_order, g_cell, g_dims, g_points, nb_pos, nb_fwd, nb_speed, nb_body, nb_path, nb_arc, nb_s,
         nb_on, nb_box, limits, out):
