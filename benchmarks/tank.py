@@ -101,7 +101,7 @@ def main():
     ap.add_argument("--settle", type=float, default=SETTLE_S, help="simulated seconds run before timing")
     args = ap.parse_args()
     mesa = Path(args.mesa)
-    if not mesa.exists():
+    if not mesa.is_file():
         print(f"(no {mesa}: python -m venv .venv-bench && .venv-bench/bin/pip install mesa — Mesa column skipped)")
     run_tank(50, "paper-fig13", 0.2)  # compile the numba kernels (cached on disk after the first run)
     print(f"timed after {args.settle:g} simulated s")
@@ -113,7 +113,7 @@ def main():
             continue
         r = run_tank(n, scenario, seconds, args.settle)
         m_text, ratio = "-", ""
-        if mesa.exists():
+        if mesa.is_file():
             estimate = None if mesa_prev is None else mesa_prev[1] * (n / mesa_prev[0]) ** 2
             if estimate is not None and estimate > args.mesa_budget:
                 m_text = f"~{1 / estimate:.1e} est."

@@ -1,0 +1,129 @@
+"""The examples in the README and docs/ work when pasted: every `fishmotion` command of their shell blocks runs
+(but the live window) and writes what it says, their Python blocks run and print what their comments say, the
+scenario file shown in docs/tank.md loads and runs, and every benchmark runs in its smallest setting.
+
+Blocks are read from the files, not copied here, so a doc that changes is tested as it now reads."""
+
+import os
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+FISHMOTION = shutil.which("fishmotion", path=os.pathsep.join([str(Path(sys.executable).parent),
+                                                               os.environ.get("PATH", "")]))
+# commands a test cannot run as pasted: a window that waits for its user
+NOT_RUN = {"live"}
+
+
+def blocks(doc: str, *languages: str) -> list[str]:
+    """The fenced code blocks of doc (a path under the repository) in one of languages ('' for a bare fence)."""
+    text = (ROOT / doc).read_text()
+    found = re.findall(r"^```(\w*)\n(.*?)^```", text, flags=re.S | re.M)
+    return [body for lang, body in found if lang in languages]
+
+
+def commands(doc: str) -> list[list[str]]:
+    """The `fishmotion …` command lines of doc's shell blocks, comments dropped, as argument lists."""
+    out = []
+    for body in blocks(doc, "bash", "sh", ""):
+        for line in body.splitlines():
+            args = shlex.split(line, comments=True)
+            if args[:1] == ["fishmotion"] and args[1] not in NOT_RUN:
+                out.append(args)
+    return out
+
+
+def run(args, cwd, timeout=600):
+    done = subprocess.run([FISHMOTION, *args[1:]], cwd=cwd, capture_output=True, text=True, timeout=timeout)
+    assert done.returncode == 0, f"{shlex.join(args)}: {done.stderr[-2000:]}"
+    return done
+
+
+def outputs(args) -> list[str]:
+    """The files a command line names with --out or --still (the demo's default video where it names none)."""
+    named = [args[k + 1] for k, a in enumerate(args) if a in ("--out", "--still")]
+    return named or (["fishmotion-demo.mp4"] if args[1] == "demo" else [])
+
+
+DOC_COMMANDS = [(doc, args) for doc in ("README.md", "docs/gltf.md", "docs/render.md", "docs/tank.md")
+                for args in commands(doc)]
+
+
+def test_the_docs_have_commands_to_run():
+    # the README's quick start alone shows ten; a change to the block parsing that found none would pass below
+    assert FISHMOTION, "the fishmotion command is not installed (pip install -e .)"
+    assert len(DOC_COMMANDS) >= 15
+    assert all(outputs(a) for _, a in DOC_COMMANDS if a[1] != "species")
+
+
+@pytest.mark.parametrize(("doc", "args"), DOC_COMMANDS, ids=[f"{d}: {shlex.join(a[1:])}" for d, a in DOC_COMMANDS])
+def test_a_documented_command_runs_and_writes_its_file(tmp_path, doc, args):
+    done = run(args, tmp_path)
+    if args[1] == "species":
+        assert "rainbow-trout" in done.stdout
+    for name in outputs(args):
+        assert (tmp_path / name).stat().st_size > 0, name
+    assert not [p.name for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary file left behind
+
+
+def _exec(code, cwd, monkeypatch, capsys):
+    monkeypatch.chdir(cwd)
+    space = {}
+    exec(compile(code, "<doc>", "exec"), space)  # noqa: S102 — the docs' own example, run as a user would
+    return space, capsys.readouterr().out
+
+
+def test_the_readme_python_example_gives_what_its_comments_say(tmp_path, monkeypatch, capsys):
+    (code,) = blocks("README.md", "python")
+    space, _ = _exec(code, tmp_path, monkeypatch, capsys)
+    rec = space["rec"]
+    assert rec.stack("points").shape == (91, 1, 17, 3)  # "(91 frames, 1 fish, 17 points, 3)"
+    np.testing.assert_allclose(rec.stack("heading_deg")[-1], [-120.0], atol=0.05)  # "array([-120.])"
+    assert (tmp_path / "glide.parquet").stat().st_size > 0
+
+
+def test_the_tank_guide_python_example_gives_what_its_comments_say(tmp_path, monkeypatch, capsys):
+    (code,) = blocks("docs/tank.md", "python")
+    space, printed = _exec(code, tmp_path, monkeypatch, capsys)
+    assert space["rec"].stack("points").shape == (61, 20, 17, 3)
+    assert "violations 0" in printed  # the summary printed, and the guarantees held
+
+
+def test_the_scenario_file_shown_in_the_tank_guide_loads_and_runs(tmp_path):
+    (toml,) = blocks("docs/tank.md", "toml")
+    (tmp_path / "shown.toml").write_text(toml)
+    done = run(["fishmotion", "tank", "shown.toml", "--seconds", "0.5", "--out", "shown.csv"], tmp_path)
+    assert "violations 0" in done.stderr  # the summary goes to stderr, as progress does
+    assert (tmp_path / "shown.csv").stat().st_size > 0
+
+
+BENCHMARKS = {  # each benchmark in its smallest setting: it runs and prints its table
+    "engine.py": ["--quick"],
+    "turns.py": ["--fish", "100", "--quick"],
+    "table.py": ["--fish", "100", "--frames", "2"],
+    "tank.py": ["--max-fish", "100", "--settle", "0.2", "--mesa", "no-mesa-here"],
+    "render.py": ["--no-demo", "--repeats", "1"],
+}
+
+
+def test_every_benchmark_the_readme_lists_is_run_here():
+    listed = {Path(shlex.split(line, comments=True)[1]).name
+              for body in blocks("README.md", "bash") for line in body.splitlines()
+              if line.startswith("python benchmarks/")}
+    assert listed == set(BENCHMARKS) == {p.name for p in (ROOT / "benchmarks").glob("*.py")}
+
+
+@pytest.mark.parametrize("name", sorted(BENCHMARKS))
+def test_a_benchmark_runs_in_its_smallest_setting(tmp_path, name):
+    done = subprocess.run([sys.executable, str(ROOT / "benchmarks" / name), *BENCHMARKS[name]], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    # a table: some row of it holds a measured rate (a number with a decimal point)
+    assert re.search(r"^\s*\S.*\s\d+\.\d+(\s|$)", done.stdout, flags=re.M), done.stdout
