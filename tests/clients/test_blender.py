@@ -4,6 +4,8 @@ the tail bone swings from side to side."""
 
 import json
 import os
+import re
+import shlex
 import subprocess
 from pathlib import Path
 
@@ -12,6 +14,7 @@ import pytest
 from clients_helpers import ROOT, missing_tool
 
 from fishmotion import get_species, write_motion
+from fishmotion.cli import main
 
 BLENDER_PYTHON = Path(os.environ.get("FISHMOTION_BPY_PYTHON", ROOT / ".venv-blender" / "bin" / "python"))
 
@@ -87,3 +90,18 @@ def test_fish_faces_forward_and_turns_the_right_way(blender, blender_turn):
     head = np.array(turn["root"])
     travel = head[-1] - head[-4]  # the last 0.3 s, cruising on after the turn
     assert travel[1] > 0 and abs(travel[1]) > 5 * abs(travel[0])
+
+
+def test_the_gltf_guides_blender_snippet_prints_what_it_says(tmp_path, monkeypatch):
+    """docs/gltf.md: its shell block's first command writes cturn.glb, and its Blender Python block, pasted into
+    Blender's Python, prints the comment's '18 bones, frames 0.0 to 90.0'."""
+    if not BLENDER_PYTHON.exists():
+        missing_tool(f"no bpy at {BLENDER_PYTHON}")
+    text = (ROOT / "docs" / "gltf.md").read_text()
+    shell = re.search(r"^```sh\n(fishmotion motion c-turn --out cturn\.glb[^\n]*)\n", text, flags=re.M).group(1)
+    (snippet,) = re.findall(r"^```python\n(.*?)^```", text, flags=re.S | re.M)
+    monkeypatch.chdir(tmp_path)
+    assert main(shlex.split(shell, comments=True)[1:]) == 0
+    run = subprocess.run([str(BLENDER_PYTHON), "-c", snippet], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-3000:]
+    assert "18 bones, frames 0.0 to 90.0" in run.stdout
