@@ -4,6 +4,7 @@ scenario file shown in docs/tank.md loads and runs, and every benchmark runs in 
 
 Blocks are read from the files, not copied here, so a doc that changes is tested as it now reads."""
 
+import ast
 import os
 import re
 import shlex
@@ -89,11 +90,15 @@ def test_the_readme_python_example_gives_what_its_comments_say(tmp_path, monkeyp
     assert (tmp_path / "glide.parquet").stat().st_size > 0
 
 
-def test_the_tank_guide_python_example_gives_what_its_comments_say(tmp_path, monkeypatch, capsys):
-    (code,) = blocks("docs/tank.md", "python")
-    space, printed = _exec(code, tmp_path, monkeypatch, capsys)
+def test_the_tank_guide_python_examples_give_what_their_comments_say(tmp_path, monkeypatch, capsys):
+    run_recorded, own_loop = blocks("docs/tank.md", "python")
+    space, printed = _exec(run_recorded, tmp_path, monkeypatch, capsys)
     assert space["rec"].stack("points").shape == (61, 20, 17, 3)
     assert "violations 0" in printed  # the summary printed, and the guarantees held
+    space, printed = _exec(own_loop, tmp_path, monkeypatch, capsys)
+    assert printed.splitlines()[0] == "(30, 17, 3) 0 violations"
+    assert space["sim"].steps == 480 and space["sim"].state.time == pytest.approx(2.0)
+    assert set(ast.literal_eval(printed.splitlines()[1])) <= set(space["names"])  # motion names it printed
 
 
 def test_the_scenario_file_shown_in_the_tank_guide_loads_and_runs(tmp_path):

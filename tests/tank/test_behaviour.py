@@ -102,6 +102,24 @@ def test_every_fish_decides_once_per_interval_in_batches(monkeypatch, interval, 
     assert np.all(counts == 6)
 
 
+def test_a_tank_refuses_a_step_of_another_dt_than_its_first():
+    """The decision slots, the guard's step reach and the rail's trial steps are set up for the first step's dt: a
+    later step of another dt is refused in one line, the state as it was."""
+    from fishmotion.errors import FishmotionError
+    from fishmotion.simulation import step_size
+    from fishmotion.tank import load_scenario, tank_simulation
+
+    sim = tank_simulation(load_scenario("paper-fig13", fish=5, seconds=1.0))
+    dt, _ = step_size(60.0)
+    sim.step(dt)
+    before = sim.state.position.copy()
+    with pytest.raises(FishmotionError, match=r"dt of its first step \(0.00416667 s\), got 0.005 s"):
+        sim.step(1 / 200)
+    assert np.array_equal(sim.state.position, before) and sim.steps == 1
+    sim.step(dt)  # the same dt goes on
+    assert sim.steps == 2
+
+
 def test_fish_at_rest_nose_on_to_a_wall_backs_off_and_turns_away(tank_run):
     """Nose 1 mm from a wall and at rest, held mid-cruise (its wave level still 1), no turn has room (each path's
     first part runs into the wall): the fish backs off with its fins (the brake's back stage), then turns away and

@@ -25,6 +25,7 @@ import numba
 import numpy as np
 
 from ..api import start_motion_of
+from ..errors import FishmotionError
 from ..play import enter
 from ..propel import arc_lookup
 from ..turns import plan_paths
@@ -137,6 +138,8 @@ class Brain:
     def __call__(self, sim, dt) -> None:
         if self.rng is None:
             self.setup(sim, dt)
+        elif dt != self.dt:  # the decision slots, the guard's step reach and the rail's trials are set for one dt
+            raise FishmotionError(f"a tank steps with the dt of its first step ({self.dt:g} s), got {dt:g} s")
         st = sim.state
         table, p = sim.table, self.params
         length = table.length_m[st.species]
