@@ -63,6 +63,18 @@ def test_species_option_and_listing(tmp_path, capsys):
     assert main(["motion", "cruise", "--species", "european-eel", "--out", str(out), "--seconds", "1"]) == 0
 
 
+def test_scenarios_lists_every_shipped_scenario_as_its_file_says(capsys):
+    from fishmotion.tank.scenario import read_scenario_file, scenario_names
+
+    assert main(["scenarios"]) == 0
+    rows = {line.split()[0]: line for line in capsys.readouterr().out.splitlines()[1:]}
+    assert set(rows) == set(scenario_names()) >= {"paper-fig13", "paper-50", "large-10k", "large-100k"}
+    assert rows["paper-fig13"].split()[1:2] == ["100"] and rows["large-100k"].split()[1:2] == ["100,000"]
+    for name, line in rows.items():
+        _, model = read_scenario_file(name)
+        assert line.endswith(model.description) and f" {len(model.obstacles)} " in line
+
+
 @pytest.mark.parametrize(
     "args",
     [
@@ -193,7 +205,7 @@ def test_help_lists_every_command_with_a_whole_summary(capsys):
     period ("Fig.") or at click's 45 characters ("...")."""
     assert main(["--help"]) == 0
     listed = capsys.readouterr().out.split("Commands:")[1].strip().splitlines()
-    assert {line.split()[0] for line in listed} == {"demo", "figure", "live", "motion", "species", "tank"}
+    assert {line.split()[0] for line in listed} == {"demo", "figure", "live", "motion", "scenarios", "species", "tank"}
     for line in listed:
         assert line.rstrip().endswith(".") and not line.rstrip().endswith("..."), line
 

@@ -21,6 +21,7 @@ FISHMOTION = shutil.which("fishmotion", path=os.pathsep.join([str(Path(sys.execu
                                                                os.environ.get("PATH", "")]))
 # commands a test cannot run as pasted: a window that waits for its user
 NOT_RUN = {"live"}
+LISTINGS = {"species": "rainbow-trout", "scenarios": "paper-fig13"}  # commands that print, and a name they list
 
 
 def blocks(doc: str, *languages: str) -> list[str]:
@@ -61,14 +62,14 @@ def test_the_docs_have_commands_to_run():
     # the README's quick start alone shows ten; a change to the block parsing that found none would pass below
     assert FISHMOTION, "the fishmotion command is not installed (pip install -e .)"
     assert len(DOC_COMMANDS) >= 15
-    assert all(outputs(a) for _, a in DOC_COMMANDS if a[1] != "species")
+    assert all(outputs(a) for _, a in DOC_COMMANDS if a[1] not in LISTINGS)
 
 
 @pytest.mark.parametrize(("doc", "args"), DOC_COMMANDS, ids=[f"{d}: {shlex.join(a[1:])}" for d, a in DOC_COMMANDS])
 def test_a_documented_command_runs_and_writes_its_file(tmp_path, doc, args):
     done = run(args, tmp_path)
-    if args[1] == "species":
-        assert "rainbow-trout" in done.stdout
+    if args[1] in LISTINGS:
+        assert LISTINGS[args[1]] in done.stdout
     for name in outputs(args):
         assert (tmp_path / name).stat().st_size > 0, name
     assert not [p.name for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary file left behind

@@ -93,6 +93,19 @@ def species_cmd():
         )
 
 
+@cli.command("scenarios", short_help="List the shipped tank scenarios.")
+def scenarios_cmd():
+    """List the shipped tank scenarios: fish, tank size, obstacles, simulated seconds."""
+    from .tank.scenario import read_scenario_file, scenario_names
+
+    click.echo(f"{'name':12} {'fish':>7} {'tank (m)':>14} {'obstacles':>9} {'seconds':>7}  description")
+    for name in scenario_names():
+        _, m = read_scenario_file(name)
+        size = " × ".join(f"{v:g}" for v in m.tank.size)
+        click.echo(f"{name:12} {sum(g.count for g in m.fish):>7,} {size:>14} {len(m.obstacles):>9} "
+                   f"{m.run.seconds:>7g}  {m.description}")
+
+
 @cli.command(short_help="Draw a figure: envelope, controllable-wave, speed, trajectories.")
 @click.argument("name")
 @click.option("--out", "out", required=True, help="PNG file to write.")

@@ -312,18 +312,24 @@ def build_world(model: ScenarioModel) -> World:
     return World.build(size, obstacles, seabed)
 
 
+def read_scenario_file(name_or_path) -> tuple[str, ScenarioModel]:
+    """(its file name, the validated ScenarioModel) of a shipped scenario or a TOML file, nothing built or placed.
+    FishmotionError (one line) where it cannot be read or is invalid."""
+    origin, text = _resolve(name_or_path)
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise FishmotionError(f"scenario {origin}: not valid TOML ({exc})") from None
+    return origin, _validate(raw, origin)
+
+
 def load_scenario(name_or_path="paper-fig13", fish: int | None = None, seconds: float | None = None,
                   seed: int | None = None, fps: float | None = None, progress=None) -> Scenario:
     """Read, validate and place a scenario. ``fish`` scales the groups to that many fish in all (random
     placement); ``seconds``, ``seed``, ``fps`` override the file's. ``progress(placed, total)``, if given, is
     called after each round of random placement (hundreds of thousands of fish take rounds of seconds).
     FishmotionError (one line) on any problem."""
-    origin, text = _resolve(name_or_path)
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise FishmotionError(f"scenario {origin}: not valid TOML ({exc})") from None
-    model = _validate(raw, origin)
+    origin, model = read_scenario_file(name_or_path)
     for key, value in (("--fish", fish), ("--seed", seed)):
         if value is not None and (not isinstance(value, int) or value < (1 if key == "--fish" else 0)):
             raise FishmotionError(f"{key} must be {'a positive' if key == '--fish' else 'a non-negative'} "
