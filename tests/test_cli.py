@@ -72,7 +72,9 @@ def test_scenarios_lists_every_shipped_scenario_as_its_file_says(capsys):
     assert rows["paper-fig13"].split()[1:2] == ["100"] and rows["large-100k"].split()[1:2] == ["100,000"]
     for name, line in rows.items():
         _, model = read_scenario_file(name)
-        assert line.endswith(model.description) and f" {len(model.obstacles)} " in line
+        columns = line.split()  # name, fish, x × y × z, obstacles, seconds, description
+        assert columns[7:9] == [str(len(model.obstacles)), f"{model.run.seconds:g}"]
+        assert line.endswith(model.description)
 
 
 @pytest.mark.parametrize(

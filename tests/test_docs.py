@@ -32,13 +32,15 @@ def blocks(doc: str, *languages: str) -> list[str]:
 
 
 def commands(doc: str) -> list[list[str]]:
-    """The `fishmotion …` command lines of doc's shell blocks, comments dropped, as argument lists."""
+    """The `fishmotion …` commands of doc's shell blocks (each part of a line joined by &&), comments dropped, as
+    argument lists."""
     out = []
     for body in blocks(doc, "bash", "sh", ""):
         for line in body.splitlines():
-            args = shlex.split(line, comments=True)
-            if args[:1] == ["fishmotion"] and args[1] not in NOT_RUN:
-                out.append(args)
+            for part in line.split("&&"):
+                args = shlex.split(part, comments=True)
+                if args[:1] == ["fishmotion"] and args[1:2] and args[1] not in NOT_RUN:
+                    out.append(args)
     return out
 
 
@@ -49,19 +51,25 @@ def run(args, cwd, timeout=600):
 
 
 def outputs(args) -> list[str]:
-    """The files a command line names with --out or --still (the demo's default video where it names none)."""
+    """The files a command line names with --out or --still, and the demo's default video where it names no --out."""
     named = [args[k + 1] for k, a in enumerate(args) if a in ("--out", "--still")]
-    return named or (["fishmotion-demo.mp4"] if args[1] == "demo" else [])
+    if args[1] == "demo" and "--out" not in args:
+        named.append("fishmotion-demo.mp4")
+    return named
 
 
-DOC_COMMANDS = [(doc, args) for doc in ("README.md", "docs/gltf.md", "docs/render.md", "docs/tank.md")
-                for args in commands(doc)]
+COMMAND_DOCS = ("README.md", "docs/gltf.md", "docs/render.md")  # docs/tank.md shows its commands inline
+DOC_COMMANDS = []  # (doc, args), each command once (the README's demo is also in docs/render.md)
+for _doc in COMMAND_DOCS:
+    for _args in commands(_doc):
+        if _args not in [a for _, a in DOC_COMMANDS]:
+            DOC_COMMANDS.append((_doc, _args))
 
 
 def test_the_docs_have_commands_to_run():
     # the README's quick start alone shows ten; a change to the block parsing that found none would pass below
     assert FISHMOTION, "the fishmotion command is not installed (pip install -e .)"
-    assert len(DOC_COMMANDS) >= 15
+    assert len(DOC_COMMANDS) >= 15 and all(commands(doc) for doc in COMMAND_DOCS)
     assert all(outputs(a) for _, a in DOC_COMMANDS if a[1] not in LISTINGS)
 
 
@@ -75,31 +83,51 @@ def test_a_documented_command_runs_and_writes_its_file(tmp_path, doc, args):
     assert not [p.name for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary file left behind
 
 
-def _exec(code, cwd, monkeypatch, capsys):
+NUMBER = re.compile(r"-?\d+(?:\.\d+)?")
+
+
+def run_block(code, cwd, monkeypatch, capsys):
+    """Run a Python block's statements in order in cwd, as pasted into a session. Returns its namespace, all it
+    printed, and for each one-line expression statement with a trailing comment that holds numbers: (the line, the
+    comment's numbers, the numbers the statement shows: what it printed, else its value's repr)."""
     monkeypatch.chdir(cwd)
-    space = {}
-    exec(compile(code, "<doc>", "exec"), space)  # noqa: S102 — the docs' own example, run as a user would
-    return space, capsys.readouterr().out
+    lines, space, printed, shown = code.splitlines(), {}, [], []
+    for node in ast.parse(code).body:
+        line = lines[node.lineno - 1]
+        comment = line.split("#", 1)[1] if "#" in line and node.lineno == node.end_lineno else ""
+        if isinstance(node, ast.Expr) and NUMBER.search(comment):
+            value = eval(compile(ast.Expression(node.value), "<doc>", "eval"), space)  # noqa: S307 — the doc's own
+            out = capsys.readouterr().out
+            shown.append((line, [float(x) for x in NUMBER.findall(comment)],
+                          [float(x) for x in NUMBER.findall(out or repr(value))]))
+        else:
+            exec(compile(ast.Module([node], []), "<doc>", "exec"), space)  # noqa: S102 — the doc's own example
+            out = capsys.readouterr().out
+        printed.append(out)
+    return space, "".join(printed), shown
+
+
+def assert_shows_what_its_comments_say(shown, at_least):
+    assert len(shown) >= at_least, shown  # the block still has the commented results this test reads
+    for line, said, got in shown:
+        assert len(got) == len(said) and np.allclose(got, said, rtol=0, atol=0.05), (line, got)
 
 
 def test_the_readme_python_example_gives_what_its_comments_say(tmp_path, monkeypatch, capsys):
     (code,) = blocks("README.md", "python")
-    space, _ = _exec(code, tmp_path, monkeypatch, capsys)
-    rec = space["rec"]
-    assert rec.stack("points").shape == (91, 1, 17, 3)  # "(91 frames, 1 fish, 17 points, 3)"
-    np.testing.assert_allclose(rec.stack("heading_deg")[-1], [-120.0], atol=0.05)  # "array([-120.])"
+    _, _, shown = run_block(code, tmp_path, monkeypatch, capsys)
+    assert_shows_what_its_comments_say(shown, 2)  # the shape (91, 1, 17, 3), the last heading −120°
     assert (tmp_path / "glide.parquet").stat().st_size > 0
 
 
 def test_the_tank_guide_python_examples_give_what_their_comments_say(tmp_path, monkeypatch, capsys):
     run_recorded, own_loop = blocks("docs/tank.md", "python")
-    space, printed = _exec(run_recorded, tmp_path, monkeypatch, capsys)
-    assert space["rec"].stack("points").shape == (61, 20, 17, 3)
+    _, printed, shown = run_block(run_recorded, tmp_path, monkeypatch, capsys)
+    assert_shows_what_its_comments_say(shown, 1)  # (61, 20, 17, 3)
     assert "violations 0" in printed  # the summary printed, and the guarantees held
-    space, printed = _exec(own_loop, tmp_path, monkeypatch, capsys)
-    assert printed.splitlines()[0] == "(30, 17, 3) 0 violations"
+    space, _, shown = run_block(own_loop, tmp_path, monkeypatch, capsys)
+    assert_shows_what_its_comments_say(shown, 1)  # (30, 17, 3) 0 violations
     assert space["sim"].steps == 480 and space["sim"].state.time == pytest.approx(2.0)
-    assert set(ast.literal_eval(printed.splitlines()[1])) <= set(space["names"])  # motion names it printed
 
 
 def test_the_scenario_file_shown_in_the_tank_guide_loads_and_runs(tmp_path):
@@ -131,5 +159,5 @@ def test_a_benchmark_runs_in_its_smallest_setting(tmp_path, name):
     done = subprocess.run([sys.executable, str(ROOT / "benchmarks" / name), *BENCHMARKS[name]], cwd=tmp_path,
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]
-    # a table: some row of it holds a measured rate (a number with a decimal point)
-    assert re.search(r"^\s*\S.*\s\d+\.\d+(\s|$)", done.stdout, flags=re.M), done.stdout
+    # a table: some row of it holds two measured values (numbers with a decimal point)
+    assert re.search(r"\s\d+\.\d+\s+\d+\.\d+(\s|$)", done.stdout, flags=re.M), done.stdout

@@ -94,7 +94,7 @@ def test_fish_faces_forward_and_turns_the_right_way(blender, blender_turn):
 
 def test_the_gltf_guides_blender_snippet_prints_what_it_says(tmp_path, monkeypatch):
     """docs/gltf.md: its shell block's first command writes cturn.glb, and its Blender Python block, pasted into
-    Blender's Python, prints the comment's '18 bones, frames 0.0 to 90.0'."""
+    Blender's Python, prints what the comment on its print line says."""
     if not BLENDER_PYTHON.exists():
         missing_tool(f"no bpy at {BLENDER_PYTHON}")
     text = (ROOT / "docs" / "gltf.md").read_text()
@@ -104,4 +104,5 @@ def test_the_gltf_guides_blender_snippet_prints_what_it_says(tmp_path, monkeypat
     assert main(shlex.split(shell, comments=True)[1:]) == 0
     run = subprocess.run([str(BLENDER_PYTHON), "-c", snippet], capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr[-3000:]
-    assert "18 bones, frames 0.0 to 90.0" in run.stdout
+    said = re.search(r"^print\(.*#\s*(.+)$", snippet, flags=re.M).group(1).strip()  # what its comment says
+    assert said == "18 bones, frames 0.0 to 90.0" and said in run.stdout.splitlines()

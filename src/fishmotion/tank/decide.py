@@ -17,6 +17,7 @@ over fish); random draws come from one generator seeded by the scenario, so runs
 
 from __future__ import annotations
 
+import math
 import time
 from collections import Counter
 from dataclasses import dataclass, field
@@ -138,7 +139,8 @@ class Brain:
     def __call__(self, sim, dt) -> None:
         if self.rng is None:
             self.setup(sim, dt)
-        elif dt != self.dt:  # the decision slots, the guard's step reach and the rail's trials are set for one dt
+        elif not math.isclose(dt, self.dt, rel_tol=1e-9):  # the decision slots, the guard's step reach and the
+            # rail's trials are set up for one dt (a dt made another way may differ from it in the last bits)
             raise FishmotionError(f"a tank steps with the dt of its first step ({self.dt:g} s), got {dt:g} s")
         st = sim.state
         table, p = sim.table, self.params

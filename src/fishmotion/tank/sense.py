@@ -354,7 +354,7 @@ def _sweep_one(k, paths, span, bodies, speed, self_id, size, heights, bed, kind,
     for c in range(3):
         polygon += np.sqrt((p[c + 1, 0] - p[c, 0]) ** 2 + (p[c + 1, 1] - p[c, 1]) ** 2 + (p[c + 1, 2] - p[c, 2]) ** 2)
     t0, t1 = span[k, 0], span[k, 1]
-    spacing = SAMPLE_SPACING * bl
+    spacing = max(SAMPLE_SPACING * bl, 1e-9)  # a body of no length still samples its path (a few times)
     n_path = min(PATH_SAMPLES, max(2, int(np.ceil((t1 - t0) * (polygon - ext) / spacing))))
     n_ext = 0 if ext <= 0.0 else min(EXTENSION_SAMPLES, max(1, int(np.ceil(ext / spacing))))
     end, pred, tip, r, prev, lo, hi = vec[0, :3], vec[1], vec[2, :3], vec[3, :3], vec[4, :3], vec[5, :3], vec[6, :3]
@@ -539,8 +539,9 @@ def _scratch(n_obstacles):
             np.empty(MAX_NEAR, np.int64))
 
 
-# error_model "numpy": no zero-division checks in the sweep's loops (its divisors are guarded); bitwise the same
-# clearances, 7 % less time (a 10k decision pass's captured sweeps on one thread, 158 → 146 ms, alternated)
+# error_model "numpy": no zero-division checks in the sweep's loops (each divisor is guarded, or positive by how it
+# is made: the grid's cell, the sea bed's spacing, an arc table's bracketing samples); bitwise the same clearances,
+# 7 % less time (a 10k decision pass's captured sweeps on one thread, 158 → 146 ms, alternated)
 @numba.njit(cache=True, parallel=True, error_model="numpy")
 def _sweep_parallel(parts, visit, paths, span, bodies, speed, self_id, size, heights, bed, kind, center,
         half, g_start, g_order, g_cell, g_dims, g_points, nb_pos, nb_fwd, nb_speed, nb_body, nb_path, nb_arc, nb_s,
