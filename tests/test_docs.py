@@ -113,11 +113,19 @@ def assert_shows_what_its_comments_say(shown, at_least):
         assert len(got) == len(said) and np.allclose(got, said, rtol=0, atol=0.05), (line, got)
 
 
-def test_the_readme_python_example_gives_what_its_comments_say(tmp_path, monkeypatch, capsys):
-    (code,) = blocks("README.md", "python")
-    _, _, shown = run_block(code, tmp_path, monkeypatch, capsys)
+def test_the_readme_python_examples_give_what_their_comments_say(tmp_path, monkeypatch, capsys):
+    quick_start, reading = blocks("README.md", "python")
+    _, _, shown = run_block(quick_start, tmp_path, monkeypatch, capsys)
     assert_shows_what_its_comments_say(shown, 2)  # the shape (91, 1, 17, 3), the last heading −120°
     assert (tmp_path / "glide.parquet").stat().st_size > 0
+    # the table it reads, made by the command the README gives for it
+    (make,) = [a for a in commands("README.md") if "tank.parquet" in a]
+    run(make, tmp_path)
+    space, printed, shown = run_block(reading, tmp_path, monkeypatch, capsys)
+    assert_shows_what_its_comments_say(shown, 1)  # 100 fish, 301 frames each
+    taken_up = ast.literal_eval(printed.splitlines()[1])
+    assert {"s-turn", "l-turn", "c-turn"} <= set(taken_up) and all(v > 0 for v in taken_up.values())
+    assert "m/s" in printed.splitlines()[2]
 
 
 def test_the_tank_guide_python_examples_give_what_their_comments_say(tmp_path, monkeypatch, capsys):
