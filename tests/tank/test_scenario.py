@@ -258,6 +258,21 @@ def test_summary_of_a_tank_before_its_first_step():
     assert "held still 0 times" in text
     assert "none measured (no step run)" in text
     assert "time per stage: none" in text
+    assert "a fish-second: none (no time simulated)" in text
+
+
+def test_summary_gives_rates_a_fish_second():
+    from fishmotion.tank import summary, tank_simulation
+
+    sim = tank_simulation(load_scenario("paper-fig13", fish=20, seconds=2))
+    sim.run(2.0, 30.0, [])
+    (line,) = [x for x in summary(sim).splitlines() if x.startswith("a fish-second: ")]
+    turns = sum(sim.brain.chosen[k] for k in ("c-turn", "l-turn", "s-turn"))
+    assert turns > 0
+    fish_s = 20 * sim.state.time
+    assert fish_s == pytest.approx(40.0)
+    assert line == (f"a fish-second: {turns / fish_s:.2f} turns (C, L, S), {sim.brain.stuck / fish_s:.2f} decisions "
+                    f"with no free candidate, {sim.brain.rail.held / fish_s:.3f} holds")
 
 
 def test_given_fish_without_headings_are_checked_by_their_heads_only_under_fish(tmp_path):

@@ -56,6 +56,9 @@ def tank_simulation(scenario: Scenario) -> Simulation:
     return sim
 
 
+TURNS = ("c-turn", "l-turn", "s-turn")
+
+
 def summary(sim: Simulation, wall_s: float | None = None) -> str:
     """The end-of-run report: fish, steps, steps/s, violations by kind, motions chosen, smallest clearances."""
     g, b = sim.guard, sim.brain
@@ -64,12 +67,16 @@ def summary(sim: Simulation, wall_s: float | None = None) -> str:
     rate = sim.steps / wall if wall > 0 else 0.0
     rail = b.rail  # made at the first step: none where no step has run
     held, held_for = (rail.held, rail.held_for) if rail is not None else (0, {})
+    fish_s = sim.state.n * sim.state.time  # rates a fish-second compare runs of other sizes and lengths
+    turns = sum(v for k, v in b.chosen.items() if k in TURNS)
     lines = [
         f"fish {sim.state.n}, steps {sim.steps}, simulated {sim.state.time:.2f} s, {rate:.0f} steps/s",
         f"violations {g.total}: " + ", ".join(f"{k} {v}" for k, v in g.violations.items()),
         "motions chosen: " + (", ".join(f"{k} {v}" for k, v in sorted((+b.chosen).items())) or "none")
         + f"; no free candidate {b.stuck} times; held still {held} times"
         + (" (" + ", ".join(f"{k} {v}" for k, v in sorted(held_for.items())) + ")" if held_for else ""),
+        (f"a fish-second: {turns / fish_s:.2f} turns (C, L, S), {b.stuck / fish_s:.2f} decisions with no free "
+         f"candidate, {held / fish_s:.3f} holds" if fish_s > 0 else "a fish-second: none (no time simulated)"),
         ("smallest clearance to the world: none measured (no step run)" if not g.checked_steps else
          f"smallest clearance to the world {g.smallest_clearance * 1000:.1f} mm, "
          + (f"between bodies {g.smallest_gap * 1000:.1f} mm" if np.isfinite(g.smallest_gap)
