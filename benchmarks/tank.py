@@ -13,7 +13,8 @@ large-100k (100 obstacles); the large ones decide ten times a second (their scen
 Mesa runs its BoidFlockers example (2-D, vision 10, default rules) at the density of its defaults (100 boids
 in 100 × 100) in the venv's own interpreter, measured in the same run; Mesa is not a dependency of fishmotion.
 A Mesa row whose first step would take longer than --mesa-budget seconds (estimated from the previous row, its
-cost grows as N²) is skipped and the estimate shown. CPU ms/step is the process's CPU time over the timed steps
+cost grows as N²) is skipped and the estimate shown. sim s/wall s is how many simulated seconds a wall second
+makes (steps of 1/210 s at 30 fps). CPU ms/step is the process's CPU time over the timed steps
 (all threads): on a shared machine it moves less than wall time when other jobs take the cores.
 """
 
@@ -72,12 +73,13 @@ def run_tank(n, scenario, seconds, settle=SETTLE_S):
     sim.run(settle, 30.0, [])  # the first decisions of freshly placed fish (all at once) are not steady state
     sim.timings.clear()
     sim.brain.timings.clear()
-    steps0 = sim.steps
+    steps0, t_sim0 = sim.steps, sim.state.time
     t0, c0 = time.perf_counter(), time.process_time()
     sim.run(seconds, 30.0, [])
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     g = sim.guard
     return {"steps_per_s": (sim.steps - steps0) / wall, "steps": sim.steps - steps0, "setup_s": setup,
+            "realtime": (sim.state.time - t_sim0) / wall,
             "cpu_ms": cpu * 1e3 / (sim.steps - steps0),
             "share": {k: v / wall for k, v in {**sim.timings, **{f"behaviour:{k}": v for k, v in
                                                              sim.brain.timings.items()}}.items()},
@@ -105,8 +107,8 @@ def main():
         print(f"(no {mesa}: python -m venv .venv-bench && .venv-bench/bin/pip install mesa — Mesa column skipped)")
     run_tank(50, "paper-fig13", 0.2)  # compile the numba kernels (cached on disk after the first run)
     print(f"timed after {args.settle:g} simulated s")
-    print(f"{'fish':>8} {'fishmotion steps/s':>19} {'CPU ms/step':>12} {'mesa boids steps/s':>19} {'ratio':>8}  "
-          "violations  time per stage (share of wall time)")
+    print(f"{'fish':>8} {'fishmotion steps/s':>19} {'sim s/wall s':>12} {'CPU ms/step':>12} {'mesa boids steps/s':>19} "
+          f"{'ratio':>8}  violations  time per stage (share of wall time)")
     mesa_prev = None
     for n, scenario, seconds in ROWS:
         if n > args.max_fish:
@@ -124,7 +126,8 @@ def main():
                 m_text = f"{m['steps_per_s']:.3g}"
                 ratio = f"{r['steps_per_s'] / m['steps_per_s']:.0f}×"
         share = ", ".join(f"{k} {v:.0%}" for k, v in sorted(r["share"].items(), key=lambda kv: -kv[1]))
-        print(f"{n:>8} {r['steps_per_s']:>19.1f} {r['cpu_ms']:>12.2f} {m_text:>19} {ratio:>8}  {r['violations']:>10}  "
+        print(f"{n:>8} {r['steps_per_s']:>19.1f} {r['realtime']:>12.3f} {r['cpu_ms']:>12.2f} {m_text:>19} {ratio:>8}  "
+              f"{r['violations']:>10}  "
               f"{share}",
               flush=True)
 
