@@ -198,7 +198,7 @@ def test_starting_motions_by_ids_is_starting_them_by_mask():
     from dataclasses import fields
 
     from fishmotion import FishState, default_library, heading_rotation
-    from fishmotion.api import start_motion, start_motion_of
+    from fishmotion.play import start_motion, start_motion_of
     from fishmotion.species import SpeciesTable
 
     rng = np.random.default_rng(3)

@@ -1,8 +1,9 @@
 """fishmotion: fish that burst, glide, brake and turn as real fish do (after Ueng & Chen 2014)."""
 
-from .api import simulate_motion, start_motion, write_motion
+from .api import simulate_motion, write_motion
 from .errors import FishmotionError
 from .motions import MOTION_NAMES, MotionLibrary, default_library, shipped_motion
+from .play import start_motion
 from .recording import Frame, Recording, RecordingInfo
 from .simulation import Simulation
 from .species import Species, SpeciesTable, get_species, species_names

@@ -9,103 +9,19 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 
 from .errors import FishmotionError
 from .exporters import check_disk_room, exporter_for, not_an_input
-from .motions import MotionLibrary, default_library, shipped_motion, with_gestures_file
-from .play import enter
+from .motions import default_library, shipped_motion, with_gestures_file
+from .play import start_motion
 from .recording import Recording
-from .simulation import Simulation, frame_count
+from .simulation import Simulation, check_run, frame_count
 from .species import SpeciesTable, get_species
 from .state import FishState, heading_rotation
-from .turns import DEFAULT_ANGLE_DEG, arc_table, check_params, plan_paths
-
-MAX_SECONDS = 24 * 3600.0
-MAX_FPS = 1000.0
-MIN_FPS = 0.1
-
-
-def run_problem(seconds: float, fps: float) -> tuple[str, str] | None:
-    """(which, what is wrong) where seconds or fps is not a positive finite number in range, else None: shared by
-    the command line's options (`check_run`) and a scenario file's [run] entries."""
-    for name, value in (("seconds", seconds), ("fps", fps)):
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            return name, "must be a positive number"
-    if not MIN_FPS <= fps <= MAX_FPS:
-        return "fps", f"must be between {MIN_FPS:g} and {MAX_FPS:g}"
-    if seconds > MAX_SECONDS:
-        return "seconds", f"must be at most {MAX_SECONDS:g} (a day)"
-    return None
-
-
-def check_run(seconds: float, fps: float, seed: int = 0) -> None:
-    """FishmotionError unless seconds and fps are positive finite numbers in range and seed is ≥ 0."""
-    problem = run_problem(seconds, fps)
-    if problem is not None:
-        name, what = problem
-        raise FishmotionError(f"--{name} {what}, got {seconds if name == 'seconds' else fps!r}")
-    if not (isinstance(seed, int) and seed >= 0):
-        raise FishmotionError(f"--seed must be a whole number ≥ 0, got {seed!r}")
-
-
-def start_motion(lib: MotionLibrary, table: SpeciesTable, state: FishState, which, motion_id: int,
-                 side=1.0, angle=None, offset=None, height=None, sharp=False, skip_lead_in=False,
-                 paths=None) -> None:
-    """Begin motion ``motion_id`` for the fish selected by ``which`` (bool (N,)).
-
-    Key frames are mirrored by ``side`` (+1 left, −1 right) and, for motions with a reference angle, scaled by
-    angle / reference angle. Path motions get their Bezier path planned from each fish's pose now (see
-    `fishmotion.turns.plan_paths`). side, angle (degrees), offset and height (metres) are scalars or (N,) arrays.
-    ``skip_lead_in`` starts after the stages marked ``lead_in`` (the half second of cruising that clips open with).
-    ``paths`` (K, 4, 3), if given, are the selected fish's paths as `plan_paths` made them with these parameters
-    (a caller that planned them already, to test them, need not have them planned again).
-    """
-    ids = np.flatnonzero(np.asarray(which, bool))
-
-    def pick(v):
-        return v if v is None or np.ndim(v) == 0 else np.broadcast_to(np.asarray(v, float), (state.n,))[ids]
-
-    start_motion_of(lib, table, state, ids, motion_id, pick(side), pick(angle), pick(offset), pick(height), sharp,
-                    skip_lead_in, paths)
-
-
-def start_motion_of(lib: MotionLibrary, table: SpeciesTable, state: FishState, ids, motion_id: int,
-                    side=1.0, angle=None, offset=None, height=None, sharp=False, skip_lead_in=False,
-                    paths=None) -> None:
-    """`start_motion` for the fish ids (K,) (distinct), with side, angle, offset and height scalars or (K,) arrays,
-    one value per fish of ids, and paths (K, 4, 3) in the order of ids: no work on the other fish (a tank
-    starts motions for a few of many fish at a time)."""
-    ids = np.asarray(ids, np.int64)
-    k = len(ids)
-    name = lib.names[motion_id]
-    side = np.broadcast_to(np.asarray(side, float), (k,))
-    gain = np.where(lib.sided[motion_id], side, 1.0)
-    ref = lib.reference_angle[motion_id]
-    if np.isfinite(ref):
-        turn = np.radians(np.broadcast_to(DEFAULT_ANGLE_DEG.get(name, 90.0) if angle is None else angle, (k,)))
-        gain = gain * turn / ref
-    first = int(lib.first_stage[motion_id]) if skip_lead_in else 0
-    enter(lib, state, ids, motion_id, first)  # captures the pose now, under the old motion's gain
-    state.gesture_gain[ids] = gain
-    state.on_path[ids] = False
-    if lib.motions[motion_id].path:
-        def each(v):
-            return None if v is None else np.broadcast_to(np.asarray(v, float), (k,))
-
-        if paths is None:
-            paths = plan_paths(table, state.species[ids], state.position[ids], state.rotation[ids], name, side,
-                               each(angle), each(offset), each(height), sharp)
-        state.path[ids] = paths
-        state.path_arc[ids] = arc_table(paths)
-        state.path_s[ids] = 0.0
-        state.path_lo[ids] = 0
-        state.on_path[ids] = True
-        state.stage_path[ids] = 0.0
-
+from .turns import check_params
 
 SIDES = {"left": 1.0, "right": -1.0}
 

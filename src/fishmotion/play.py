@@ -16,6 +16,7 @@ from .kernels import PARALLEL_MIN_FISH, serial_and_parallel
 from .motions import END, MotionLibrary
 from .species import N_CENTERLINE_JOINTS, SpeciesTable
 from .state import FishState
+from .turns import DEFAULT_ANGLE_DEG, arc_table, plan_paths
 
 
 @dataclass
@@ -194,3 +195,58 @@ def play(lib: MotionLibrary, table: SpeciesTable, state: FishState, cruise_id: i
         enter(lib, state, ids, np.where(finished, cruise_id, state.motion[ids]), np.where(finished, 0, nxt))
         controls = _stage_controls(lib, table, state, ids, first)[2]  # the controls of their new stages
     return controls
+
+
+def start_motion(lib: MotionLibrary, table: SpeciesTable, state: FishState, which, motion_id: int,
+                 side=1.0, angle=None, offset=None, height=None, sharp=False, skip_lead_in=False,
+                 paths=None) -> None:
+    """Begin motion ``motion_id`` for the fish selected by ``which`` (bool (N,)).
+
+    Key frames are mirrored by ``side`` (+1 left, −1 right) and, for motions with a reference angle, scaled by
+    angle / reference angle. Path motions get their Bezier path planned from each fish's pose now (see
+    `fishmotion.turns.plan_paths`). side, angle (degrees), offset and height (metres) are scalars or (N,) arrays.
+    ``skip_lead_in`` starts after the stages marked ``lead_in`` (the half second of cruising that clips open with).
+    ``paths`` (K, 4, 3), if given, are the selected fish's paths as `plan_paths` made them with these parameters
+    (a caller that planned them already, to test them, need not have them planned again).
+    """
+    ids = np.flatnonzero(np.asarray(which, bool))
+
+    def pick(v):
+        return v if v is None or np.ndim(v) == 0 else np.broadcast_to(np.asarray(v, float), (state.n,))[ids]
+
+    start_motion_of(lib, table, state, ids, motion_id, pick(side), pick(angle), pick(offset), pick(height), sharp,
+                    skip_lead_in, paths)
+
+
+def start_motion_of(lib: MotionLibrary, table: SpeciesTable, state: FishState, ids, motion_id: int,
+                    side=1.0, angle=None, offset=None, height=None, sharp=False, skip_lead_in=False,
+                    paths=None) -> None:
+    """`start_motion` for the fish ids (K,) (distinct), with side, angle, offset and height scalars or (K,) arrays,
+    one value per fish of ids, and paths (K, 4, 3) in the order of ids: no work on the other fish (a tank
+    starts motions for a few of many fish at a time)."""
+    ids = np.asarray(ids, np.int64)
+    k = len(ids)
+    name = lib.names[motion_id]
+    side = np.broadcast_to(np.asarray(side, float), (k,))
+    gain = np.where(lib.sided[motion_id], side, 1.0)
+    ref = lib.reference_angle[motion_id]
+    if np.isfinite(ref):
+        turn = np.radians(np.broadcast_to(DEFAULT_ANGLE_DEG.get(name, 90.0) if angle is None else angle, (k,)))
+        gain = gain * turn / ref
+    first = int(lib.first_stage[motion_id]) if skip_lead_in else 0
+    enter(lib, state, ids, motion_id, first)  # captures the pose now, under the old motion's gain
+    state.gesture_gain[ids] = gain
+    state.on_path[ids] = False
+    if lib.motions[motion_id].path:
+        def each(v):
+            return None if v is None else np.broadcast_to(np.asarray(v, float), (k,))
+
+        if paths is None:
+            paths = plan_paths(table, state.species[ids], state.position[ids], state.rotation[ids], name, side,
+                               each(angle), each(offset), each(height), sharp)
+        state.path[ids] = paths
+        state.path_arc[ids] = arc_table(paths)
+        state.path_s[ids] = 0.0
+        state.path_lo[ids] = 0
+        state.on_path[ids] = True
+        state.stage_path[ids] = 0.0

@@ -12,6 +12,7 @@ from collections.abc import Callable, Iterable
 
 import numpy as np
 
+from .errors import FishmotionError
 from .motions import MotionLibrary
 from .play import current_gesture, play
 from .propel import propel
@@ -21,6 +22,34 @@ from .species import SpeciesTable
 from .state import FishState, pitch
 
 MAX_DT = 1.0 / 200.0  # s; the trout's tail beat (0.25 s) takes 50 steps, a C-turn's bend several
+
+
+MAX_SECONDS = 24 * 3600.0
+MAX_FPS = 1000.0
+MIN_FPS = 0.1
+
+
+def run_problem(seconds: float, fps: float) -> tuple[str, str] | None:
+    """(which, what is wrong) where seconds or fps is not a positive finite number in range, else None: shared by
+    the command line's options (`check_run`) and a scenario file's [run] entries."""
+    for name, value in (("seconds", seconds), ("fps", fps)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            return name, "must be a positive number"
+    if not MIN_FPS <= fps <= MAX_FPS:
+        return "fps", f"must be between {MIN_FPS:g} and {MAX_FPS:g}"
+    if seconds > MAX_SECONDS:
+        return "seconds", f"must be at most {MAX_SECONDS:g} (a day)"
+    return None
+
+
+def check_run(seconds: float, fps: float, seed: int = 0) -> None:
+    """FishmotionError unless seconds and fps are positive finite numbers in range and seed is ≥ 0."""
+    problem = run_problem(seconds, fps)
+    if problem is not None:
+        name, what = problem
+        raise FishmotionError(f"--{name} {what}, got {seconds if name == 'seconds' else fps!r}")
+    if not (isinstance(seed, int) and seed >= 0):
+        raise FishmotionError(f"--seed must be a whole number ≥ 0, got {seed!r}")
 
 
 def step_size(fps: float, max_dt: float = MAX_DT) -> tuple[float, int]:

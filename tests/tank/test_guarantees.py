@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from fishmotion.api import start_motion
 from fishmotion.motions import default_library
-from fishmotion.play import current_gesture, enter
+from fishmotion.play import current_gesture, enter, start_motion
 from fishmotion.skeleton import pose_now, pose_points
 from fishmotion.species import SpeciesTable, get_species
 from fishmotion.state import heading_rotation

@@ -25,9 +25,8 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from ..api import start_motion_of
 from ..errors import FishmotionError
-from ..play import enter
+from ..play import enter, start_motion_of
 from ..propel import arc_lookup
 from ..turns import plan_paths
 from .rail import Rail

@@ -27,7 +27,10 @@ import numba
 import numpy as np
 
 from ..kernels import PARALLEL_MIN_FISH, serial_and_parallel
+from ..play import start_motion
+from ..simulation import Simulation
 from ..skeleton import pose_now, pose_points
+from ..state import FishState, heading_rotation
 from .sense import ROUNDING_M, build_grid, cells_around, grid_cell_size
 from .world import CONSTRAINT_NAMES, _clearance_many, clearance_near
 
@@ -243,10 +246,6 @@ def step_reach(table, library, dt) -> np.ndarray:
     ~15 mm). Cached per species, motions and dt."""
     key = (tuple(s.name for s in table.species), tuple(library.names), round(float(dt), 12))
     if key not in _STEP_REACH:
-        from ..api import start_motion
-        from ..simulation import Simulation
-        from ..state import FishState, heading_rotation
-
         n_s, n_m, n_v = len(table.species), len(library.names), len(STEP_REACH_SPEEDS)
         k = n_s * n_m * n_v
         species = np.repeat(np.arange(n_s), n_m * n_v)

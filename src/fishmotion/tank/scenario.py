@@ -20,8 +20,8 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from ..api import check_run, run_problem
 from ..errors import FishmotionError, read_user_text
+from ..simulation import check_run, run_problem
 from ..species import species_names
 from .sense import MAX_CELLS
 from .world import Obstacle, Seabed, World, grid_seabed, mound_seabed
