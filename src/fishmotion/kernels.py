@@ -14,7 +14,7 @@ import types
 import numba
 
 # below this many fish one thread is faster than waking the pool (2 cores: the path kernel breaks even at ~500
-# fish, the pose at ~2,000, the coasting loop at ~10k)
+# fish, the pose at ~2,000; propel's coasting loops never do, and run on one thread)
 PARALLEL_MIN_FISH = 2_000
 
 

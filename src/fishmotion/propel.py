@@ -18,8 +18,8 @@ its phase and its stage's clock stay and its level falls to 0 at the edge rate, 
 nothing.
 
 Position: on a path the head tip advances by arc length u·Δt along the cubic Bezier (Eq. 5–6) and X_b is laid
-along its tangent (Eq. 7); off a path the fish coasts along X_b. Two numba kernels, parallel over fish from
-PARALLEL_MIN_FISH: one for every fish (short branch-free loops that vectorise), one for the fish on a path.
+along its tangent (Eq. 7); off a path the fish coasts along X_b. Two numba kernels: one for every fish (short
+branch-free loops that vectorise, on one thread), one for the fish on a path (parallel from PARALLEL_MIN_FISH).
 """
 
 from __future__ import annotations
@@ -211,21 +211,21 @@ def _path_kernel(dt, position, rotation, heading, speed, path, path_arc, path_s,
             heading[f] += (h - heading[f] + np.pi) % TWO_PI - np.pi
 
 
-_advance_serial, _advance_parallel = serial_and_parallel(_advance_kernel, error_model="numpy")
+# on one thread at any size: its loops are short and memory-bound, and each of its three parallel loops would wait
+# on the pool (in a 10k tank 0.06 ms a step on one thread, 0.14 on two; at 100k 0.69 and 0.95; calls alternated)
+_advance = numba.njit(cache=True, error_model="numpy")(_advance_kernel)
 _path_serial, _path_parallel = serial_and_parallel(_path_kernel, error_model="numpy")
 
 
 def propel(table: SpeciesTable, state: FishState, controls: Controls, dt: float) -> None:
     """Integrate every fish by ``dt`` seconds in place."""
-    parallel = state.n >= PARALLEL_MIN_FISH
-    advance = _advance_parallel if parallel else _advance_serial
     one_species = 0 if len(table.length_m) == 1 else -1
-    advance(dt, one_species, state.species, state.position, state.rotation, state.speed, state.phase,
-            state.intensity, state.relaxing, state.stage_time, controls.intensity, controls.drag, controls.fin_brake,
-            np.zeros(state.n) if controls.fin_to is None else controls.fin_to,
-            np.ones(state.n) if controls.wave is None else controls.wave, controls.on_path,
-            table.length_m, table.angular_frequency, table.cruise_speed_mps)
-    on_path = _path_parallel if parallel else _path_serial
+    _advance(dt, one_species, state.species, state.position, state.rotation, state.speed, state.phase,
+             state.intensity, state.relaxing, state.stage_time, controls.intensity, controls.drag, controls.fin_brake,
+             np.zeros(state.n) if controls.fin_to is None else controls.fin_to,
+             np.ones(state.n) if controls.wave is None else controls.wave, controls.on_path,
+             table.length_m, table.angular_frequency, table.cruise_speed_mps)
+    on_path = _path_parallel if state.n >= PARALLEL_MIN_FISH else _path_serial
     on_path(dt, state.position, state.rotation, state.heading, state.speed, state.path, state.path_arc,
             state.path_s, state.path_lo, state.on_path, controls.on_path)
     state.time += dt
