@@ -17,7 +17,6 @@ import os
 import sys
 import tempfile
 import time
-import types
 from pathlib import Path
 
 import numpy as np
@@ -47,6 +46,7 @@ class PlainWriter:
             self.stages[m, :len(motion.stages)] = [s.name for s in motion.stages]
         self.fish = np.repeat(np.arange(info.n_fish, dtype=np.int32), N_POINTS)
         self.point = np.tile(np.arange(N_POINTS, dtype=np.int8), info.n_fish)
+        self.species = np.repeat(np.array([s.name for s in info.table.species], object)[info.species], N_POINTS)
 
     def write(self, frame):
         pts = frame.points.reshape(-1, 3)
@@ -56,7 +56,7 @@ class PlainWriter:
             "x_m": pts[:, 0], "y_m": pts[:, 1], "z_m": pts[:, 2], "motion": rep(self.names[frame.motion]),
             "stage": rep(self.stages[frame.motion, frame.stage]), "speed_mps": rep(frame.speed),
             "heading_deg": rep(frame.heading_deg), "pitch_deg": rep(frame.pitch_deg),
-            "wave_intensity": rep(frame.intensity)}, schema=SCHEMA)
+            "wave_intensity": rep(frame.intensity), "species": self.species}, schema=SCHEMA)
         if self.writer is None:
             self.writer = (pq.ParquetWriter(self.path, SCHEMA, compression="zstd") if self.kind == "parquet"
                            else pacsv.CSVWriter(self.path, SCHEMA))
@@ -77,7 +77,7 @@ def frames_of(n, count):
 
 
 def timed(writer, info, frames):
-    writer.open(types.SimpleNamespace(library=info.library, n_fish=info.n_fish))
+    writer.open(info)
     t0 = time.perf_counter()
     per_frame = []
     for frame in frames:

@@ -231,6 +231,39 @@ def test_side_by_name_in_the_python_api():
             fishmotion.simulate_motion("c-turn", side=bad)
 
 
+def test_side_as_a_sign_on_the_command_line(tmp_path, capsys):
+    """`--side -1` and `--side 1` (as the error message offers them) turn right and left like the names."""
+    import pyarrow.csv as pacsv
+
+    def last_heading(side):
+        out = tmp_path / f"c{side}.csv"
+        assert main(["motion", "c-turn", "--out", str(out), "--seconds", "1", "--side", side]) == 0
+        return pacsv.read_csv(out)["heading_deg"].to_numpy()[-1]
+
+    assert last_heading("-1") == last_heading("right") < -90
+    assert last_heading("1") == last_heading("left") > 90
+    assert main(["motion", "c-turn", "--out", str(tmp_path / "x.csv"), "--side", "-2"]) == 2
+    assert "side must be left or right (or 1 or -1), got '-2'" in capsys.readouterr().err
+
+
+def test_a_run_is_a_whole_number_of_frames_never_shorter_than_asked(tmp_path, capsys):
+    """seconds × fps not whole: the run goes on to the next frame, and says so; whole: as asked, no note."""
+    import pyarrow.csv as pacsv
+
+    from fishmotion.simulation import frame_count, length_note
+
+    assert frame_count(10, 30) == 301 and frame_count(10, 29.97) == 301  # 299.7 intervals → 300
+    assert frame_count(1.4, 1) == 3 and frame_count(1, 0.5) == 2 and frame_count(0.01, 30) == 2
+    assert length_note(10, 30) is None and length_note(2, 1 / 3) is not None
+    out = tmp_path / "g.csv"
+    assert main(["motion", "glide", "--out", str(out), "--seconds", "1.4", "--fps", "1"]) == 0
+    assert sorted(set(pacsv.read_csv(out)["time_s"].to_pylist())) == pytest.approx([0.0, 1.0, 2.0])
+    assert "note: 1.4 s is not a whole number of frames at 1 fps; simulating 2 s (2 frame intervals)" in \
+        capsys.readouterr().err
+    assert main(["motion", "glide", "--out", str(out), "--seconds", "2", "--fps", "1"]) == 0
+    assert "note:" not in capsys.readouterr().err
+
+
 def test_an_output_in_a_file_not_a_folder_and_an_output_that_is_an_input(tmp_path, capsys):
     (tmp_path / "f").write_text("a file")
     assert main(["motion", "glide", "--out", str(tmp_path / "f" / "x.csv")]) == 2
@@ -260,10 +293,10 @@ def test_a_motion_table_that_cannot_fit_is_refused(tmp_path, capsys, monkeypatch
 
     usage = shutil.disk_usage(tmp_path)
     monkeypatch.setattr(shutil, "disk_usage", lambda path: usage._replace(free=10**9))  # 1 GB free
-    out = tmp_path / "day.csv"  # a day at 100 fps: 8.6M frames of 17 rows, at least 14.7 GB of CSV
+    out = tmp_path / "day.csv"  # a day at 100 fps: 8.6M frames of 17 rows, at least 6.82 GB of CSV
     assert main(["motion", "cruise", "--seconds", "86400", "--fps", "100", "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "take at least 14.7 GB" in err and "has 1.0 GB free" in err, err
+    assert err.count("\n") == 1 and "take at least 6.82 GB" in err and "has 1.00 GB free" in err, err
     assert list(tmp_path.iterdir()) == []
 
 

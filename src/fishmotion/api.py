@@ -31,9 +31,11 @@ def side_sign(side):
     numbers (a scalar or (N,)) that are ±1 each (a side of 2 mirrored the key frames twice as far, past the
     species' largest turn)."""
     if isinstance(side, str):
-        if side not in SIDES:
+        if side in SIDES:
+            return SIDES[side]
+        if side.strip() not in ("1", "+1", "-1", "1.0", "+1.0", "-1.0"):  # as typed on the command line
             raise FishmotionError(f"side must be left or right (or 1 or -1), got {side!r}")
-        return SIDES[side]
+        return float(side)
     try:
         values = np.asarray(side, float)
     except (TypeError, ValueError):

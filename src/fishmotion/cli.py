@@ -23,6 +23,15 @@ def _frames_written(out, n_frames: int, fps: float) -> str:
     return written(n_frames, fps) if written is not None else f"{n_frames} frames at {fps:g} fps"
 
 
+def _note_length(seconds: float, fps: float) -> None:
+    """Say so where the run was longer than asked (seconds not a whole number of frames at fps)."""
+    from .simulation import length_note
+
+    note = length_note(seconds, fps)
+    if note:
+        click.echo(note, err=True)
+
+
 @contextmanager
 def progress_bar(label: str, unit: str = "frames"):
     """A rich progress bar on stderr (only on a terminal); yields a ``progress(done, total)`` callback, called
@@ -77,6 +86,7 @@ def motion(name, out, species, seconds, fps, angle, side, offset, height, gestur
         info = write_motion(name, out, seconds=seconds, fps=fps, species=species, seed=seed,
                             gestures=gestures, progress=progress, **params)
     click.echo(f"wrote {out}: {name} ({species}), {_frames_written(out, info.n_frames, fps)}", err=True)
+    _note_length(seconds, fps)
 
 
 @cli.command("species")
@@ -122,9 +132,10 @@ def figure(name, out, species):
 
 
 @cli.command(short_help="The paper's tank (100 fish, 11 obstacles) rendered to a video.")
+@click.argument("scenario_arg", metavar="[SCENARIO]", required=False)
 @click.option("--out", "out", default="fishmotion-demo.mp4", show_default=True,
               help="Video (.mp4, .gif) or snapshot sheet (.png).")
-@click.option("--scenario", default="paper-fig13", show_default=True, help="A shipped scenario or a TOML file.")
+@click.option("--scenario", default=None, help="The same as SCENARIO.  [default: paper-fig13]")
 @click.option("--fish", default=None, type=int, help="Number of fish (default: the scenario's; paper-fig13: 100).")
 @click.option("--seconds", default=20.0, show_default=True, type=float, help="Length of the video.")
 @click.option("--fps", default=30.0, show_default=True, type=float, help="Frames per second.")
@@ -132,12 +143,18 @@ def figure(name, out, species):
 @click.option("--camera", default="front", show_default=True, help="front, top, follow[:K] or orbit.")
 @click.option("--seed", default=None, type=int, help="Random seed (default: the scenario's).")
 @click.option("--still", default=None, help="Also save the mid-run frame as this PNG.")
-def demo(out, scenario, fish, seconds, fps, size, camera, seed, still):
-    """The paper's tank (Fig. 13: 100 fish, 11 obstacles) rendered to a video; prints a cost profile."""
+def demo(scenario_arg, out, scenario, fish, seconds, fps, size, camera, seed, still):
+    """The paper's tank (Fig. 13: 100 fish, 11 obstacles) rendered to a video; prints a cost profile.
+
+    SCENARIO (or --scenario): a shipped scenario (see `fishmotion scenarios`) or a TOML file; paper-fig13 if none.
+    """
     from .exporters import not_an_input
     from .render.demo import cost_profile, run_demo
     from .simulation import frame_count
 
+    if scenario_arg is not None and scenario is not None and scenario_arg != scenario:
+        raise FishmotionError(f"two scenarios given: {scenario_arg!r} and --scenario {scenario!r}")
+    scenario = scenario_arg or scenario or "paper-fig13"
     not_an_input(out, scenario)
     not_an_input(still, scenario)
     with progress_bar("demo") as progress, _writing(out):
@@ -147,6 +164,7 @@ def demo(out, scenario, fish, seconds, fps, size, camera, seed, still):
     n_frames = frame_count(sim.state.time, fps)
     click.echo(f"wrote {out}: {sim.state.n} fish, {sim.state.time:.1f} s, {_frames_written(out, n_frames, fps)}, "
                f"made in {wall:.1f} s ({wall / max(sim.state.time, 1e-9):.2f} s per simulated second)")
+    _note_length(seconds, fps)
     if still:
         click.echo(f"wrote {still}")
     click.echo("cost profile (as the paper's Table 3, share of the work):")
@@ -222,6 +240,7 @@ def tank(scenario, out, fish, seconds, fps, seed):
     with progress_bar(f"tank {sc.name}") as progress, _writing(out):
         info = sim.run(sc.seconds, sc.fps, [sink], progress=progress, title=f"tank {sc.name}")
     click.echo(f"wrote {out}: {sc.n_fish} fish ({sc.name}), {_frames_written(out, info.n_frames, sc.fps)}", err=True)
+    _note_length(sc.seconds, sc.fps)
     click.echo(summary(sim, time.perf_counter() - t0), err=True)
 
 

@@ -14,6 +14,7 @@ Files: ``fishmotion/data/motions/NAME.toml``; a user's file replaces a motion's 
 
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import dataclass
 from functools import cache
@@ -23,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import FishmotionError, read_user_text
-from .species import N_JOINTS
+from .species import N_CENTERLINE_JOINTS, N_JOINTS, get_species, species_names
 
 # How a stage ends. Values are fractions of cruising speed, seconds, tail beats or path fractions.
 END_KINDS = ("never", "seconds", "beats", "speed_below", "glide_threshold", "at_rest", "path")
@@ -34,6 +35,15 @@ STAGE_KEYS = {"name", "intensity", "drag", "fin_brake", "reverse", "gesture", "b
               "lead_in", "still"}
 MAX_REVERSE = 0.5  # × cruising speed: the fastest the pectoral fins may back a fish (`Stage.reverse`)
 MOTION_KEYS = {"name", "description", "reference_angle_deg", "sided", "path", "gestures", "stages"}
+# Physical bounds on a gesture as played (a turn's centerline angles × turning angle / reference_angle_deg):
+# - one joint ≤ 90°: past a right angle the segment behind a joint doubles back onto the one before it, the body
+#   folded on itself (the fins take the same bound; the brake spreads them 80°).
+# - the bend along the body (Σθ_j over joints 1…k, segment k's angle to the head) ≤ the sharpest turn of any
+#   species (max_turn_deg, 180°; Sec. V.2: an eel turns near 180°): a C-turn bends the head to the new heading while
+#   the tail keeps the old (Fig. 6a), a bend of about the turning angle; past 180° the tail would point forward.
+# Shipped key frames reach 15° at a joint (a 180° C-turn), 80° at a fin (brake), a 168° bend (C-turn tail, 180°).
+MAX_JOINT_DEG = 90.0
+BOUND_SLACK_DEG = 1e-9  # a key frame exactly at a bound stays in after the scale's rounding
 
 
 @dataclass(frozen=True)
@@ -76,13 +86,7 @@ def parse_motion(raw: dict, origin: str) -> Motion:
     unknown = set(raw) - MOTION_KEYS
     if unknown:
         raise FishmotionError(f"{origin}: unknown key {sorted(unknown)[0]!r}")
-    gestures = {}
-    for gname, values in raw.get("gestures", {}).items():
-        if gname == "keep":
-            raise FishmotionError(f"{origin}: gesture name {gname!r} is reserved")
-        if not (isinstance(values, list) and len(values) == N_JOINTS and all(_is_number(v) for v in values)):
-            raise FishmotionError(f"{origin}: gesture {gname!r} needs {N_JOINTS} numbers (degrees)")
-        gestures[gname] = tuple(float(v) for v in values)
+    gestures = _parse_gestures(raw.get("gestures", {}), f"{origin}: ")
     stages = []
     raw_stages = raw.get("stages")
     if not isinstance(raw_stages, list) or not raw_stages:
@@ -142,6 +146,7 @@ def parse_motion(raw: dict, origin: str) -> Motion:
         if s.next not in (None, "") and s.next not in names:
             raise FishmotionError(f"{origin}: stage {s.name!r} goes on to unknown stage {s.next!r}")
     gestures.setdefault("straight", (0.0,) * N_JOINTS)
+    check_gesture_bounds(gestures, f"{origin}: ", str(raw.get("name", origin)), raw.get("reference_angle_deg"))
     return Motion(
         name=str(raw.get("name", origin)),
         description=str(raw.get("description", "")),
@@ -155,6 +160,79 @@ def parse_motion(raw: dict, origin: str) -> Motion:
 
 def _is_number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
+
+
+def _shown(v) -> str:
+    """A TOML value as a message shows it, short and on one line."""
+    if isinstance(v, bool):
+        return str(v).lower()
+    if isinstance(v, (list, dict)):
+        return "a list" if isinstance(v, list) else "a table"
+    shown = repr(v) if isinstance(v, str) else str(v)
+    return shown if len(shown) <= 24 else shown[:20] + "…"
+
+
+def _joint(j: int) -> str:
+    """Joint j (0-based) as messages name it: its place in the gesture's list of 17, fins by name."""
+    fin = {N_CENTERLINE_JOINTS: " (left fin)", N_CENTERLINE_JOINTS + 1: " (right fin)"}.get(j, "")
+    return f"joint {j + 1}{fin}"
+
+
+def _parse_gestures(table: dict, prefix: str) -> dict[str, tuple[float, ...]]:
+    """The gestures of a [gestures] table; FishmotionError naming the gesture and joint of the first bad value.
+    ``prefix`` begins each message ("gestures file g.toml: c-turn ")."""
+    gestures = {}
+    for gname, values in table.items():
+        what = f"{prefix}gesture {gname!r}"
+        if gname == "keep":
+            raise FishmotionError(f"{what}: the name is reserved (it holds the pose a stage is entered with)")
+        if not isinstance(values, list) or len(values) != N_JOINTS:
+            got = f"{len(values)}" if isinstance(values, list) else _shown(values)
+            raise FishmotionError(f"{what} needs {N_JOINTS} numbers (degrees), got {got}")
+        for j, v in enumerate(values):
+            if not isinstance(v, (int, float)) or isinstance(v, bool):
+                raise FishmotionError(f"{what}, {_joint(j)}: {_shown(v)} is not a number (degrees)")
+            if not math.isfinite(v):
+                raise FishmotionError(f"{what}, {_joint(j)}: {v} is not a finite number (degrees)")
+        gestures[gname] = tuple(float(v) for v in values)
+    return gestures
+
+
+def largest_turn_deg() -> float:
+    """The sharpest turn of any shipped species (its max_turn_deg), degrees: also the most a body bends."""
+    return max(get_species(n).max_turn_deg for n in species_names())
+
+
+def sharpest_turn_deg(motion_name: str) -> float:
+    """The largest --angle `turns.check_params` lets ``motion_name`` take for any shipped species: a C-turn its
+    species' max_turn_deg, an L-turn 120° (a test keeps these in step with check_params)."""
+    return 120.0 if motion_name == "l-turn" else largest_turn_deg()
+
+
+def check_gesture_bounds(gestures: dict, prefix: str, motion_name: str, reference_angle_deg) -> None:
+    """FishmotionError naming the gesture and joint where a gesture, as played at the motion's sharpest turn,
+    passes a bound (`MAX_JOINT_DEG`, or the bend along the body past `largest_turn_deg`)."""
+    gain, played = 1.0, ""
+    if reference_angle_deg:
+        turn = sharpest_turn_deg(motion_name)
+        gain = turn / reference_angle_deg
+        played = f" in a {turn:g}° turn (key frames are for {reference_angle_deg:g}°)"
+    bend_limit = largest_turn_deg()
+    for gname, angles in gestures.items():
+        what = f"{prefix}gesture {gname!r}"
+        for j, a in enumerate(angles):
+            scale = gain if j < N_CENTERLINE_JOINTS else 1.0  # fins are not scaled (`play.gesture_kernel`)
+            if abs(a) * scale > MAX_JOINT_DEG + BOUND_SLACK_DEG:
+                shown = f"{a:g}° plays as {a * scale:g}°{played}, " if scale != 1.0 else f"{a:g}° is "
+                raise FishmotionError(f"{what}, {_joint(j)}: {shown}beyond the {MAX_JOINT_DEG:g}° one joint can "
+                                      f"bend")
+        bend = np.cumsum(angles[:N_CENTERLINE_JOINTS])
+        over = np.flatnonzero(np.abs(bend) * gain > bend_limit + BOUND_SLACK_DEG)
+        if over.size:
+            k = int(over[0])
+            shown = f"{bend[k]:g}°, {bend[k] * gain:g}°{played}" if gain != 1.0 else f"{bend[k]:g}°"
+            raise FishmotionError(f"{what}, joints 1–{k + 1} bend the body {shown}, beyond the {bend_limit:g}° "
+                                  f"of the sharpest turn (max_turn_deg)")
 
 
 def _read_toml(text: str, origin: str) -> dict:
@@ -176,23 +254,26 @@ def shipped_motion(name: str) -> Motion:
 def with_gestures_file(motion: Motion, path: str | Path) -> Motion:
     """``motion`` with its gestures (key frames) replaced by those in a user's TOML file.
 
-    The file holds a ``[gestures]`` table with the same gesture names the motion uses; each 17 angles in degrees.
+    The file holds a ``[gestures]`` table with the same gesture names the motion uses; each 17 finite angles in
+    degrees, within the bounds of `check_gesture_bounds` at the motion's sharpest turn.
     """
     path = Path(path)
     raw = _read_toml(read_user_text(path, f"gestures file {path}"), f"gestures file {path}")
     if set(raw) - {"gestures"} or not isinstance(raw.get("gestures"), dict):
         raise FishmotionError(f"gestures file {path}: needs one [gestures] table and nothing else")
-    probe = parse_motion({"gestures": raw["gestures"], "stages": [{}]}, f"gestures file {path}")
+    prefix = f"gestures file {path}: {motion.name} "
+    gestures = _parse_gestures(raw["gestures"], prefix)
     needed = {s.gesture for s in motion.stages} - {"straight", "keep"}
-    missing = needed - set(probe.gestures)
+    missing = needed - set(gestures)
     if missing:
         raise FishmotionError(f"gestures file {path}: lacks gesture {sorted(missing)[0]!r} used by {motion.name}")
     unknown = set(raw["gestures"]) - set(motion.gestures)
     if unknown:  # a misspelt name would otherwise change nothing, silently
         raise FishmotionError(f"gestures file {path}: {motion.name} has no gesture {sorted(unknown)[0]!r} "
                               f"(its gestures: {', '.join(sorted(motion.gestures))})")
+    check_gesture_bounds(gestures, prefix, motion.name, motion.reference_angle_deg)
     merged = dict(motion.gestures)
-    merged.update(probe.gestures)
+    merged.update(gestures)
     return Motion(**{**motion.__dict__, "gestures": merged})
 
 

@@ -59,8 +59,21 @@ def step_size(fps: float, max_dt: float = MAX_DT) -> tuple[float, int]:
 
 
 def frame_count(seconds: float, fps: float) -> int:
-    """Frames a run of ``seconds`` at ``fps`` records: t = 0 … seconds."""
-    return int(round(seconds * fps)) + 1
+    """Frames a run of ``seconds`` at ``fps`` records: t = 0, 1/fps, … to the first frame at or after ``seconds``
+    (a whole number of frame intervals, at least one: a run is never shorter than asked)."""
+    # 1e-6 of an interval: 10 s × 30 fps may compute as 300.00000000000006
+    return max(1, math.ceil(seconds * fps - 1e-6)) + 1
+
+
+def length_note(seconds: float, fps: float) -> str | None:
+    """A line for the user where a run of ``seconds`` at ``fps`` simulates longer than asked (not a whole number of
+    frame intervals), else None."""
+    intervals = frame_count(seconds, fps) - 1
+    simulated = intervals / fps
+    if simulated - seconds <= 1e-6 * max(1.0, seconds):
+        return None
+    return (f"note: {seconds:g} s is not a whole number of frames at {fps:g} fps; simulating {simulated:g} s "
+            f"({intervals} frame interval{'s' if intervals != 1 else ''})")
 
 
 class Simulation:
@@ -136,7 +149,7 @@ class Simulation:
         return frame
 
     def run(self, seconds: float, fps: float, sinks: Iterable = (), progress=None, title: str = "") -> RecordingInfo:
-        """Simulate ``seconds`` and send round(seconds·fps) + 1 frames (t = 0 … seconds) to every sink.
+        """Simulate ``seconds`` and send `frame_count(seconds, fps)` frames (t = 0, 1/fps, … ≥ seconds) to every sink.
 
         Sinks have ``open(info)``, ``write(frame)``, ``close()`` and ``abort()``; on any error every sink is
         aborted (no partial files). ``progress(done, total)`` is called after each frame.

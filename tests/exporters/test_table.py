@@ -1,5 +1,6 @@
-"""The kinematics table's writers: one row group a frame however many fish, names by fish, frames written on the
-writer's thread from the writer's own copy, and a failed write that leaves no file."""
+"""The kinematics table's writers: one row group a frame however many fish, names by fish (species too), frames
+written on the writer's thread from the writer's own copy, a failed write that leaves no file, and a table that
+cannot fit on its disk refused by a true lower bound on its size."""
 
 import types
 
@@ -11,6 +12,13 @@ from fishmotion.cli import main
 from fishmotion.exporters.table import CsvWriter, ParquetWriter
 from fishmotion.motions import default_library
 from fishmotion.recording import Frame
+from fishmotion.species import SpeciesTable, get_species
+
+
+def _info(lib, n, species=("rainbow-trout",)):
+    """What a writer's open reads of a RecordingInfo: n fish, the i-th of species[i % len(species)]."""
+    return types.SimpleNamespace(library=lib, n_fish=n, table=SpeciesTable.of(tuple(map(get_species, species))),
+                                 species=np.arange(n) % len(species))
 
 
 def _frames(n, count, seed=3):
@@ -24,7 +32,7 @@ def _frames(n, count, seed=3):
 
 
 def _write(writer, lib, frames):
-    writer.open(types.SimpleNamespace(library=lib, n_fish=len(frames[0].speed)))
+    writer.open(_info(lib, len(frames[0].speed)))
     for frame in frames:
         writer.write(frame)
     writer.close()
@@ -60,7 +68,7 @@ def test_a_frame_changed_after_it_was_written_is_written_as_it_was(tmp_path, kin
     expected = [f.points.copy() for f in frames]
     out = tmp_path / f"t.{'parquet' if kind is ParquetWriter else 'csv'}"
     writer = kind(out)
-    writer.open(types.SimpleNamespace(library=lib, n_fish=50))
+    writer.open(_info(lib, 50))
     for frame in frames:
         writer.write(frame)
         frame.points[:] = -1.0  # what the next step's pose does to the array
@@ -129,7 +137,7 @@ def test_an_interrupt_during_a_write_and_again_during_the_clean_up_leaves_no_fil
 
     monkeypatch.setattr(pyarrow.parquet.ParquetWriter, "write_table", slow)
     lib, frames = _frames(50, 1)
-    info = types.SimpleNamespace(library=lib, n_fish=50)
+    info = _info(lib, 50)
     first = ParquetWriter(tmp_path / "t.parquet")
     first.open(info)
     first.write(frames[0])
@@ -178,23 +186,137 @@ def test_a_sink_whose_clean_up_is_interrupted_does_not_keep_the_others_from_thei
     assert list(tmp_path.iterdir()) == []
 
 
+def _refused(monkeypatch, free, args):
+    """Run the command line with `free` bytes free on every disk: (exit status, stderr lines)."""
+    import shutil
+
+    from fishmotion.cli import main as run
+
+    usage = shutil.disk_usage(".")
+    monkeypatch.setattr(shutil, "disk_usage", lambda path: usage._replace(free=free))
+    return run(args)
+
+
 @pytest.mark.parametrize("suffix", [".parquet", ".csv"])
 def test_a_tank_table_that_cannot_fit_on_its_disk_is_refused_before_the_run(tmp_path, monkeypatch, capsys, suffix):
     """The table's least size (a lower bound, checked against a real run's file) against the disk's free space:
     more than is free, one line, exit 2, no file, before any step."""
-    import shutil
-
     from fishmotion.exporters import exporter_for
 
     out = tmp_path / f"t{suffix}"
-    assert main(["tank", "paper-fig13", "--fish", "20", "--seconds", "1", "--fps", "10", "--out", str(out)]) == 0
+    args = ["tank", "paper-fig13", "--fish", "20", "--seconds", "1", "--fps", "10", "--out", str(out)]
+    assert main(args) == 0
     least = exporter_for(tmp_path / f"u{suffix}").least_bytes(20, 11)
-    assert 0.5 * out.stat().st_size < least <= out.stat().st_size  # a lower bound, and not a loose one
+    # a lower bound, within 4×: a tank's real CSV rows are ~3× the narrowest a row can print
+    assert 0.25 * out.stat().st_size < least <= out.stat().st_size
     capsys.readouterr()
     out.unlink()
-    usage = shutil.disk_usage(tmp_path)
-    monkeypatch.setattr(shutil, "disk_usage", lambda path: usage._replace(free=least - 1))
-    assert main(["tank", "paper-fig13", "--fish", "20", "--seconds", "1", "--fps", "10", "--out", str(out)]) == 2
+    assert _refused(monkeypatch, least - 1, args) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "MB free" in err[0] and "take at least" in err[0]
+    assert len(err) == 1 and "take at least" in err[0] and "fewer fish (--fish)" in err[0], err
+    assert ("use .parquet" in err[0]) == (suffix == ".csv"), err  # not told to use what it uses
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(("motion", "frames"), [(["glide"], 91), (["brake", "--seconds", "10"], 301)])
+def test_a_single_motion_csv_is_refused_just_below_its_bound_and_written_just_above(tmp_path, monkeypatch, capsys,
+                                                                                   motion, frames):
+    """`fishmotion motion glide --out x.csv` (a 145 KB table was refused with 151 KB free, "at least 0.2 MB, and
+    its disk has 0.2 MB free"), and a 10 s brake, the narrowest real rows (96 bytes; a fish at rest): one byte short
+    of the bound, one line in which the two sizes read apart, and no .parquet advice (for one fish Parquet is the
+    bigger); with the bound free it runs, and its file is no smaller than the bound."""
+    import re
+
+    out = tmp_path / "x.csv"
+    least = CsvWriter.least_bytes(1, frames)
+    assert _refused(monkeypatch, least - 1, ["motion", *motion, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    need, free = re.search(r"take at least (.+), and its disk has (.+) free", err[0]).groups()
+    assert need != free and "KB" in need and ".parquet" not in err[0], err
+    assert list(tmp_path.iterdir()) == []
+    assert _refused(monkeypatch, least, ["motion", *motion, "--out", str(out)]) == 0
+    assert out.stat().st_size >= least
+
+
+@pytest.mark.parametrize(("need", "free", "said"), [
+    (151_000, 145_333, ("151 KB", "145 KB")),
+    (14_700_000_000, 10**9, ("14.7 GB", "1.00 GB")),
+    (200_001, 199_999, ("200.001 KB", "199.999 KB")),  # 3 figures would say 200 KB of 200 KB
+    (1_000_400, 999_900, ("1.000 MB", "999.9 KB")),  # not 1.00 MB of 1000 KB
+    (950, 0, ("950 bytes", "0 bytes")),
+])
+def test_sizes_read_apart(need, free, said):
+    from fishmotion.exporters import _sizes
+
+    assert _sizes(need, free) == said
+
+
+def test_the_csv_bound_is_the_size_of_the_narrowest_table(tmp_path):
+    """The bound is what a table prints when every number is 0 but the fish and point indexes (12 fish: one- and
+    two-digit indexes) and every name is the shortest shipped, so it cannot be raised, and a real frame of the
+    same fish, which is wider everywhere, is bigger."""
+    from fishmotion.species import species_names
+
+    n, lib = 12, default_library()
+    motion, stage = min(((m, s) for m, motion in enumerate(lib.motions) for s in range(len(motion.stages))),
+                        key=lambda ms: len(lib.names[ms[0]]) + len(lib.motions[ms[0]].stages[ms[1]].name))
+    zero = Frame(0, 0.0, np.zeros((n, 3)), np.zeros((n, 3, 3)), np.zeros((n, 17, 3)), np.zeros((n, 16)),
+                 np.zeros((n, 17)), np.zeros(n), np.zeros(n), np.zeros(n), np.full(n, motion), np.full(n, stage),
+                 np.zeros(n))
+    out = tmp_path / "zero.csv"
+    writer = CsvWriter(out)
+    writer.open(_info(lib, n, (min(species_names(), key=len),)))
+    writer.write(zero)
+    writer.write(zero)
+    writer.close()
+    assert out.stat().st_size == CsvWriter.least_bytes(n, 2)
+    _, frames = _frames(n, 2)
+    _write(CsvWriter(out), lib, frames)
+    assert out.stat().st_size > CsvWriter.least_bytes(n, 2)
+
+
+TWO_SPECIES = """
+seed = 5
+[tank]
+size = [2.0, 1.0, 1.2]
+[[fish]]
+species = "rainbow-trout"
+count = 4
+[[fish]]
+species = "goldfish"
+count = 3
+"""
+DESIGN_COLUMNS = ("time_s", "fish", "point", "x_m", "y_m", "z_m", "motion", "stage", "speed_mps", "heading_deg",
+                  "pitch_deg", "wave_intensity")  # ../shared/DESIGN.md's contract
+
+
+def test_a_tank_of_two_species_names_each_fish_species_last_alike_in_csv_and_parquet(tmp_path):
+    """The species column comes after DESIGN.md's twelve (readers by position keep working), names each row's
+    fish's species as the scenario placed it, reads back the same from CSV and Parquet, and is dictionary-encoded
+    in Parquet."""
+    import pyarrow.csv as pacsv
+
+    from fishmotion.exporters.table import COLUMNS, SCHEMA
+    from fishmotion.tank import load_scenario
+
+    scenario = tmp_path / "two.toml"
+    scenario.write_text(TWO_SPECIES)
+    sc = load_scenario(scenario)
+    expected = np.array(sc.species_names)[sc.species]
+    assert sorted(expected) == ["goldfish"] * 3 + ["rainbow-trout"] * 4
+    tables = {}
+    for suffix in ("csv", "parquet"):
+        out = tmp_path / f"t.{suffix}"
+        assert main(["tank", str(scenario), "--seconds", "0.2", "--fps", "10", "--out", str(out)]) == 0
+        tables[suffix] = (pq.read_table(out) if suffix == "parquet" else
+                          pacsv.read_csv(out, convert_options=pacsv.ConvertOptions(
+                              column_types={f.name: f.type for f in SCHEMA})))
+    parquet = tables["parquet"]
+    assert COLUMNS[:12] == DESIGN_COLUMNS and parquet.column_names == [*DESIGN_COLUMNS, "species"]
+    assert tables["csv"].equals(parquet)
+    assert parquet.num_rows == 3 * 7 * 17
+    fish = parquet.column("fish").to_numpy()
+    assert parquet.column("species").to_pylist() == expected[fish].tolist()
+    column = pq.ParquetFile(tmp_path / "t.parquet").metadata.row_group(0).column(12)
+    assert column.path_in_schema == "species" and column.has_dictionary_page

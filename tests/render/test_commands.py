@@ -34,6 +34,17 @@ def test_demo_bad_size_is_one_line(capsys):
     assert "--size must look like 1280x720" in capsys.readouterr().err
 
 
+def test_demo_takes_its_scenario_as_tank_and_live_do(tmp_path, capsys):
+    """SCENARIO as an argument, as `tank` and `live` take it, or --scenario; two different ones: one line."""
+    out = tmp_path / "d.png"
+    assert main(["demo", "paper-50", "--seconds", "1", "--fish", "10", "--size", "160x90", "--out", str(out)]) == 0
+    assert "10 fish" in capsys.readouterr().out and out.exists()
+    assert main(["demo", "no-such-tank", "--out", str(out)]) == 2
+    assert "no-such-tank" in capsys.readouterr().err
+    assert main(["demo", "paper-50", "--scenario", "paper-fig13", "--out", str(out)]) == 2
+    assert "two scenarios given: 'paper-50' and --scenario 'paper-fig13'" in capsys.readouterr().err
+
+
 @pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="needs Xvfb (apt-get install xvfb)")
 def test_live_window_under_xvfb_shows_the_tank(tmp_path):
     pytest.importorskip("moderngl_window")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from unittest import mock
+
 import numpy as np
 
 from fishmotion.motions import default_library
@@ -9,12 +11,19 @@ from fishmotion.play import current_gesture, enter, start_motion
 from fishmotion.skeleton import pose_now, pose_points
 from fishmotion.species import SpeciesTable, get_species
 from fishmotion.state import heading_rotation
-from fishmotion.tank import load_scenario, tank_simulation
+from fishmotion.tank import load_scenario, place, tank_simulation
 from fishmotion.tank.guarantees import REACH_MARGIN, Guard, _measure_world_serial
 from fishmotion.tank.rail import SENSE_WORLD_M, TRIAL_REACH
 from fishmotion.tank.world import CONSTRAINT_NAMES, _clearance_many
 
 DT = 1 / 210  # the tank's step at 30 fps
+
+
+def _load_overlapping(path):
+    """The scenario at path, its given fish let start overlapping (a scenario file may not): the gaps are
+    tested where they are below 0 too."""
+    with mock.patch.object(place, "_check_apart", lambda *args, **kw: None):
+        return load_scenario(path, seconds=1.0)
 
 
 def _crowd(tmp_path, n=60, seed=4):
@@ -35,7 +44,7 @@ headings_deg = {rng.uniform(-180, 180, n - n // 2).tolist()}
 """
     path = tmp_path / "crowd.toml"
     path.write_text(text)
-    sim = tank_simulation(load_scenario(path, seconds=1.0))
+    sim = tank_simulation(_load_overlapping(path))
     for _ in range(5):
         sim.step(DT)
     return sim
@@ -82,7 +91,7 @@ size = [2.2, 0.8, 2.0]
 spontaneous_turn_per_s = 2.0
 burst_per_s = 2.0
 {fish}""")
-    sim = tank_simulation(load_scenario(path, seconds=1.0))
+    sim = tank_simulation(_load_overlapping(path))
     g, st = sim.guard, sim.state
     kept = relisted = 0
     for _ in range(105):

@@ -84,7 +84,70 @@ def test_random_placement_keeps_every_pair_apart(name, seed, fish):
     assert closest >= GAP_LENGTHS * L  # the sampled distance is never below the exact one
 
 
+EELS = """
+seed = 1
+[tank]
+size = [2.2, 1.0, 1.0]
+[[fish]]
+species = "european-eel"
+count = 2
+"""
+# the sea bed kinds, each with every key it uses (SEABED_KEYS)
+BEDS = {"flat": 'kind = "flat"\nbase = 0.1\n',
+        "mounds": 'kind = "mounds"\nbase = 0.1\nresolution = 0.1\n'
+                  "mounds = [{ center = [2.5, 0.7], radius = 0.3, height = 0.1 }]\n",
+        "grid": 'kind = "grid"\nheights = [[0.1, 0.1], [0.1, 0.2]]\n'}
+UNUSED = {"base": "base = 0.1\n", "mounds": "mounds = []\n", "heights": "heights = [[0.1, 0.1], [0.1, 0.1]]\n",
+          "resolution": "resolution = 0.1\n"}
+USED_BY = {"base": '"flat" or "mounds"', "mounds": '"mounds"', "heights": '"grid"', "resolution": '"mounds"'}
+# a key the kind does not use was dropped without a word (kind = "flat" with mounds ran on a level bed)
+UNUSED_KEYS = {f"seabed {kind} with {key}": (GOOD + "[seabed]\n" + BEDS[kind] + UNUSED[key],
+                                             f'seabed.{key}: not used by kind = "{kind}" (only by kind = '
+                                             f"{USED_BY[key]})")
+               for kind in BEDS for key in UNUSED if key not in BEDS[kind]}
+# two trout heading +x (0.105 m long, widest radius 11.55 mm: side by side they overlap nearer than 21.1 mm with
+# the 2 mm tolerance); the second crossing the first's middle at right angles
+TWO = GOOD.replace("count = 5", "positions = [[1.5, 0.6, 0.75], [1.5, 0.6, {z}]]\nheadings_deg = [0.0, {h}]")
+
 BAD = {
+    **UNUSED_KEYS,
+    # altitude_m is the preferred height above the sea bed (decide.py), a range drawn from per fish
+    "altitude reversed": (GOOD + "[behaviour]\naltitude_m = [0.5, 0.1]\n",
+                          "behaviour.altitude_m: [0.5, 0.1] is reversed: give the lower height first"),
+    "altitude negative": (GOOD + "[behaviour]\naltitude_m = [-0.1, 0.5]\n",
+                          "behaviour.altitude_m: must not be negative"),
+    # fish aim no higher than 2 L below the surface: in a tank 0.5 m deep, trout no higher than 0.29 m over the bed
+    "altitude out of the water": (GOOD.replace("size = [3.0, 1.2, 1.5]", "size = [3.0, 0.5, 1.5]")
+                                  + "[behaviour]\naltitude_m = [5, 6]\n",
+                                  "behaviour.altitude_m: [5, 6] m above the sea bed is out of reach: fish swim no "
+                                  "higher than 0.29 m above it here (2 body lengths of rainbow-trout below the "
+                                  "surface at 0.5 m, over the bed's lowest point at 0 m)"),
+    # ...measured from the bed's lowest point: 1.2 − 0.21 − 0.3
+    "altitude over a raised bed": (GOOD + "[behaviour]\naltitude_m = [0.7, 0.8]\n[seabed]\nbase = 0.3\n",
+                                   "behaviour.altitude_m: [0.7, 0.8] m above the sea bed is out of reach: fish swim "
+                                   "no higher than 0.69 m above it"),
+    # given fish that would start in each other ran and counted an overlap every step (exit 0, "violations 200")
+    "two entries at one place": (GOOD + '[[fish]]\npositions = [[1.5, 0.6, 0.75]]\n[[fish]]\nspecies = "goldfish"\n'
+                                 "positions = [[2.5, 0.6, 0.75], [1.5, 0.6, 0.75]]\n",
+                                 "fish[1].positions[0]: its head is 0 mm from that of fish[2].positions[1]: with "
+                                 "headings drawn (no headings_deg) heads must be 23.9 mm apart (the widest radii of "
+                                 "both bodies, less guarantees.overlap_tolerance_m); move them apart"),
+    "heads 1 cm apart": (GOOD.replace("count = 5", "positions = [[1.5, 0.6, 0.75], [1.5, 0.6, 0.76]]"),
+                         "fish[0].positions[0]: its head is 10 mm from that of fish[0].positions[1]: with headings "
+                         "drawn (no headings_deg) heads must be 21.1 mm apart"),
+    "side by side": (TWO.format(z=0.77, h=0.0),
+                     "fish[0].positions[0]: its body overlaps that of fish[0].positions[1] by 3.1 mm at the headings "
+                     "given, more than guarantees.overlap_tolerance_m (2 mm); move them apart"),
+    "crossing": (TWO.format(z=0.7, h=90.0).replace("[1.5, 0.6, 0.7]", "[1.45, 0.6, 0.7]"),
+                 "fish[0].positions[0]: its body overlaps that of fish[0].positions[1] by 17.3 mm at the headings "
+                 "given"),
+    "side by side, --fish": (TWO.format(z=0.77, h=0.0),
+                             "fish[0].positions[0]: its body overlaps that of fish[0].positions[1] by 3.1 mm",
+                             "--fish", "5"),
+    "two entries at one place, --fish": (GOOD + "[[fish]]\npositions = [[1.5, 0.6, 0.75]]\n[[fish]]\n"
+                                         "positions = [[1.5, 0.6, 0.75]]\n",
+                                         "fish[1].positions[0]: its head is 0 mm from that of fish[2].positions[0]",
+                                         "--fish", "5"),
     "unknown key": (GOOD.replace("seed = 1", "seed = 1\ncolour = 'red'"), "colour: unknown key"),
     "unknown nested key": (GOOD.replace('shape = "box"', 'shape = "box"\nweight = 3'),
                            "obstacles[0].weight: unknown key"),
@@ -114,8 +177,14 @@ BAD = {
     "no room clear of the walls": (GOOD.replace("size = [3.0, 1.2, 1.5]", "size = [0.12, 1.2, 3.0]")
                                    .replace("center = [1.0, 0.3, 0.7]", "center = [0.06, 0.3, 2.9]")
                                    .replace("size = [0.3, 0.6, 0.3]", "size = [0.01, 0.01, 0.01]"),
-                                   "fish[0]: no room for 5 fish clear of the walls, the surface, the sea bed and the "
-                                   "obstacles"),
+                                   "fish[0]: no room for 5 rainbow-trout: each needs 0.525 m of clear water straight "
+                                   "ahead (5 body lengths) and, with its body, 0.0625 m from the walls, the surface, "
+                                   "the sea bed and the obstacles (room found for 0); give a bigger tank, fewer fish "
+                                   "or fewer obstacles"),
+    # what an eel needs is mostly the 1.5 m ahead of it: the message says so (it said "no room for 2 fish")
+    "no room for eels": (EELS.replace("size = [2.2, 1.0, 1.0]", "size = [1.2, 1.0, 1.2]"),
+                         "fish[0]: no room for 2 european-eel: each needs 1.5 m of clear water straight ahead (5 body "
+                         "lengths) and, with its body, 0.16 m from the walls"),
     # the sea bed must lie below the surface everywhere (the fish are drawn between the two)
     "flat sea bed at the surface": (GOOD + '[seabed]\nkind = "flat"\nbase = 1.2\n',
                                     "seabed: rises to 1.2 m, not below the surface at 1.2 m (tank.size[1])"),
@@ -166,6 +235,28 @@ def test_bad_scenario_exits_2_with_one_line(case, tmp_path, capsys):
     assert err.startswith("fishmotion: error: scenario bad.toml: ")
     assert expected in err, err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("case", ["lowest altitude within reach", "altitude of one height", "flat sea bed",
+                                  "sea bed of mounds", "grid sea bed", "side by side within the tolerance",
+                                  "in line head to tail", "heads drawn just apart", "eels in a tank just long enough"])
+def test_a_scenario_near_an_edge_loads(case, tmp_path):
+    """Just inside each rule above: the file loads. Trout reach 1.2 − 0.21 = 0.99 m above a level bed; side by
+    side, 21.1 mm is where their bodies would overlap deeper than the tolerance (and heads with drawn headings
+    are refused nearer than that); an eel needs 0.16 + 0.3 + 1.5 + 0.16 = 2.12 m along the tank."""
+    text = {"lowest altitude within reach": GOOD + "[behaviour]\naltitude_m = [0.98, 5.0]\n",
+            "altitude of one height": GOOD + "[behaviour]\naltitude_m = [0.3, 0.3]\n",
+            "flat sea bed": GOOD + "[seabed]\n" + BEDS["flat"],
+            "sea bed of mounds": GOOD + "[seabed]\n" + BEDS["mounds"],
+            "grid sea bed": GOOD + "[seabed]\n" + BEDS["grid"],
+            "side by side within the tolerance": TWO.format(z=0.7712, h=0.0),
+            "in line head to tail": TWO.format(z=0.75, h=0.0).replace("[1.5, 0.6, 0.75]]", "[1.39, 0.6, 0.75]]"),
+            "heads drawn just apart": GOOD.replace("count = 5", "positions = [[1.5, 0.6, 0.75], [1.5, 0.6, 0.7712]]"),
+            "eels in a tank just long enough": EELS}[case]
+    path = tmp_path / "edge.toml"
+    path.write_text(text)
+    sc = load_scenario(path, seed=1)
+    assert sc.n_fish == (5 if "altitude" in case or "bed" in case else 2)
 
 
 @pytest.mark.parametrize("data", [GOOD.replace("seed = 1", "description = 'café'\nseed = 1").encode("latin-1"),

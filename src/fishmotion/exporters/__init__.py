@@ -8,6 +8,7 @@ Modules are imported only when their suffix is asked for, so optional dependenci
 from __future__ import annotations
 
 import importlib
+import math
 import os
 import shutil
 import tempfile
@@ -61,7 +62,7 @@ def not_an_input(out, *inputs) -> None:
 
 
 def check_disk_room(sink, out, n_fish, n_frames) -> None:
-    """Refuse a table that cannot fit on its disk (a 100k-fish CSV takes ~210 MB a frame) before the run: sink is
+    """Refuse a table that cannot fit on its disk (a 100k-fish CSV takes ~235 MB a frame) before the run: sink is
     the writer made for out (which refused a missing folder), n_frames the run's."""
     from ..species import N_POINTS
 
@@ -70,13 +71,38 @@ def check_disk_room(sink, out, n_fish, n_frames) -> None:
         return
     need, free = least(n_fish, n_frames), shutil.disk_usage(Path(out).resolve().parent).free
     if need > free:
-        def size(b):
-            return f"{b / 1e9:.1f} GB" if b >= 1e9 else f"{b / 1e6:.1f} MB"
-
+        need_text, free_text = _sizes(need, free)
+        ways = ["fewer frames (--fps)", "fewer seconds"]
+        if n_fish > 1:
+            ways.insert(0, "fewer fish (--fish)")
+            # for one fish Parquet is the bigger (155–163 bytes a row, CSV 96–134); from 2 fish on, the smaller
+            if Path(out).suffix.lower() == ".csv":
+                ways.insert(0, ".parquet (~7× smaller than .csv at 100 fish)")
         raise FishmotionError(
             f"cannot write {str(out)!r}: {n_fish} fish × {N_POINTS} points × {n_frames} frames take at least "
-            f"{size(need)}, and its disk has {size(free)} free; use .parquet (~6× smaller than .csv), fewer frames "
-            "(--fps) or fewer seconds")
+            f"{need_text}, and its disk has {free_text} free; use {', '.join(ways[:-1])} or {ways[-1]}")
+
+
+_UNITS = ((1e12, "TB"), (1e9, "GB"), (1e6, "MB"), (1e3, "KB"))
+
+
+def _size(n: int, figures: int) -> str:
+    """n bytes in the largest unit it is at least one of, to that many significant figures (bytes: all of them)."""
+    rounded = float(f"{n:.{figures}g}")  # the unit by the rounded size: 999,999 bytes is 1.00 MB, not 1000 KB
+    for scale, unit in _UNITS:
+        if rounded >= scale:
+            decimals = max(0, figures - 1 - math.floor(math.log10(rounded / scale)))
+            return f"{n / scale:.{decimals}f} {unit}"
+    return f"{n} bytes"
+
+
+def _sizes(need: int, free: int) -> tuple[str, str]:
+    """need and free (need > free) as sizes, to 3 significant figures or as many more as it takes for the two to
+    read apart (0.2 MB needed of 0.2 MB free said nothing)."""
+    figures = 3
+    while _size(need, figures) == _size(free, figures) and figures < 16:
+        figures += 1
+    return _size(need, figures), _size(free, figures)
 
 
 class AtomicFile:

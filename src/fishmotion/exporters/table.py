@@ -1,14 +1,17 @@
 """The kinematics table (DESIGN.md contract), one row per (frame, fish, point), to CSV or Parquet.
 
-Columns: time_s, fish, point, x_m, y_m, z_m, motion, stage, speed_mps, heading_deg, pitch_deg, wave_intensity.
-Point 0 is the tip of the head, points 1–15 the centerline joints, point 16 the tip of the tail. Frames stream:
-Parquet gets one row group per frame, so memory stays flat however many fish or frames; each frame's table is
-written on a thread of its own while the simulation goes on to the next.
+Columns: time_s, fish, point, x_m, y_m, z_m, motion, stage, speed_mps, heading_deg, pitch_deg, wave_intensity,
+species. The last, the fish's species name (e.g. ``rainbow-trout``), is ours, beyond DESIGN.md's twelve: without it
+the fish of a tank of two species cannot be told apart; it comes last so that readers taking the twelve by position
+still work. Point 0 is the tip of the head, points 1–15 the centerline joints, point 16 the tip of the tail.
+Frames stream: Parquet gets one row group per frame, so memory stays flat however many fish or frames; each frame's
+table is written on a thread of its own while the simulation goes on to the next.
 """
 
 from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -23,20 +26,41 @@ from . import AtomicFile
 
 COLUMNS = (
     "time_s", "fish", "point", "x_m", "y_m", "z_m", "motion", "stage",
-    "speed_mps", "heading_deg", "pitch_deg", "wave_intensity",
+    "speed_mps", "heading_deg", "pitch_deg", "wave_intensity", "species",
 )
 SCHEMA = pa.schema([
     ("time_s", pa.float64()), ("fish", pa.int32()), ("point", pa.int8()),
     ("x_m", pa.float64()), ("y_m", pa.float64()), ("z_m", pa.float64()),
     ("motion", pa.string()), ("stage", pa.string()),
     ("speed_mps", pa.float64()), ("heading_deg", pa.float64()), ("pitch_deg", pa.float64()),
-    ("wave_intensity", pa.float64()),
+    ("wave_intensity", pa.float64()), ("species", pa.string()),
 ])
+
+# the header row: each name quoted, then a comma or the newline
+HEADER_BYTES = sum(len(name) + 3 for name in COLUMNS)
+
+
+def _digits(n: int) -> int:
+    """Decimal digits that 0, 1, …, n - 1 take together."""
+    return n + sum(max(0, n - 10 ** k) for k in range(1, len(str(max(n, 1)))))
+
+
+@cache
+def _shortest_names() -> int:
+    """Characters of the shortest (motion, stage) pair of names and the shortest species name, as shipped (a run's
+    library replaces gestures, never names)."""
+    from ..motions import default_library
+    from ..species import species_names
+
+    lib = default_library()
+    pair = min(len(name) + len(stage.name) for name, motion in zip(lib.names, lib.motions, strict=True)
+               for stage in motion.stages)
+    return pair + min(len(name) for name in species_names())
 
 
 class _TableWriter:
-    # bytes a row takes at least, below what real tank frames take (CSV 123–126, Parquet 20.6–21.3 at 1k–100k
-    # fish): a run whose table cannot fit on its disk is refused before it starts (`least_bytes`)
+    # bytes a row takes at least: a run whose table cannot fit on its disk is refused before it starts
+    # (`least_bytes`, each format's own)
     LEAST_BYTES_PER_ROW = 0
 
     def __init__(self, path: Path):
@@ -63,6 +87,9 @@ class _TableWriter:
         n = info.n_fish
         self.fish = np.repeat(np.arange(n, dtype=np.int32), N_POINTS)
         self.point = np.tile(np.arange(N_POINTS, dtype=np.int8), n)
+        # a fish keeps its species all run: its column is made once, and every frame's table shares it
+        species = pa.array([sp.name for sp in info.table.species], pa.string())
+        self.species = pc.take(species, np.repeat(np.asarray(info.species, np.int32), N_POINTS))
         # made here, on this thread: the writer's thread only ever writes into them
         self.sink = pa.OSFile(str(self.file.tmp), "wb")
         self.writer = self._writer(self.sink)
@@ -84,6 +111,7 @@ class _TableWriter:
             "heading_deg": per_point(frame.heading_deg),
             "pitch_deg": per_point(frame.pitch_deg),
             "wave_intensity": per_point(frame.intensity),
+            "species": self.species,
         }
         return pa.table(cols, schema=SCHEMA)
 
@@ -134,7 +162,18 @@ class _TableWriter:
 class CsvWriter(_TableWriter):
     """CSV with a header row; meant for small runs (Parquet is the format for big tanks)."""
 
-    LEAST_BYTES_PER_ROW = 100
+    # The narrowest table a run can print, so a true lower bound: every number but the fish and point indexes one
+    # character (Arrow prints 0.0 as `0`, as at t = 0 and at the origin), names the shortest shipped, quoted (Arrow
+    # quotes every string). A row so takes at least 46.4 bytes for 1 fish, 47.3 in a 100-fish tank, 49.3 at 10k
+    # (35.4, 36.3, 38.3 before the species column). Real files, bytes a row (a file's mean): 1 fish 3 s at 30 fps
+    # 100.8 (brake) – 134.1 (c-turn), 96.2 for a 10 s brake, mostly at rest (84.8–118.1 and 80.2 before); tanks
+    # 146.8 at 100 fish, 138.5 at 10k (130.8, 122.5 before). The 100 bytes a row once assumed refused real runs.
+    @classmethod
+    def least_bytes(cls, n_fish: int, n_frames: int) -> int:
+        """The size of the narrowest CSV table n_fish fish over n_frames frames can print: less than any real one."""
+        per_row = 8 + 3 * 2 + len(COLUMNS) + _shortest_names()  # 8 numbers, 3 quoted names, 12 commas, a newline
+        per_fish_frame = N_POINTS * per_row + _digits(N_POINTS)
+        return HEADER_BYTES + n_frames * (n_fish * per_fish_frame + N_POINTS * _digits(n_fish))
 
     def _writer(self, sink):
         return pacsv.CSVWriter(sink, SCHEMA)
@@ -147,12 +186,15 @@ class ParquetWriter(_TableWriter):
     """Parquet, one row group per frame (up to Arrow's cap of 64Mi rows, 3.9M fish), zstd-compressed,
     dictionary-encoded names."""
 
+    # measured, as compression allows no derived bound: real tanks take 20.8 bytes a row at 100 fish, 20.3 at 10k;
+    # a single fish 155–163, its frames of 17 rows each paying a row group's metadata (more than its CSV)
     LEAST_BYTES_PER_ROW = 15
 
     def _writer(self, sink):
         # dictionaries for the names only: tried on every float column too (the default), they were given up
-        # page by page, and a frame of 100k fish took 0.47 s to write, 0.28 s so (and 6 % smaller)
-        return pq.ParquetWriter(sink, SCHEMA, compression="zstd", use_dictionary=["motion", "stage"])
+        # page by page, and a frame of 100k fish took 0.47 s to write, 0.28 s so (and 6 % smaller); the species
+        # column so adds 0.13 bytes a row to a 100-fish tank, 0.01 at 10k (12.6 for a single fish: per row group)
+        return pq.ParquetWriter(sink, SCHEMA, compression="zstd", use_dictionary=["motion", "stage", "species"])
 
     def _put(self, table: pa.Table) -> None:
         self.writer.write_table(table, row_group_size=max(1, table.num_rows))  # one, past Arrow's 1M-row default

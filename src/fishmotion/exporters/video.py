@@ -161,18 +161,23 @@ class _VideoWriter:
         queue's semaphores let go then were unlinked but not unregistered, and the resource tracker printed two
         warnings after the run's one line (a failed demo, 1 run in 6 to 16). What the child left unread is read
         here first, so that the thread feeding the queue can finish."""
-        inbox, outbox, self.inbox, self.outbox = self.inbox, self.outbox, None, None
-        try:
-            while True:
-                inbox.get(timeout=0.05)
-        except (queue.Empty, OSError, EOFError):
-            pass
+        inbox, outbox = self.inbox, self.outbox
+        self._take_back_unread()
+        self.inbox, self.outbox = None, None
         inbox.cancel_join_thread()  # a feeder that cannot finish (a child killed mid-read) must not hold up the exit
         feeder = getattr(inbox, "_thread", None)  # CPython's Queue: the thread that sends what was put
         inbox.close()
         outbox.close()
         if feeder is not None:
             feeder.join(timeout=5.0)
+
+    def _take_back_unread(self) -> None:
+        """Read back what the child has not read yet (the frames still queued and in the pipe)."""
+        try:
+            while True:
+                self.inbox.get(timeout=0.05)
+        except (queue.Empty, OSError, EOFError):
+            pass
 
     def write(self, frame: Frame) -> None:
         if self.worker is not None:
@@ -226,6 +231,9 @@ class _VideoWriter:
     def abort(self) -> None:
         if self.worker is not None:
             try:
+                # the frames it has not read need not be drawn and encoded to be thrown away: a demo stopped by
+                # SIGTERM took 2.6–5.3 s to exit, the child rendering up to 8 queued frames first
+                self._take_back_unread()
                 self.inbox.put(("abort", None), timeout=5)
                 self.worker.join(timeout=30)
             except queue.Full:  # the child is stuck or gone with a full queue: terminated below
@@ -352,6 +360,11 @@ class Mp4Writer(_VideoWriter):
         self._thread = threading.Thread(target=self._encoder, name="fishmotion-mp4", daemon=True)
         self._thread.start()
 
+    def abort(self) -> None:
+        if self.worker is None and self.container is not None and self._error is None:
+            self._error = _Discarded()  # the encoder skips what is queued and nothing is flushed: the file goes
+        super().abort()
+
     def _encoder(self) -> None:
         while (planes := self._queue.get()) is not None:
             if self._error is not None:
@@ -388,6 +401,10 @@ class Mp4Writer(_VideoWriter):
         self.timings["encode"] = self._busy  # the encoder thread's own time, not the main thread's waits
         if self._error is not None:
             raise _encode_error(self.path, self._error)
+
+
+class _Discarded(Exception):
+    """The video is being discarded (`Mp4Writer.abort`)."""
 
 
 def _encode_error(path, exc) -> FishmotionError:

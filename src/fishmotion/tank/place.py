@@ -65,23 +65,68 @@ def _crowded(ids, heads, tails, mids, earlier, g_start, g_order, g_cell, g_dims,
                 break
 
 
-def place_fish(world, groups, names, seed, origin, progress=None):
+@numba.njit(cache=True, parallel=True)
+def _overlapping(points, radius, known, drawn, mids, reach, g_start, g_order, g_cell, g_dims, depth, out):
+    """out[f] = the first fish o after f that overlaps fish f, else −1. Where both bodies are known: two midline
+    points (points (K, P, 3), the head tip first) closer than their radii (radius (K, P)) less depth, as the
+    guarantee check measures. Where either heading is drawn (drawn (K,)): also heads closer than the two widest
+    radii less depth (two of a species drawn one heading would overlap). Only pairs whose middle
+    points mids lie within their reaches (K,) are looked at; the grid g_* is of mids, its cells no smaller than
+    any two reaches."""
+    for f in numba.prange(points.shape[0]):
+        out[f] = -1
+        i0, i1, j0, j1, k0, k1 = cells_around(mids[f, 0], mids[f, 1], mids[f, 2], g_cell, g_dims)
+        for i in range(i0, i1):
+            for j in range(j0, j1):
+                row = (i * g_dims[1] + j) * g_dims[2]
+                for q in range(g_start[row + k0], g_start[row + k1]):
+                    o = g_order[q]
+                    if o <= f or (out[f] >= 0 and o >= out[f]):
+                        continue
+                    d2 = (mids[f, 0] - mids[o, 0]) ** 2 + (mids[f, 1] - mids[o, 1]) ** 2 + \
+                        (mids[f, 2] - mids[o, 2]) ** 2
+                    if d2 >= (reach[f] + reach[o]) ** 2:
+                        continue
+                    hit = False
+                    if drawn[f] or drawn[o]:
+                        r = radius[f].max() + radius[o].max() - depth
+                        d2 = (points[f, 0, 0] - points[o, 0, 0]) ** 2 + (points[f, 0, 1] - points[o, 0, 1]) ** 2 + \
+                            (points[f, 0, 2] - points[o, 0, 2]) ** 2
+                        hit = r > 0 and d2 < r * r
+                    if known[f] and known[o]:
+                        for a in range(points.shape[1]):
+                            for b in range(points.shape[1]):
+                                r = radius[f, a] + radius[o, b] - depth
+                                d2 = (points[f, a, 0] - points[o, b, 0]) ** 2 + \
+                                    (points[f, a, 1] - points[o, b, 1]) ** 2 + (points[f, a, 2] - points[o, b, 2]) ** 2
+                                if r > 0 and d2 < r * r:
+                                    hit = True
+                                    break
+                            if hit:
+                                break
+                    if hit:
+                        out[f] = o
+
+
+def place_fish(world, groups, names, seed, origin, progress=None, *, tolerance):
     """(species (N,) int into ``names``, position (N, 3) m, heading (N,) rad) for the scenario's fish groups;
-    ``progress(placed, total)`` after each round of random placement, if given."""
+    ``progress(placed, total)`` after each round of random placement, if given. Given fish may not overlap
+    deeper than ``tolerance`` m (guarantees.overlap_tolerance_m)."""
     rng = np.random.default_rng(seed)
     # before any pose is drawn: a hundred million fish would take gigabytes and seconds to be refused
     randomly = [g for g in groups if g.positions is None]
     _check_room(world, np.array([g.count for g in randomly], float),
                 np.array([get_species(g.species).length_m for g in randomly]), origin)
-    species, position, heading, fixed = [], [], [], []
+    species, position, heading, fixed, given = [], [], [], [], []
     for g_index, g in enumerate(groups):  # once per group
         sp = names.index(g.species)
         length = get_species(g.species).length_m
         if g.positions is not None:
             p, h = _given(world, rng, g, g_index, origin)
             fixed.append(np.ones(len(p), bool))
+            given.append((g_index, g, p, h))
         else:
-            p, h = _draw(world, rng, g.count, length, f"scenario {origin}: fish[{g_index}]")
+            p, h = _draw(world, rng, g.count, length, g.species, f"scenario {origin}: fish[{g_index}]")
             fixed.append(np.zeros(len(p), bool))
         species.append(np.full(len(p), sp, np.int64))
         position.append(p)
@@ -89,18 +134,66 @@ def place_fish(world, groups, names, seed, origin, progress=None):
     species = np.concatenate(species) if species else np.zeros(0, np.int64)
     position = np.concatenate(position).reshape(-1, 3)
     heading = np.concatenate(heading)
+    # given fish are never moved (random ones keep clear of them): two that overlap would from the first step on
+    _check_apart(world, given, tolerance, origin)
     lengths = np.array([get_species(n).length_m for n in names])[species]
-    return (*_separate(world, rng, species, position, heading, lengths, np.concatenate(fixed), origin,
+    return (*_separate(world, rng, species, position, heading, lengths, np.concatenate(fixed), origin, names,
                        progress=progress),)
 
 
-def check_given(world, groups, origin):
+def check_given(world, groups, origin, *, tolerance):
     """Check the fish that groups place at given positions, for a run that places its fish otherwise
     (load_scenario's ``fish``): the file is wrong all the same. Their bodies are checked only where headings are
-    given: a drawn heading would depend on the draws before it, which that run does not make."""
+    given: a drawn heading would depend on the draws before it, which that run does not make (of two fish, either
+    without, only how near their heads are)."""
+    given = []
     for g_index, g in enumerate(groups):  # once per group
         if g.positions is not None:
-            _given(world, None, g, g_index, origin)
+            given.append((g_index, g, *_given(world, None, g, g_index, origin)))
+    _check_apart(world, given, tolerance, origin)
+
+
+def _check_apart(world, given, tolerance, origin):
+    """FishmotionError naming the first two given fish that would start overlapping (`_overlapping`): their
+    straight bodies deeper than tolerance m, or, where a heading is drawn, their heads nearer than the two widest
+    radii less it. given: (g_index, group, position (K, 3), heading (K,) or None: not drawn, heads only) by group.
+    Through a grid of the middle points: given fish may be thousands."""
+    if sum(len(p) for _, _, p, _ in given) < 2:
+        return
+    points, radius, reach, known, drawn, where = [], [], [], [], [], []
+    for g_index, g, p, h in given:  # once per group
+        s = get_species(g.species)
+        arc, r = s.points_m, np.maximum(s.half_width, s.half_height) * s.length_m
+        points.append(p[:, None, :] - _forward(np.zeros(len(p)) if h is None else h)[:, None, :] * arc[None, :, None])
+        radius.append(np.broadcast_to(r, (len(p), len(r))))
+        # every surface point of the straight body lies within this of its middle point
+        reach.append(np.full(len(p), np.abs(arc - arc[len(arc) // 2]).max() + r.max()))
+        known.append(np.full(len(p), h is not None))
+        drawn.append(np.full(len(p), g.headings_deg is None))
+        where += [f"fish[{g_index}].positions[{i}]" for i in range(len(p))]
+    points, radius, reach = np.concatenate(points), np.ascontiguousarray(np.concatenate(radius)), np.concatenate(reach)
+    known, drawn = np.concatenate(known), np.concatenate(drawn)
+    mids = np.ascontiguousarray(points[:, points.shape[1] // 2])
+    grid = build_grid(mids, world.size, grid_cell_size(world.size, 2.0 * reach.max()))
+    out = np.empty(len(points), np.int64)
+    _overlapping(points, radius, known, drawn, mids, reach, grid.start, grid.order, grid.cell, grid.dims, tolerance,
+                 out)
+    bad = np.flatnonzero(out >= 0)
+    if len(bad) == 0:
+        return
+    f, o = bad[0], out[bad[0]]
+    head = f"scenario {origin}: {where[f]}: "
+    apart = np.linalg.norm(points[f, 0] - points[o, 0])
+    near = radius[f].max() + radius[o].max() - tolerance
+    if (drawn[f] or drawn[o]) and apart < near:  # first: the same file fails the same way whatever the seed
+        raise FishmotionError(f"{head}its head is {apart * 1000:.3g} mm from that of {where[o]}: with headings "
+                              f"drawn (no headings_deg) heads must be {near * 1000:.3g} mm apart (the widest radii of "
+                              "both bodies, less guarantees.overlap_tolerance_m); move them apart")
+    d = np.linalg.norm(points[f][:, None] - points[o][None, :], axis=-1)
+    deep = -(d - radius[f][:, None] - radius[o][None, :]).min()
+    raise FishmotionError(f"{head}its body overlaps that of {where[o]} by {deep * 1000:.3g} mm at the headings "
+                          f"{'drawn (no headings_deg)' if drawn[f] or drawn[o] else 'given'}, more than "
+                          f"guarantees.overlap_tolerance_m ({tolerance * 1000:g} mm); move them apart")
 
 
 def _given(world, rng, g, g_index, origin):
@@ -135,8 +228,9 @@ def _check_given(world, p, h, length, where):
         raise FishmotionError(f"{where}[{bad[0]}]: the body reaches out of the water or into an obstacle")
 
 
-def _draw(world, rng, count, length, where, rounds=60):
-    """``count`` random poses whose straight bodies have ROOM_LENGTHS·L of water around them."""
+def _draw(world, rng, count, length, name, where, rounds=60):
+    """``count`` random poses of fish of species ``name`` whose straight bodies, and the water AHEAD_LENGTHS·L
+    straight ahead, have ROOM_LENGTHS·L of water around them."""
     got_p, got_h = np.zeros((0, 3)), np.zeros(0)
     top = world.size[1]
     for _ in range(rounds):
@@ -153,9 +247,12 @@ def _draw(world, rng, count, length, where, rounds=60):
             (world.clearance(ahead).min(axis=1) >= ROOM_LENGTHS * length + 0.01)
         got_p = np.concatenate([got_p, p[ok]])[:count]
         got_h = np.concatenate([got_h, h[ok]])[:count]
-    if len(got_p) < count:
-        raise FishmotionError(f"{where}: no room for {count} fish clear of the walls, the surface, the sea bed "
-                              "and the obstacles")
+    if len(got_p) < count:  # the run ahead is what a long fish in a small tank lacks: say what it takes
+        raise FishmotionError(f"{where}: no room for {count} {name}: each needs {AHEAD_LENGTHS * length:.3g} m of "
+                              f"clear water straight ahead ({AHEAD_LENGTHS:g} body lengths) and, with its body, "
+                              f"{ROOM_LENGTHS * length + 0.01:.3g} m from the walls, the surface, the sea bed and "
+                              f"the obstacles (room found for {len(got_p)}); give a bigger tank, fewer fish or "
+                              "fewer obstacles")
     return got_p, got_h
 
 
@@ -178,7 +275,8 @@ def _check_room(world, counts, lengths, origin):
                               f"{fit} fit kept a body length apart)")
 
 
-def _separate(world, rng, species, position, heading, lengths, fixed, origin, stall=STALL_ROUNDS, progress=None):
+def _separate(world, rng, species, position, heading, lengths, fixed, origin, names, stall=STALL_ROUNDS,
+              progress=None):
     """Redraw randomly placed fish whose bodies come within GAP_LENGTHS·L of another's, round after round while
     the fewest left to place keeps falling (it gives up after ``stall`` rounds without a new fewest);
     ``progress(placed, random fish)`` after each round."""
@@ -218,7 +316,7 @@ def _separate(world, rng, species, position, heading, lengths, fixed, origin, st
         fewest, since = (len(redo), 0) if len(redo) < fewest else (fewest, since + 1)
         for sp in np.unique(species[redo]):  # once per species
             idx = redo[species[redo] == sp]
-            p, h = _draw(world, rng, len(idx), lengths[idx[0]], f"scenario {origin}: fish")
+            p, h = _draw(world, rng, len(idx), lengths[idx[0]], names[sp], f"scenario {origin}: fish")
             position[idx], heading[idx] = p, h
         segments(redo)
         earlier[redo] = rank + np.arange(len(redo))  # redrawn fish yield to those kept

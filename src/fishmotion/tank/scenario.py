@@ -3,7 +3,7 @@
 A scenario gives the tank's size, an optional sea bed (flat, Gaussian mounds or a grid of heights), obstacles
 (boxes, spheres, upright cylinders), groups of fish (placed at random clear of everything, or at given positions),
 behaviour parameters and the run's defaults. Unknown keys, wrong types and impossible values are rejected;
-a fish placed inside an obstacle, under the sea bed or outside the water is rejected too.
+a fish placed inside an obstacle, under the sea bed, outside the water or into another fish is rejected too.
 
 Shipped scenarios live in ``fishmotion/data/scenarios`` and are found by name (``paper-fig13``).
 """
@@ -22,7 +22,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from ..errors import FishmotionError, read_user_text
 from ..simulation import check_run, run_problem
-from ..species import species_names
+from ..species import get_species, species_names
 from .sense import MAX_CELLS
 from .world import Obstacle, Seabed, World, grid_seabed, mound_seabed
 
@@ -55,6 +55,10 @@ class MoundModel(_Model):
     height: Pos
 
 
+# the sea bed kinds that use each key (build_world): "grid" takes its heights as they are
+SEABED_KEYS = {"base": ("flat", "mounds"), "mounds": ("mounds",), "heights": ("grid",), "resolution": ("mounds",)}
+
+
 class SeabedModel(_Model):
     kind: Literal["flat", "mounds", "grid"] = "mounds"
     base: NonNeg = 0.0  # m above the tank floor
@@ -64,12 +68,14 @@ class SeabedModel(_Model):
 
     @model_validator(mode="after")
     def _check(self):
+        for key, kinds in SEABED_KEYS.items():  # a key the kind ignores would be dropped without a word
+            if key in self.model_fields_set and self.kind not in kinds:
+                raise ValueError(f"{key}: not used by kind = \"{self.kind}\" (only by kind = "
+                                 + " or ".join(f'"{k}"' for k in kinds) + ")")
         if self.kind == "grid":
             if not self.heights or len(self.heights) < 2 or len({len(r) for r in self.heights}) != 1 \
                     or len(self.heights[0]) < 2:
                 raise ValueError("heights: a grid of at least 2 × 2 heights, rows of equal length, is needed")
-        elif self.heights is not None:
-            raise ValueError("heights: only for kind = \"grid\"")
         return self
 
 
@@ -135,6 +141,13 @@ class BehaviourModel(_Model):
     glide_end_per_s: NonNeg = 0.3  # chance per second a gliding fish goes back to cruising
     altitude_m: tuple[NonNeg, NonNeg] = (0.1, 0.5)  # preferred height above the sea bed, drawn per fish
     follow_bed_lengths: Pos = 1.0  # climb or dive when the preferred height is this many L away
+
+    @model_validator(mode="after")
+    def _check(self):
+        lo, hi = self.altitude_m
+        if lo > hi:  # Brain.setup would draw every fish at the first
+            raise ValueError(f"altitude_m: [{lo:g}, {hi:g}] is reversed: give the lower height first")
+        return self
 
 
 class GuaranteesModel(_Model):
@@ -291,6 +304,22 @@ def _check_world(world: World, origin: str) -> None:
             raise FishmotionError(f"scenario {origin}: obstacles[{i}].center: outside the tank")
 
 
+def _check_altitude(model: ScenarioModel, world: World, origin: str) -> None:
+    """Refuse a given altitude_m no fish can swim at: Brain._cruise aims at the bed's height plus the fish's
+    altitude but no higher than 2 L below the surface, so none rises more than that above the bed's lowest point
+    (the default is left alone: a shallow tank simply caps it)."""
+    if "altitude_m" not in model.behaviour.model_fields_set:
+        return
+    shortest = min((get_species(g.species) for g in model.fish), key=lambda s: s.length_m)
+    reach = max(0.0, world.size[1] - 2 * shortest.length_m - float(world.seabed.heights.min()))
+    lo, hi = model.behaviour.altitude_m
+    if lo > reach:
+        raise FishmotionError(f"scenario {origin}: behaviour.altitude_m: [{lo:g}, {hi:g}] m above the sea bed is "
+                              f"out of reach: fish swim no higher than {reach:.3g} m above it here (2 body lengths "
+                              f"of {shortest.name} below the surface at {world.size[1]:g} m, over the bed's lowest "
+                              f"point at {float(world.seabed.heights.min()):.3g} m)")
+
+
 def build_world(model: ScenarioModel) -> World:
     size = np.array(model.tank.size)
     bed = model.seabed
@@ -340,18 +369,21 @@ def load_scenario(name_or_path="paper-fig13", fish: int | None = None, seconds: 
     _check_grids(model, origin)
     world = build_world(model)
     _check_world(world, origin)
+    _check_altitude(model, world, origin)
     from .place import check_given, place_fish
 
     groups = model.fish
     if fish is not None:
-        check_given(world, groups, origin)  # the file's own fish are wrong whatever this run places
+        # the file's own fish are wrong whatever this run places
+        check_given(world, groups, origin, tolerance=model.guarantees.overlap_tolerance_m)
         total = sum(g.count for g in groups) or 1
         counts = [round(fish * g.count / total) for g in groups]
         counts[0] += fish - sum(counts)
         groups = [g.model_copy(update={"count": c, "positions": None, "headings_deg": None})
                   for g, c in zip(groups, counts, strict=True)]
     names = tuple(dict.fromkeys(g.species for g in groups))
-    species, position, heading = place_fish(world, groups, names, seed, origin, progress)
+    species, position, heading = place_fish(world, groups, names, seed, origin, progress,
+                                            tolerance=model.guarantees.overlap_tolerance_m)
     if len(species) == 0:
         raise FishmotionError(f"scenario {origin}: fish: no fish to simulate")
     return Scenario(origin.removesuffix(".toml"), model, world, names, species, position, heading,
