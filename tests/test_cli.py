@@ -246,6 +246,31 @@ def test_side_as_a_sign_on_the_command_line(tmp_path, capsys):
     assert "side must be left or right (or 1 or -1), got '-2'" in capsys.readouterr().err
 
 
+def test_a_clip_that_ends_before_its_motion_says_so(tmp_path, capsys):
+    """A note (CLI) or a FishmotionNote warning (Python) where the clip ends in the lead-in or in a stage that
+    ends; none where the motion is done, held (the brake's rest) or cycling (the glide's burst and glide)."""
+    import warnings
+
+    import fishmotion
+    from fishmotion.errors import FishmotionNote
+
+    out = tmp_path / "m.csv"
+    for args, note in ((["brake", "--seconds", "0.5"],
+                        "at 0.5 s the brake has not begun (the fish still cruises in its lead-in)"),
+                       (["brake", "--seconds", "1"], "at 1 s the brake is still in its stage 'bend'"),
+                       (["c-turn", "--seconds", "0.4"], "at 0.4 s the c-turn is still in its stage 'recover'")):
+        assert main(["motion", *args, "--out", str(out)]) == 0
+        assert f"note: {note}: give more --seconds to see it end" in capsys.readouterr().err
+    for args in (["brake", "--seconds", "3"], ["c-turn"], ["glide", "--seconds", "1.2"], ["cruise"]):
+        assert main(["motion", *args, "--out", str(out)]) == 0
+        assert "note:" not in capsys.readouterr().err, args
+    with pytest.warns(FishmotionNote, match="at 1 s the s-turn is still in its stage 'tail'"):
+        fishmotion.simulate_motion("s-turn", seconds=1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", FishmotionNote)
+        fishmotion.simulate_motion("s-turn", seconds=3)
+
+
 def test_a_run_is_a_whole_number_of_frames_never_shorter_than_asked(tmp_path, capsys):
     """seconds × fps not whole: the run goes on to the next frame, and says so; whole: as asked, no note."""
     import pyarrow.csv as pacsv

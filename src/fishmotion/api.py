@@ -9,13 +9,14 @@
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
 
-from .errors import FishmotionError
+from .errors import FishmotionError, FishmotionNote
 from .exporters import check_disk_room, exporter_for, not_an_input
-from .motions import default_library, shipped_motion, with_gestures_file
+from .motions import END, default_library, shipped_motion, with_gestures_file
 from .play import start_motion
 from .recording import Recording
 from .simulation import Simulation, check_run, frame_count
@@ -77,6 +78,7 @@ def simulate_motion(name: str, seconds: float = 3.0, fps: float = 30.0, species:
     sim = motion_setup(name, species=species, seed=seed, gestures=gestures, **params)
     rec = Recording()
     sim.run(seconds, fps, [rec], title=name)
+    _note_unfinished(sim, name)
     return rec
 
 
@@ -88,4 +90,34 @@ def write_motion(name: str, out: str | Path, seconds: float = 3.0, fps: float = 
     sink = exporter_for(out)
     check_disk_room(sink, out, 1, frame_count(seconds, fps))
     sim = motion_setup(name, species=species, seed=seed, gestures=gestures, **params)
-    return sim.run(seconds, fps, [sink], progress=progress, title=name)
+    info = sim.run(seconds, fps, [sink], progress=progress, title=name)
+    _note_unfinished(sim, name)
+    return info
+
+
+def unfinished(sim: Simulation, name: str) -> str | None:
+    """What is left of motion ``name`` where the clip ended before it did (still in its lead-in, or in a stage
+    that ends: not the last one held, as the brake's rest, nor a cycle, as the glide's), else None."""
+    lib, st = sim.library, sim.state
+    m = lib.id(name)
+    if name == "cruise" or int(st.motion[0]) != m:
+        return None  # never ends, or done (a turn goes back to cruising)
+    stage, n = int(st.stage[0]), len(lib.stage_names(m))
+    if stage < lib.first_stage[m]:
+        return f"at {st.time:g} s the {name} has not begun (the fish still cruises in its lead-in)"
+    if lib.end_kind[m, stage] == END["never"]:
+        return None
+    on = int(lib.next_stage[m, stage])  # the stages it goes through from here: back to this one is a cycle
+    for _ in range(n):
+        if on < 0 or on == stage or lib.end_kind[m, on] == END["never"]:
+            break
+        on = int(lib.next_stage[m, on])
+    if on == stage:
+        return None
+    return f"at {st.time:g} s the {name} is still in its stage {lib.stage_names(m)[stage]!r}"
+
+
+def _note_unfinished(sim: Simulation, name: str) -> None:
+    left = unfinished(sim, name)
+    if left:
+        warnings.warn(f"{left}: give more seconds to see it end", FishmotionNote, stacklevel=3)

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import sys
 import threading
+import warnings
 from contextlib import contextmanager
 
 import click
 
-from .errors import FishmotionError
+from .errors import FishmotionError, FishmotionNote
 from .motions import MOTION_NAMES
 
 OUTPUT_HELP = "Output file; its suffix picks the format (.csv, .parquet, .glb, .usda, .usdc, .usd, .mp4, .gif, .png)."
@@ -82,11 +83,15 @@ def motion(name, out, species, seconds, fps, angle, side, offset, height, gestur
     for key, value in (("angle", angle), ("offset", offset), ("height", height)):
         if value is not None:
             params[key] = value
-    with progress_bar(f"{name}") as progress, _writing(out):
+    with progress_bar(f"{name}") as progress, _writing(out), warnings.catch_warnings(record=True) as notes:
+        warnings.simplefilter("always", FishmotionNote)
         info = write_motion(name, out, seconds=seconds, fps=fps, species=species, seed=seed,
                             gestures=gestures, progress=progress, **params)
     click.echo(f"wrote {out}: {name} ({species}), {_frames_written(out, info.n_frames, fps)}", err=True)
     _note_length(seconds, fps)
+    for note in notes:
+        if issubclass(note.category, FishmotionNote):
+            click.echo(f"note: {str(note.message).replace('more seconds', 'more --seconds')}", err=True)
 
 
 @cli.command("species")

@@ -11,6 +11,11 @@ class FishmotionError(ValueError):
     """
 
 
+class FishmotionNote(UserWarning):
+    """Something the user may not expect of a run that did what was asked (a clip that ends before its motion
+    does); the CLI prints it as a "note:" line."""
+
+
 def read_user_text(path, what: str) -> str:
     """The text of a user's UTF-8 file (TOML is UTF-8 whatever the locale; a byte-order mark, as some Windows editors
     write, is dropped), or a FishmotionError naming it as ``what`` ("scenario bad.toml")."""
