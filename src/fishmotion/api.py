@@ -83,11 +83,13 @@ def simulate_motion(name: str, seconds: float = 3.0, fps: float = 30.0, species:
 
 
 def write_motion(name: str, out: str | Path, seconds: float = 3.0, fps: float = 30.0,
-                 species: str = "rainbow-trout", seed: int = 0, gestures=None, progress=None, **params):
-    """Simulate ``name`` and write it to ``out`` (format from the suffix). Returns the RecordingInfo."""
+                 species: str = "rainbow-trout", seed: int = 0, gestures=None, progress=None,
+                 writer_options: dict | None = None, **params):
+    """Simulate ``name`` and write it to ``out`` (format from the suffix; ``writer_options`` for its writer, e.g. a
+    video's size and camera). Returns the RecordingInfo."""
     check_run(seconds, fps, seed)
     not_an_input(out, gestures)
-    sink = exporter_for(out)
+    sink = exporter_for(out, **(writer_options or {}))
     check_disk_room(sink, out, 1, frame_count(seconds, fps))
     sim = motion_setup(name, species=species, seed=seed, gestures=gestures, **params)
     info = sim.run(seconds, fps, [sink], progress=progress, title=name)

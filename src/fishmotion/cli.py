@@ -12,6 +12,8 @@ import click
 from .errors import FishmotionError, FishmotionNote
 from .motions import MOTION_NAMES
 
+SIZE_HELP = "Picture size of a video or sheet (.mp4, .gif, .png), WIDTHxHEIGHT  [default: 1280x720; .gif 480x270]"
+CAMERA_HELP = "Camera of a video (.mp4, .gif): front, top, follow[:K] or orbit  [default: front]"
 OUTPUT_HELP = "Output file; its suffix picks the format (.csv, .parquet, .glb, .usda, .usdc, .usd, .mp4, .gif, .png)."
 
 
@@ -69,7 +71,9 @@ def cli():
 @click.option("--height", type=float, default=None, help="Height climbed or dived (ascend/descend), metres.")
 @click.option("--gestures", type=str, default=None, help="TOML file replacing the motion's key frames.")
 @click.option("--seed", default=0, show_default=True, type=int, help="Random seed (initial tail-beat phase).")
-def motion(name, out, species, seconds, fps, angle, side, offset, height, gestures, seed):
+@click.option("--size", default=None, help=SIZE_HELP)
+@click.option("--camera", default=None, help=CAMERA_HELP)
+def motion(name, out, species, seconds, fps, angle, side, offset, height, gestures, seed, size, camera):
     """Simulate one fish performing motion NAME and write it to --out.
 
     NAME is one of: cruise burst glide brake c-turn l-turn s-turn ascend descend.
@@ -80,13 +84,15 @@ def motion(name, out, species, seconds, fps, angle, side, offset, height, gestur
     if name not in MOTION_NAMES:
         raise FishmotionError(f"unknown motion {name!r}; choose one of: {', '.join(MOTION_NAMES)}")
     params = {"side": side_sign(side)}
+    _picture(out, size, camera)  # bad picture options before the run
     for key, value in (("angle", angle), ("offset", offset), ("height", height)):
         if value is not None:
             params[key] = value
     with progress_bar(f"{name}") as progress, _writing(out), warnings.catch_warnings(record=True) as notes:
         warnings.simplefilter("always", FishmotionNote)
         info = write_motion(name, out, seconds=seconds, fps=fps, species=species, seed=seed,
-                            gestures=gestures, progress=progress, **params)
+                            gestures=gestures, progress=progress, writer_options=_picture(out, size, camera),
+                            **params)
     click.echo(f"wrote {out}: {name} ({species}), {_frames_written(out, info.n_frames, fps)}", err=True)
     _note_length(seconds, fps)
     for note in notes:
@@ -196,6 +202,29 @@ def live(scenario, fish, size, seed, frames, screenshot):
     click.echo(f"showed {shown} frames" + (f"; wrote {screenshot}" if screenshot else ""), err=True)
 
 
+def _picture(out, size, camera) -> dict:
+    """The writer options of --size and --camera (a video takes both, a sheet of snapshots its size); refused for
+    any other output."""
+    from pathlib import Path
+
+    from .render.camera import parse_camera
+
+    suffix = Path(out).suffix.lower()
+    if (size is not None or camera is not None) and suffix not in (".mp4", ".gif", ".png"):
+        given = "--size" if camera is None else "--camera" if size is None else "--size and --camera"
+        raise FishmotionError(f"{given}: for a video or a sheet of snapshots (.mp4, .gif, .png), not "
+                              f"{suffix or 'a file without a suffix'}")
+    options = {}
+    if size is not None:
+        options["size"] = _parse_size(size)
+    if camera is not None:
+        if suffix == ".png":
+            raise FishmotionError("--camera: a sheet of snapshots (.png) has its own views; leave it out")
+        parse_camera(camera)
+        options["camera"] = camera
+    return options
+
+
 def _parse_size(text: str) -> tuple[int, int]:
     """(width, height) from "1280x720"."""
     import re
@@ -224,7 +253,9 @@ def _writing(out):
 @click.option("--seconds", default=None, type=float, help="Simulated seconds (default: the scenario's).")
 @click.option("--fps", default=None, type=float, help="Frames recorded per second (default: the scenario's).")
 @click.option("--seed", default=None, type=int, help="Random seed (default: the scenario's).")
-def tank(scenario, out, fish, seconds, fps, seed):
+@click.option("--size", default=None, help=SIZE_HELP)
+@click.option("--camera", default=None, help=CAMERA_HELP)
+def tank(scenario, out, fish, seconds, fps, seed, size, camera):
     """Simulate a tank of autonomous fish (SCENARIO: a shipped name or a TOML file) and write it to --out.
 
     Prints a summary to stderr: violations of the guarantees, motions chosen, smallest clearances, steps/s.
@@ -236,7 +267,7 @@ def tank(scenario, out, fish, seconds, fps, seed):
     from .tank import load_scenario, summary, tank_simulation
 
     not_an_input(out, scenario)
-    sink = exporter_for(out)  # a bad --out is refused before placement (seconds for 100k fish)
+    sink = exporter_for(out, **_picture(out, size, camera))  # a bad --out is refused before placement
     with progress_bar("placing", "fish") as placed:
         sc = load_scenario(scenario, fish=fish, seconds=seconds, seed=seed, fps=fps, progress=placed)
     check_disk_room(sink, out, sc.n_fish, frame_count(sc.seconds, sc.fps))

@@ -45,6 +45,32 @@ def test_demo_takes_its_scenario_as_tank_and_live_do(tmp_path, capsys):
     assert "two scenarios given: 'paper-50' and --scenario 'paper-fig13'" in capsys.readouterr().err
 
 
+def test_motion_and_tank_videos_take_a_size_and_a_camera(tmp_path, capsys):
+    """--size and --camera, as demo takes them, for `motion` and `tank` pictures; refused for other outputs."""
+    out = tmp_path / "c.mp4"
+    assert main(["motion", "c-turn", "--seconds", "1", "--size", "320x180", "--camera", "top", "--out", str(out)]) == 0
+    with av.open(str(out)) as c:
+        first = next(c.decode(video=0))
+    assert (first.width, first.height) == (320, 180)
+    gif = tmp_path / "t.gif"
+    assert main(["tank", "paper-50", "--fish", "10", "--seconds", "0.5", "--size", "160x90", "--camera", "orbit",
+                 "--out", str(gif)]) == 0
+    assert Image.open(gif).size == (160, 90)
+    capsys.readouterr()
+    for args, message in ((["motion", "glide", "--size", "320x180", "--out", str(tmp_path / "g.csv")],
+                           "--size: for a video or a sheet of snapshots (.mp4, .gif, .png), not .csv"),
+                          (["tank", "--camera", "top", "--out", str(tmp_path / "t.parquet")],
+                           "--camera: for a video or a sheet of snapshots (.mp4, .gif, .png), not .parquet"),
+                          (["motion", "glide", "--camera", "top", "--out", str(tmp_path / "g.png")],
+                           "--camera: a sheet of snapshots (.png) has its own views"),
+                          (["tank", "--camera", "sideways", "--out", str(tmp_path / "t.mp4")],
+                           "unknown camera 'sideways'")):
+        assert main(args) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and message in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.mp4", "t.gif"]
+
+
 @pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="needs Xvfb (apt-get install xvfb)")
 def test_live_window_under_xvfb_shows_the_tank(tmp_path):
     pytest.importorskip("moderngl_window")
