@@ -246,6 +246,36 @@ def test_side_as_a_sign_on_the_command_line(tmp_path, capsys):
     assert "side must be left or right (or 1 or -1), got '-2'" in capsys.readouterr().err
 
 
+def test_small_things_a_user_review_found(tmp_path, capsys):
+    """A missing motion NAME lists the choices; a name that is all suffix (".csv", a hidden file) says so; an
+    output that is a symbolic link is written through to its target; the tank's and the motion's --seed, --fish,
+    --seconds and --fps errors read alike; a shipped scenario is named as typed; one fish has no gap to report."""
+    from fishmotion.tank import load_scenario, summary, tank_simulation
+
+    def one_line(args, *parts):
+        assert main(args) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and all(p in err for p in parts), err
+
+    one_line(["motion", "--out", str(tmp_path / "x.csv")], "give a motion NAME: one of cruise, burst, glide")
+    one_line(["motion", "glide", "--out", str(tmp_path / ".csv")], "the name has no suffix to pick a format by")
+    (tmp_path / "real").mkdir()
+    (tmp_path / "link.csv").symlink_to(tmp_path / "real" / "t.csv")
+    assert main(["motion", "glide", "--seconds", "1", "--out", str(tmp_path / "link.csv")]) == 0
+    assert (tmp_path / "link.csv").is_symlink() and (tmp_path / "real" / "t.csv").stat().st_size > 0
+    capsys.readouterr()
+    out = str(tmp_path / "t.csv")
+    for cmd in (["motion", "glide"], ["tank", "paper-50"]):
+        one_line([*cmd, "--seed", "-3", "--out", out], "--seed must be a whole number ≥ 0, got -3")
+        one_line([*cmd, "--fps", "0", "--out", out], "--fps must be between 0.1 and 1000, got 0")
+        one_line([*cmd, "--seconds", "inf", "--out", out], "--seconds must be a positive finite number, got inf")
+    one_line(["tank", "paper-50", "--fish", "0", "--out", out], "--fish must be a whole number ≥ 1, got 0")
+    one_line(["tank", "paper-50", "--fish", "100000", "--out", out], "scenario paper-50: ")
+    sim = tank_simulation(load_scenario("paper-50", fish=1, seconds=0.1))
+    sim.run(0.1, 30)
+    assert "mm, one fish: no gap between bodies" in summary(sim) and "no two bodies within" not in summary(sim)
+
+
 def test_a_clip_that_ends_before_its_motion_says_so(tmp_path, capsys):
     """A note (CLI) or a FishmotionNote warning (Python) where the clip ends in the lead-in or in a stage that
     ends; none where the motion is done, held (the brake's rest) or cycling (the glide's burst and glide)."""

@@ -60,15 +60,18 @@ def cli():
 
 
 @cli.command()
-@click.argument("name")
+@click.argument("name", required=False)
 @click.option("--out", "out", required=True, help=OUTPUT_HELP)
 @click.option("--species", default="rainbow-trout", show_default=True, help="Species (see `fishmotion species`).")
 @click.option("--seconds", default=3.0, show_default=True, type=float, help="Length of the clip.")
 @click.option("--fps", default=30.0, show_default=True, type=float, help="Frames recorded per second.")
-@click.option("--angle", type=float, default=None, help="Turning angle in degrees (c-turn: up to the species' limit).")
-@click.option("--side", type=str, default="left", show_default=True, help="left or right (turns).")
-@click.option("--offset", type=float, default=None, help="Sideways offset of an s-turn, metres.")
-@click.option("--height", type=float, default=None, help="Height climbed or dived (ascend/descend), metres.")
+@click.option("--angle", type=float, default=None,
+              help="Turning angle, degrees: c-turn 1 to the species' limit (default 120), l-turn 45–120 (default 90).")
+@click.option("--side", type=str, default="left", show_default=True, help="left or right, or 1 or -1 (turns).")
+@click.option("--offset", type=float, default=None,
+              help="Sideways offset of an s-turn, metres (default: a body length).")
+@click.option("--height", type=float, default=None,
+              help="Height climbed or dived (ascend/descend), metres (default: a body length).")
 @click.option("--gestures", type=str, default=None, help="TOML file replacing the motion's key frames.")
 @click.option("--seed", default=0, show_default=True, type=int, help="Random seed (initial tail-beat phase).")
 @click.option("--size", default=None, help=SIZE_HELP)
@@ -81,6 +84,8 @@ def motion(name, out, species, seconds, fps, angle, side, offset, height, gestur
     """
     from .api import side_sign, write_motion
 
+    if name is None:
+        raise FishmotionError(f"give a motion NAME: one of {', '.join(MOTION_NAMES)}")
     if name not in MOTION_NAMES:
         raise FishmotionError(f"unknown motion {name!r}; choose one of: {', '.join(MOTION_NAMES)}")
     params = {"side": side_sign(side)}

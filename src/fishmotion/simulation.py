@@ -32,10 +32,9 @@ MIN_FPS = 0.1
 def run_problem(seconds: float, fps: float) -> tuple[str, str] | None:
     """(which, what is wrong) where seconds or fps is not a positive finite number in range, else None: shared by
     the command line's options (`check_run`) and a scenario file's [run] entries."""
-    for name, value in (("seconds", seconds), ("fps", fps)):
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            return name, "must be a positive number"
-    if not MIN_FPS <= fps <= MAX_FPS:
+    if not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and seconds > 0):
+        return "seconds", "must be a positive finite number"
+    if not (isinstance(fps, (int, float)) and MIN_FPS <= fps <= MAX_FPS):  # (nan compares False)
         return "fps", f"must be between {MIN_FPS:g} and {MAX_FPS:g}"
     if seconds > MAX_SECONDS:
         return "seconds", f"must be at most {MAX_SECONDS:g} (a day)"

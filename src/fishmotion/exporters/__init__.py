@@ -39,8 +39,10 @@ def exporter_class(path: str | Path) -> type:
     suffix = Path(path).suffix.lower()
     if suffix not in EXPORTERS:
         choices = ", ".join(sorted(EXPORTERS))
-        given = suffix or "(none)"
-        raise FishmotionError(f"cannot write {str(path)!r}: unknown output suffix {given!r}; use {choices}")
+        if not suffix:  # ".csv" alone is a hidden file's name, with no suffix
+            raise FishmotionError(f"cannot write {str(path)!r}: the name has no suffix to pick a format by; name the "
+                                  f"file, e.g. out.csv, with one of {choices}")
+        raise FishmotionError(f"cannot write {str(path)!r}: unknown output suffix {suffix!r}; use {choices}")
     module, cls, _ = EXPORTERS[suffix]
     return getattr(importlib.import_module(f".{module}", __name__), cls)
 
@@ -107,10 +109,12 @@ def _sizes(need: int, free: int) -> tuple[str, str]:
 
 class AtomicFile:
     """A temporary file beside ``path`` (made on first use of ``tmp``), renamed onto it by ``commit`` or removed by
-    ``discard``. Bad targets (a missing folder, a directory) are refused at construction, before any work."""
+    ``discard``; a symbolic link's target is written. Bad targets (a missing folder, a directory) are refused at
+    construction, before any work."""
 
     def __init__(self, path: Path):
-        self.path = Path(path)
+        # through a symbolic link to its target, as a shell's > writes (renamed onto the link, the file replaced it)
+        self.path = Path(path).resolve() if Path(path).is_symlink() else Path(path)
         if self.path.parent.exists() and not self.path.parent.is_dir():
             raise FishmotionError(f"cannot write {str(path)!r}: {str(self.path.parent)!r} is a file, not a folder")
         if not self.path.parent.is_dir():

@@ -80,6 +80,7 @@ def summary(sim: Simulation, wall_s: float | None = None) -> str:
         ("smallest clearance to the world: none measured (no step run)" if not g.checked_steps else
          f"smallest clearance to the world {g.smallest_clearance * 1000:.1f} mm, "
          + (f"between bodies {g.smallest_gap * 1000:.1f} mm" if np.isfinite(g.smallest_gap)
+            else "one fish: no gap between bodies" if sim.state.n == 1
             else f"no two bodies within {g.exact_m * 1000:.0f} mm")),
         "time per stage: " + (", ".join(f"{k} {v:.2f} s" for k, v in sim.timings.items()) or "none"),
     ]

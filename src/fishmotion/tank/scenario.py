@@ -269,7 +269,7 @@ def _resolve(name_or_path) -> tuple[str, str]:
         return p.name, read_user_text(p, f"scenario {p.name}")
     if str(name_or_path) in scenario_names():
         f = _scenarios_dir() / f"{name_or_path}.toml"
-        return f"{name_or_path}.toml", f.read_text(encoding="utf-8")
+        return str(name_or_path), f.read_text(encoding="utf-8")  # named as given: "scenario paper-50: …"
     raise FishmotionError(f"unknown scenario {str(name_or_path)!r}; give a .toml file or one of: "
                           f"{', '.join(scenario_names())}")
 
@@ -342,7 +342,8 @@ def build_world(model: ScenarioModel) -> World:
 
 
 def read_scenario_file(name_or_path) -> tuple[str, ScenarioModel]:
-    """(its file name, the validated ScenarioModel) of a shipped scenario or a TOML file, nothing built or placed.
+    """(its name: a shipped one's, or the file's; the validated ScenarioModel) of a shipped scenario or a TOML file,
+    nothing built or placed.
     FishmotionError (one line) where it cannot be read or is invalid."""
     origin, text = _resolve(name_or_path)
     try:
@@ -361,8 +362,7 @@ def load_scenario(name_or_path="paper-fig13", fish: int | None = None, seconds: 
     origin, model = read_scenario_file(name_or_path)
     for key, value in (("--fish", fish), ("--seed", seed)):
         if value is not None and (not isinstance(value, int) or value < (1 if key == "--fish" else 0)):
-            raise FishmotionError(f"{key} must be {'a positive' if key == '--fish' else 'a non-negative'} "
-                                  f"whole number, got {value!r}")
+            raise FishmotionError(f"{key} must be a whole number ≥ {1 if key == '--fish' else 0}, got {value!r}")
     # the run's options, before placement (seconds for 100k fish), by the command line's bounds
     check_run(model.run.seconds if seconds is None else seconds, model.run.fps if fps is None else fps)
     seed = model.seed if seed is None else seed
