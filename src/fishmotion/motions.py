@@ -205,8 +205,10 @@ def largest_turn_deg() -> float:
 
 def sharpest_turn_deg(motion_name: str) -> float:
     """The largest --angle `turns.check_params` lets ``motion_name`` take for any shipped species: a C-turn its
-    species' max_turn_deg, an L-turn 120° (a test keeps these in step with check_params)."""
-    return 120.0 if motion_name == "l-turn" else largest_turn_deg()
+    species' max_turn_deg, an L-turn the top of its range."""
+    from .turns import L_TURN_RANGE_DEG  # (turns is a kernel module: imported only when a gesture is checked)
+
+    return L_TURN_RANGE_DEG[1] if motion_name == "l-turn" else largest_turn_deg()
 
 
 def check_gesture_bounds(gestures: dict, prefix: str, motion_name: str, reference_angle_deg) -> None:

@@ -30,6 +30,7 @@ PARALLEL_ARC_PATHS = 64  # paths from which arc tables are made on every core
 
 PATH_MOTIONS = ("c-turn", "l-turn", "s-turn", "ascend", "descend")
 DEFAULT_ANGLE_DEG = {"c-turn": 120.0, "l-turn": 90.0}
+L_TURN_RANGE_DEG = (45.0, 120.0)  # an L-turn's angles (a C-turn's go from 1° to its species' max_turn_deg)
 MAX_OFFSET_M = 100.0  # sideways offset of an S-turn, or height of a climb or dive
 
 
@@ -173,8 +174,7 @@ def check_params(motion: str, max_turn_deg: float, angle_deg=None, offset_m=None
         if motion not in ("c-turn", "l-turn"):
             raise FishmotionError(f"--angle applies to c-turn and l-turn, not {motion}")
         a = np.asarray(angle_deg, float)
-        limit = max_turn_deg if motion == "c-turn" else 120.0
-        low = 1.0 if motion == "c-turn" else 45.0
+        low, limit = (1.0, max_turn_deg) if motion == "c-turn" else L_TURN_RANGE_DEG
         if not np.all(np.isfinite(a)) or np.any(a < low) or np.any(a > limit):
             raise FishmotionError(
                 f"--angle for {motion} must be between {low:g} and {limit:g} degrees, got {angle_deg}")
