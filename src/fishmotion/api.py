@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import os
 import warnings
 from pathlib import Path
 
@@ -19,12 +20,13 @@ from .exporters import check_disk_room, exporter_for, not_an_input
 from .motions import END, default_library, shipped_motion, with_gestures_file
 from .play import start_motion
 from .recording import Recording
-from .simulation import Simulation, check_run, frame_count
+from .simulation import Simulation, check_run, frame_count, is_number
 from .species import SpeciesTable, get_species
 from .state import FishState, heading_rotation
 from .turns import check_params
 
 SIDES = {"left": 1.0, "right": -1.0}
+MOTION_PARAMETERS = ("side", "angle", "offset", "height")  # what simulate_motion and write_motion pass on
 
 
 def side_sign(side):
@@ -49,10 +51,25 @@ def side_sign(side):
 
 def motion_setup(name: str, species: str = "rainbow-trout", seed: int = 0, gestures: str | Path | None = None,
                  **params) -> Simulation:
-    """A Simulation of one fish at the origin, heading +X_w, upright, cruising, about to perform ``name``; side
-    may be "left" or "right" as well as ±1."""
+    """A Simulation of one fish at the origin, heading +X_w, upright, cruising, about to perform ``name``.
+
+    params (MOTION_PARAMETERS): side "left" or "right" (or ±1); angle in degrees (c-turn, l-turn); offset and
+    height in metres (s-turn; ascend, descend). FishmotionError (one line) for any other, or a value not a number."""
+    if gestures is not None and not isinstance(gestures, (str, os.PathLike)):
+        raise FishmotionError(f"gestures must be a TOML file's path, got {gestures!r}")
+    unknown = sorted(set(params) - set(MOTION_PARAMETERS))
+    if unknown:
+        raise FishmotionError(f"unknown motion parameter {unknown[0]!r}; a motion takes "
+                              f"{', '.join(MOTION_PARAMETERS)}")
+    for key in ("angle", "offset", "height"):
+        if params.get(key) is not None:
+            if not is_number(params[key]):  # one fish: one number (a string, a list or an array is refused)
+                raise FishmotionError(f"{key} must be a number, got {params[key]!r}")
+            params[key] = float(params[key])
     if "side" in params:
         params["side"] = side_sign(params["side"])
+        if np.ndim(params["side"]) != 0:
+            raise FishmotionError(f"side of one fish must be one value, got {params['side']!r}")
     sp = get_species(species)
     motion = shipped_motion(name)
     check_params(name, sp.max_turn_deg, params.get("angle"), params.get("offset"), params.get("height"))

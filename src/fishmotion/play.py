@@ -209,7 +209,12 @@ def start_motion(lib: MotionLibrary, table: SpeciesTable, state: FishState, whic
     ``paths`` (K, 4, 3), if given, are the selected fish's paths as `plan_paths` made them with these parameters
     (a caller that planned them already, to test them, need not have them planned again).
     """
-    ids = np.flatnonzero(np.asarray(which, bool))
+    which = np.asarray(which, bool)
+    if which.shape != (state.n,):
+        from .errors import FishmotionError
+
+        raise FishmotionError(f"which must be {state.n} booleans, one a fish, got shape {which.shape}")
+    ids = np.flatnonzero(which)
 
     def pick(v):
         return v if v is None or np.ndim(v) == 0 else np.broadcast_to(np.asarray(v, float), (state.n,))[ids]

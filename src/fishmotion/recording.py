@@ -40,7 +40,14 @@ class RecordingInfo:
 
 @dataclass(frozen=True)
 class Frame:
-    """All fish at one instant. Shapes per fish (N); SI units; world frame (Y up)."""
+    """All fish at one instant. Shapes per fish (N); SI units; world frame (Y up).
+
+    index, time (s); position (N, 3) m, the head tip; rotation (N, 3, 3), the body frame's forward, up and right
+    columns; points (N, 17, 3) m, head tip, 15 centerline joints, tail tip; yaw (N, 16) rad, segment directions in
+    the body frame (left positive); gesture (N, 17) rad, the gesture's joint angles (15 centerline, left and right
+    fin); speed (N,) m/s; heading_deg, pitch_deg (N,) degrees (unwrapped, left turn positive; nose up positive);
+    motion, stage (N,) ids (`Recording.motion_name`, `Recording.stage_name`); intensity (N,) the wave's I(t).
+    """
 
     index: int
     time: float  # s
@@ -57,15 +64,24 @@ class Frame:
     intensity: np.ndarray  # (N,) I(t)
 
 
-@dataclass
+@dataclass(repr=False)
 class Recording:
-    """A sink that keeps every frame; arrays over frames come from `stack`."""
+    """A sink that keeps every frame; arrays over frames come from `stack`; ``len`` is the number of frames."""
 
     info: RecordingInfo | None = None
     frames: list[Frame] = field(default_factory=list)
 
     def open(self, info: RecordingInfo) -> None:
         self.info = info
+        self.frames = []  # a run again into the same recording: its frames, not both runs'
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+    def __repr__(self) -> str:  # the frames' arrays would print as pages
+        if self.info is None:
+            return "<Recording: empty>"
+        return f"<Recording: {len(self.frames)} frames of {self.info.n_fish} fish at {self.info.fps:g} fps>"
 
     def write(self, frame: Frame) -> None:
         self.frames.append(frame)
@@ -77,12 +93,24 @@ class Recording:
         pass
 
     def stack(self, name: str) -> np.ndarray:
-        """One frame attribute over all frames: shape (n_frames, ...)."""
+        """One frame attribute (a field of `Frame`: "speed", "points" …) over all frames: (n_frames, ...)."""
+        from dataclasses import fields
+
+        from .errors import FishmotionError
+
+        names = [f.name for f in fields(Frame)]
+        if name not in names:
+            raise FishmotionError(f"a frame has no {name!r}; it has {', '.join(names)}")
+        if not self.frames:
+            raise FishmotionError("the recording has no frames (run a simulation into it first)")
         return np.stack([getattr(f, name) for f in self.frames])
 
     @property
     def times(self) -> np.ndarray:
         return np.array([f.time for f in self.frames])
+
+    def motion_name(self, motion_id: int) -> str:
+        return self.info.library.names[motion_id]
 
     def stage_name(self, motion_id: int, stage_id: int) -> str:
         return self.info.library.stage_names(motion_id)[stage_id]

@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 import time
 from collections import defaultdict
 from collections.abc import Callable, Iterable
@@ -29,12 +30,22 @@ MAX_FPS = 1000.0
 MIN_FPS = 0.1
 
 
+def is_number(value) -> bool:
+    """A real number, NumPy's too (np.float32, np.int64), but not a bool (True is not a length of time)."""
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def is_whole(value) -> bool:
+    """A whole number, NumPy's too (np.int64 from rng.integers), but not a bool."""
+    return isinstance(value, numbers.Integral) and not isinstance(value, (bool, np.bool_))
+
+
 def run_problem(seconds: float, fps: float) -> tuple[str, str] | None:
     """(which, what is wrong) where seconds or fps is not a positive finite number in range, else None: shared by
     the command line's options (`check_run`) and a scenario file's [run] entries."""
-    if not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and seconds > 0):
+    if not (is_number(seconds) and math.isfinite(seconds) and seconds > 0):
         return "seconds", "must be a positive finite number"
-    if not (isinstance(fps, (int, float)) and MIN_FPS <= fps <= MAX_FPS):  # (nan compares False)
+    if not (is_number(fps) and MIN_FPS <= fps <= MAX_FPS):  # (nan compares False)
         return "fps", f"must be between {MIN_FPS:g} and {MAX_FPS:g}"
     if seconds > MAX_SECONDS:
         return "seconds", f"must be at most {MAX_SECONDS:g} (a day)"
@@ -47,7 +58,7 @@ def check_run(seconds: float, fps: float, seed: int = 0) -> None:
     if problem is not None:
         name, what = problem
         raise FishmotionError(f"--{name} {what}, got {seconds if name == 'seconds' else fps!r}")
-    if not (isinstance(seed, int) and seed >= 0):
+    if not (is_whole(seed) and seed >= 0):
         raise FishmotionError(f"--seed must be a whole number ≥ 0, got {seed!r}")
 
 
@@ -76,7 +87,8 @@ def length_note(seconds: float, fps: float) -> str | None:
 
 
 class Simulation:
-    """Fish in motion. ``behaviour(sim)``, if given, is called before each step to sense and decide (tank)."""
+    """Fish in motion. ``behaviour(sim, dt)``, if given, is called before each step to sense and decide (the tank's
+    `decide.Brain`); ``after_step(sim, dt)`` after it (the tank's `guarantees.Guard`)."""
 
     def __init__(
         self,
@@ -87,6 +99,10 @@ class Simulation:
         scene=None,
         after_step: Callable[[Simulation, float], None] | None = None,
     ):
+        if state.n and not (0 <= state.species.min() and state.species.max() < len(table.species)):
+            raise FishmotionError(f"FishState.species must index the species table's {len(table.species)} "
+                                  f"species (0 to {len(table.species) - 1}), got {state.species.min()} to "
+                                  f"{state.species.max()}")
         self.table = table
         self.library = library
         self.state = state
@@ -101,7 +117,10 @@ class Simulation:
         self.posed = None
 
     def step(self, dt: float) -> None:
-        """One step of the recipe: behaviour (sense, decide) → play → propel → after_step (checks)."""
+        """One step of the recipe: behaviour (sense, decide) → play → propel → after_step (checks). dt in s, at
+        most MAX_DT (`step_size` gives the largest that divides a frame)."""
+        if not 0.0 < dt <= MAX_DT * (1.0 + 1e-9):  # (nan too) a longer step skips past a tail beat's stages
+            raise FishmotionError(f"dt must be above 0 and at most {MAX_DT:g} s (step_size(fps) gives one), got {dt!r}")
         clock = time.perf_counter
         t0 = clock()
         self.posed = None
@@ -151,8 +170,11 @@ class Simulation:
         """Simulate ``seconds`` and send `frame_count(seconds, fps)` frames (t = 0, 1/fps, … ≥ seconds) to every sink.
 
         Sinks have ``open(info)``, ``write(frame)``, ``close()`` and ``abort()``; on any error every sink is
-        aborted (no partial files). ``progress(done, total)`` is called after each frame.
+        aborted (no partial files). ``progress(done, total)`` is called after each frame. FishmotionError where
+        seconds or fps is not a positive number in range (`check_run`).
         """
+        check_run(seconds, fps)
+        seconds, fps = float(seconds), float(fps)  # np.float32's 1/fps would set another dt
         dt, per_frame = step_size(fps)
         n_frames = frame_count(seconds, fps)
         sinks = list(sinks)

@@ -78,6 +78,19 @@ class FishState:
         self.relaxing = np.asarray(self.relaxing, bool)  # read as a flag by the propel kernel
         if self.heading is None:
             self.heading = heading_pitch(self.rotation)[0]
+        self._check_shapes(n)
+
+    def _check_shapes(self, n: int) -> None:
+        """FishmotionError where a field has not one row per fish (the kernels would read past its end)."""
+        trailing = {"position": (3,), "rotation": (3, 3), "gesture_from": (N_JOINTS,), "path": (4, 3),
+                    "path_arc": (ARC_SAMPLES,)}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name != "time" and isinstance(value, np.ndarray) and value.shape != (n, *trailing.get(f.name, ())):
+                from .errors import FishmotionError
+
+                raise FishmotionError(f"FishState.{f.name} must have shape {(n, *trailing.get(f.name, ()))} "
+                                      f"({n} fish, as position has), got {value.shape}")
 
     @property
     def n(self) -> int:
@@ -89,7 +102,8 @@ class FishState:
         return self.rotation[:, :, 0]
 
     def copy(self) -> FishState:
-        return FishState(**{f.name: np.copy(getattr(self, f.name)) for f in fields(self)})
+        return FishState(**{f.name: np.copy(v) if isinstance(v := getattr(self, f.name), np.ndarray) else v
+                            for f in fields(self)})
 
     def take(self, ids) -> FishState:
         """A copy of the fish ids (K,) alone (their time and programs as they are)."""

@@ -36,6 +36,10 @@ def register(suffix: str, module: str, cls: str, what: str) -> None:
 
 def exporter_class(path: str | Path) -> type:
     """The sink class that writes ``path``, by its suffix; FishmotionError for an unknown suffix."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise FishmotionError(f"the output must be a file's path (its suffix picks the format), got {path!r}")
+    if Path(path).is_dir():
+        raise FishmotionError(f"cannot write {str(path)!r}: it is a directory")
     suffix = Path(path).suffix.lower()
     if suffix not in EXPORTERS:
         choices = ", ".join(sorted(EXPORTERS))

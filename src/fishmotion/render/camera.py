@@ -130,7 +130,8 @@ def camera_rig(name: str, info, aspect: float = 16 / 9):
     """A callable ``rig(frame) -> Camera`` for preset ``name`` and the run ``info`` (RecordingInfo)."""
     base, which = parse_camera(name)
     if which >= info.n_fish:
-        raise FishmotionError(f"camera {name!r}: there are only {info.n_fish} fish")
+        raise FishmotionError(f"camera {name!r}: there {'is' if info.n_fish == 1 else 'are'} only {info.n_fish} "
+                              f"fish (0 to {info.n_fish - 1})")
     scene = info.scene
     length = float(np.max(info.table.length_m[info.species])) if info.n_fish else 0.1
     if scene is not None and base in ("front", "top"):

@@ -1,6 +1,6 @@
 """The tank: many autonomous fish that sense, choose a feasible motion and steer (Sec. VI.2, Fig. 13).
 
-    >>> from fishmotion.tank import load_scenario, tank_simulation
+    >>> from fishmotion.tank import load_scenario, summary, tank_simulation
     >>> sim = tank_simulation(load_scenario("paper-fig13", seconds=2))   # doctest: +SKIP
     >>> sim.run(2, 30, [])                                              # doctest: +SKIP
     >>> print(summary(sim))                                             # doctest: +SKIP
@@ -34,11 +34,14 @@ __all__ = ["Obstacle", "Scenario", "Seabed", "World", "load_scenario", "scenario
            "tank_simulation"]
 
 
-def tank_simulation(scenario: Scenario) -> Simulation:
-    """A Simulation of the scenario's fish, cruising from their placed poses; checks every step.
+def tank_simulation(scenario: Scenario | str | os.PathLike) -> Simulation:
+    """A Simulation of the scenario's fish (a `load_scenario`, or a shipped name or TOML file to load), cruising
+    from their placed poses; checks every step.
 
     ``sim.brain`` (decisions, motions chosen) and ``sim.guard`` (violations, smallest clearance) hold the counts.
     """
+    if isinstance(scenario, (str, os.PathLike)):
+        scenario = load_scenario(scenario)
     table = SpeciesTable.of(tuple(get_species(n) for n in scenario.species_names))
     lib = default_library()
     rng = np.random.default_rng(scenario.seed)
@@ -61,6 +64,10 @@ TURNS = ("c-turn", "l-turn", "s-turn")
 
 def summary(sim: Simulation, wall_s: float | None = None) -> str:
     """The end-of-run report: fish, steps, steps/s, violations by kind, motions chosen, smallest clearances."""
+    if not hasattr(sim, "guard"):
+        from ..errors import FishmotionError
+
+        raise FishmotionError("summary reports on a tank's simulation (tank_simulation), not a single motion's")
     g, b = sim.guard, sim.brain
     spent = sum(v for k, v in sim.timings.items() if not k.startswith("output"))
     wall = spent if wall_s is None else wall_s

@@ -1,0 +1,122 @@
+"""The Python API refuses bad input in one line (FishmotionError) as the command line does, and takes what
+notebook code passes it (NumPy's numbers)."""
+
+import math
+
+import numpy as np
+import pytest
+
+import fishmotion
+from fishmotion import (
+    FishmotionError,
+    FishState,
+    Recording,
+    Simulation,
+    SpeciesTable,
+    default_library,
+    get_species,
+    heading_rotation,
+    start_motion,
+)
+from fishmotion.api import motion_setup
+
+
+def test_numpy_numbers_are_numbers_and_bools_are_not():
+    """np.int64 and np.float32 (from np.arange, rng.integers) run as ints and floats do; True is refused."""
+    rec = fishmotion.simulate_motion("glide", seconds=np.int64(1), fps=np.float32(30), seed=np.int64(3),
+                                     angle=None)
+    plain = fishmotion.simulate_motion("glide", seconds=1, fps=30, seed=3)
+    np.testing.assert_array_equal(rec.stack("points"), plain.stack("points"))
+    turned = fishmotion.simulate_motion("c-turn", seconds=1, angle=np.int64(90)).stack("heading_deg")
+    np.testing.assert_array_equal(turned, fishmotion.simulate_motion("c-turn", seconds=1, angle=90.0)
+                                  .stack("heading_deg"))
+    for kw, message in ((dict(seconds=True), "--seconds must be a positive finite number, got True"),
+                        (dict(seed=np.True_), "--seed must be a whole number ≥ 0"),
+                        (dict(seed=1.5), "--seed must be a whole number ≥ 0, got 1.5")):
+        with pytest.raises(FishmotionError, match=message):
+            fishmotion.simulate_motion("glide", **kw)
+
+
+@pytest.mark.parametrize("kw, message", [
+    (dict(angel=90), "unknown motion parameter 'angel'; a motion takes side, angle, offset, height"),
+    (dict(size=(64, 64)), "unknown motion parameter 'size'"),
+    (dict(angle="90"), "angle must be a number, got '90'"),
+    (dict(offset="abc"), "offset must be a number, got 'abc'"),
+    (dict(height=[0.1]), r"height must be a number, got \[0.1\]"),
+    (dict(side=[1, -1]), r"side of one fish must be one value, got \[1, -1\]"),
+    (dict(gestures=5), "gestures must be a TOML file's path, got 5"),
+])
+def test_a_bad_motion_parameter_is_one_line(kw, message):
+    name = "s-turn" if "offset" in kw else "ascend" if "height" in kw else "c-turn"
+    with pytest.raises(FishmotionError, match=message):
+        fishmotion.simulate_motion(name, seconds=1, **kw)
+
+
+def test_a_bad_output_is_one_line(tmp_path):
+    with pytest.raises(FishmotionError, match="the output must be a file's path .*, got None"):
+        fishmotion.write_motion("glide", None)
+    with pytest.raises(FishmotionError, match="it is a directory"):
+        fishmotion.write_motion("glide", tmp_path)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_run_and_step_check_their_arguments():
+    sim = motion_setup("glide")
+    for args, message in (((1, 0), "--fps must be between 0.1 and 1000, got 0"),
+                          (("1", 30), "--seconds must be a positive finite number, got '1'"),
+                          ((math.nan, 30), "--seconds must be a positive finite number, got nan"),
+                          ((-1, 30), "--seconds must be a positive finite number, got -1")):
+        with pytest.raises(FishmotionError, match=message):
+            sim.run(*args, [])
+    for dt in (0.05, 0.0, -0.01, math.nan):
+        with pytest.raises(FishmotionError, match=r"dt must be above 0 and at most 0.005 s"):
+            sim.step(dt)
+    assert sim.steps == 0 and sim.state.time == 0.0  # nothing stepped
+    sim.step(1 / 200)
+    assert sim.steps == 1
+
+
+def test_the_state_is_checked_where_it_is_made():
+    """A field with another number of rows than position, a species index past the table, a selection of the
+    wrong length: one line each, not a kernel reading past an array's end."""
+    table, lib = SpeciesTable.of((get_species("rainbow-trout"),)), default_library()
+
+    def state(n, **kw):
+        return FishState(species=kw.pop("species", np.zeros(n, np.int64)), position=np.zeros((n, 3)),
+                         rotation=heading_rotation(np.zeros(n)), speed=np.full(n, 0.2), **kw)
+
+    with pytest.raises(FishmotionError, match=r"FishState.species must have shape \(3,\) .*got \(2,\)"):
+        state(3, species=np.zeros(2, np.int64))
+    with pytest.raises(FishmotionError, match=r"FishState.path_arc must have shape \(2, 65\)"):
+        state(2, path_arc=np.zeros((2, 64)))
+    with pytest.raises(FishmotionError, match="must index the species table's 1 species .*got 5 to 5"):
+        Simulation(table, lib, state(1, species=np.array([5])))
+    with pytest.raises(FishmotionError, match=r"which must be 2 booleans, one a fish, got shape \(3,\)"):
+        start_motion(lib, table, state(2), np.ones(3, bool), lib.id("glide"))
+    assert state(2).take([1]).n == 1  # a take is a state of its own rows
+
+
+def test_a_recording_in_a_notebook():
+    """len is its frames, its repr one line, a second run into it replaces the first's frames, and a name that
+    is no frame field (a table column's, "speed_mps") says which there are."""
+    rec = Recording()
+    assert repr(rec) == "<Recording: empty>"
+    with pytest.raises(FishmotionError, match="the recording has no frames"):
+        rec.stack("speed")
+    sim = motion_setup("glide")
+    sim.run(0.5, 30, [rec])
+    sim.run(0.5, 30, [rec])
+    assert len(rec) == 16 == rec.info.n_frames
+    assert repr(rec) == "<Recording: 16 frames of 1 fish at 30 fps>"
+    with pytest.raises(FishmotionError, match="a frame has no 'speed_mps'; it has index, time, position"):
+        rec.stack("speed_mps")
+    assert rec.motion_name(int(rec.frames[-1].motion[0])) == "glide"
+
+
+def test_tank_entry_points_take_a_name_and_refuse_a_single_motion():
+    from fishmotion.tank import summary, tank_simulation
+
+    sim = tank_simulation("paper-50")
+    assert sim.state.n == 50
+    with pytest.raises(FishmotionError, match="summary reports on a tank's simulation"):
+        summary(motion_setup("glide"))
