@@ -255,8 +255,34 @@ def test_a_scenario_near_an_edge_loads(case, tmp_path):
             "eels in a tank just long enough": EELS}[case]
     path = tmp_path / "edge.toml"
     path.write_text(text)
-    sc = load_scenario(path, seed=1)
-    assert sc.n_fish == (5 if "altitude" in case or "bed" in case else 2)
+    for seed in range(6):  # whatever the seed (headings not given are drawn clear of the rest)
+        sc = load_scenario(path, seed=seed)
+        assert sc.n_fish == (5 if "altitude" in case or "bed" in case else 2)
+
+
+def test_headings_not_given_are_drawn_clear_of_the_world_and_each_other(tmp_path):
+    """Three trout given side by side 25 mm apart, a fourth 20 mm from a wall, none with a heading: for every seed
+    they load, no straight body out of the water or deeper than the tolerance into another (by brute force over
+    every pair of midline points; drawn again where one was), each seed with headings of its own."""
+    from fishmotion.species import get_species
+
+    path = tmp_path / "close.toml"
+    path.write_text(GOOD.replace("count = 5", "positions = [[1.5, 0.6, 0.70], [1.5, 0.6, 0.725], [1.5, 0.6, 0.75], "
+                                              "[0.02, 0.6, 0.4]]"))
+    trout = get_species("rainbow-trout")
+    arc, radius = trout.points_m, np.maximum(trout.half_width, trout.half_height) * trout.length_m
+    headings = set()
+    for seed in range(8):
+        sc = load_scenario(path, seed=seed)
+        forward = np.stack([np.cos(sc.heading), np.zeros(4), -np.sin(sc.heading)], axis=1)
+        body = sc.position[:, None, :] - forward[:, None, :] * arc[None, :, None]  # (4, 17, 3)
+        assert sc.world.clearance(body.reshape(-1, 3)).min() >= 0, seed
+        d = np.linalg.norm(body[:, None, :, None] - body[None, :, None, :], axis=-1)  # (4, 4, 17, 17)
+        gap = d - radius[None, None, :, None] - radius[None, None, None, :]
+        gap[np.arange(4), np.arange(4)] = np.inf
+        assert gap.min() >= -sc.model.guarantees.overlap_tolerance_m, seed
+        headings.add(tuple(np.round(sc.heading, 6)))
+    assert len(headings) == 8
 
 
 @pytest.mark.parametrize("data", [GOOD.replace("seed = 1", "description = 'café'\nseed = 1").encode("latin-1"),

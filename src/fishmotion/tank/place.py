@@ -11,6 +11,7 @@ import numba
 import numpy as np
 
 from ..errors import FishmotionError
+from ..kernels import PARALLEL_MIN_FISH, serial_and_parallel
 from ..species import get_species
 from .sense import build_grid, cells_around, grid_cell_size, segment_segment
 
@@ -24,6 +25,7 @@ FRONT_LENGTHS = 2.0  # ...and the water this far ahead of each from other bodies
 # rounds in all, which left paper-fig13's tank at ~190 trout of 200); and after MAX_ROUNDS in any case
 STALL_ROUNDS = 80
 MAX_ROUNDS = 2_000
+HEADING_ROUNDS = 60  # draws of a given fish's heading, to clear its body of the world and the given fish
 
 
 def _forward(heading):
@@ -65,7 +67,6 @@ def _crowded(ids, heads, tails, mids, earlier, g_start, g_order, g_cell, g_dims,
                 break
 
 
-@numba.njit(cache=True, parallel=True)
 def _overlapping(points, radius, known, drawn, mids, reach, g_start, g_order, g_cell, g_dims, depth, out):
     """out[f] = the first fish o after f that overlaps fish f, else −1. Where both bodies are known: two midline
     points (points (K, P, 3), the head tip first) closer than their radii (radius (K, P)) less depth, as the
@@ -108,6 +109,9 @@ def _overlapping(points, radius, known, drawn, mids, reach, g_start, g_order, g_
                         out[f] = o
 
 
+_overlapping_serial, _overlapping_parallel = serial_and_parallel(_overlapping)
+
+
 def place_fish(world, groups, names, seed, origin, progress=None, *, tolerance):
     """(species (N,) int into ``names``, position (N, 3) m, heading (N,) rad) for the scenario's fish groups;
     ``progress(placed, total)`` after each round of random placement, if given. Given fish may not overlap
@@ -122,7 +126,7 @@ def place_fish(world, groups, names, seed, origin, progress=None, *, tolerance):
         sp = names.index(g.species)
         length = get_species(g.species).length_m
         if g.positions is not None:
-            p, h = _given(world, rng, g, g_index, origin)
+            p, h = _given(world, None, g, g_index, origin)
             fixed.append(np.ones(len(p), bool))
             given.append((g_index, g, p, h))
         else:
@@ -131,11 +135,15 @@ def place_fish(world, groups, names, seed, origin, progress=None, *, tolerance):
         species.append(np.full(len(p), sp, np.int64))
         position.append(p)
         heading.append(h)
+    # given fish are never moved (random ones keep clear of them): two that overlap would from the first step on.
+    # Refused whatever the seed (given bodies, drawn heads), then the headings not given drawn clear of it all
+    _check_apart(world, given, tolerance, origin)
+    drawn = _draw_headings(world, rng, given, tolerance, origin)
+    for (g_index, _, _, _), h in zip(given, drawn, strict=True):  # once per group
+        heading[g_index] = h
     species = np.concatenate(species) if species else np.zeros(0, np.int64)
     position = np.concatenate(position).reshape(-1, 3)
     heading = np.concatenate(heading)
-    # given fish are never moved (random ones keep clear of them): two that overlap would from the first step on
-    _check_apart(world, given, tolerance, origin)
     lengths = np.array([get_species(n).length_m for n in names])[species]
     return (*_separate(world, rng, species, position, heading, lengths, np.concatenate(fixed), origin, names,
                        progress=progress),)
@@ -153,13 +161,36 @@ def check_given(world, groups, origin, *, tolerance):
     _check_apart(world, given, tolerance, origin)
 
 
-def _check_apart(world, given, tolerance, origin):
-    """FishmotionError naming the first two given fish that would start overlapping (`_overlapping`): their
-    straight bodies deeper than tolerance m, or, where a heading is drawn, their heads nearer than the two widest
-    radii less it. given: (g_index, group, position (K, 3), heading (K,) or None: not drawn, heads only) by group.
-    Through a grid of the middle points: given fish may be thousands."""
-    if sum(len(p) for _, _, p, _ in given) < 2:
-        return
+def _draw_headings(world, rng, given, tolerance, origin, rounds=HEADING_ROUNDS):
+    """The headings (K,) of each given group, those not given drawn from rng: where a drawn one puts the straight
+    body out of the water, into an obstacle or into another given fish (`_overlapping`), it is drawn again, round
+    after round; FishmotionError naming the first fish no round cleared."""
+    drawn = [np.zeros(len(p), bool) if h is not None else np.ones(len(p), bool) for _, _, p, h in given]
+    headings = [h if h is not None else rng.uniform(-np.pi, np.pi, len(p)) for _, _, p, h in given]
+    free = np.concatenate(drawn) if drawn else np.zeros(0, bool)
+    if not free.any():
+        return headings
+    for _ in range(rounds):
+        now = [(i, g, p, h) for (i, g, p, _), h in zip(given, headings, strict=True)]
+        points, radius, *_, where = _bodies(now)
+        out = _overlaps(world, now, tolerance)
+        bad = np.zeros(len(out), bool)
+        bad[np.flatnonzero(out >= 0)] = True
+        bad[out[out >= 0]] = True
+        bad |= world.clearance(points.reshape(-1, 3)).reshape(len(points), -1).min(axis=1) < 0
+        redo = np.flatnonzero(bad & free)
+        if len(redo) == 0:
+            return headings
+        flat = np.concatenate(headings)
+        flat[redo] = rng.uniform(-np.pi, np.pi, len(redo))
+        headings = np.split(flat, np.cumsum([len(p) for _, _, p, _ in given])[:-1])
+    raise FishmotionError(f"scenario {origin}: {where[redo[0]]}: no heading of {rounds} drawn keeps its body clear "
+                          "of the water's edges, the obstacles and the other given fish; give headings_deg or move it")
+
+
+def _bodies(given):
+    """Straight bodies of given fish (a heading of 0 where None): points (K, 17, 3), radii (K, 17), each point's
+    reach from the middle point (K,), heading known (K,), heading drawn (K,), and their names in the file."""
     points, radius, reach, known, drawn, where = [], [], [], [], [], []
     for g_index, g, p, h in given:  # once per group
         s = get_species(g.species)
@@ -172,12 +203,30 @@ def _check_apart(world, given, tolerance, origin):
         drawn.append(np.full(len(p), g.headings_deg is None))
         where += [f"fish[{g_index}].positions[{i}]" for i in range(len(p))]
     points, radius, reach = np.concatenate(points), np.ascontiguousarray(np.concatenate(radius)), np.concatenate(reach)
-    known, drawn = np.concatenate(known), np.concatenate(drawn)
+    return points, radius, reach, np.concatenate(known), np.concatenate(drawn), where
+
+
+def _overlaps(world, given, tolerance) -> np.ndarray:
+    """(K,) for each given fish the first fish after it that it overlaps (`_overlapping`), else −1."""
+    points, radius, reach, known, drawn, _ = _bodies(given)
     mids = np.ascontiguousarray(points[:, points.shape[1] // 2])
     grid = build_grid(mids, world.size, grid_cell_size(world.size, 2.0 * reach.max()))
     out = np.empty(len(points), np.int64)
-    _overlapping(points, radius, known, drawn, mids, reach, grid.start, grid.order, grid.cell, grid.dims, tolerance,
-                 out)
+    kernel = _overlapping_parallel if len(points) >= PARALLEL_MIN_FISH else _overlapping_serial
+    kernel(points, radius, known, drawn, mids, reach, grid.start, grid.order, grid.cell, grid.dims, tolerance, out)
+    return out
+
+
+def _check_apart(world, given, tolerance, origin):
+    """FishmotionError naming the first two given fish that would start overlapping (`_overlapping`): their
+    straight bodies deeper than tolerance m, where both headings are given, or their heads nearer than the two
+    widest radii less it, where either is not (drawn later, clear of the rest: `_draw_headings`). given:
+    (g_index, group, position (K, 3), heading (K,) or None: not given) by group. Through a grid of the middle
+    points: given fish may be thousands."""
+    if sum(len(p) for _, _, p, _ in given) < 2:
+        return
+    points, radius, _, _, drawn, where = _bodies(given)
+    out = _overlaps(world, given, tolerance)
     bad = np.flatnonzero(out >= 0)
     if len(bad) == 0:
         return
@@ -192,8 +241,8 @@ def _check_apart(world, given, tolerance, origin):
     d = np.linalg.norm(points[f][:, None] - points[o][None, :], axis=-1)
     deep = -(d - radius[f][:, None] - radius[o][None, :]).min()
     raise FishmotionError(f"{head}its body overlaps that of {where[o]} by {deep * 1000:.3g} mm at the headings "
-                          f"{'drawn (no headings_deg)' if drawn[f] or drawn[o] else 'given'}, more than "
-                          f"guarantees.overlap_tolerance_m ({tolerance * 1000:g} mm); move them apart")
+                          f"given, more than guarantees.overlap_tolerance_m ({tolerance * 1000:g} mm); move them "
+                          "apart")
 
 
 def _given(world, rng, g, g_index, origin):
