@@ -120,3 +120,31 @@ def test_tank_entry_points_take_a_name_and_refuse_a_single_motion():
     assert sim.state.n == 50
     with pytest.raises(FishmotionError, match="summary reports on a tank's simulation"):
         summary(motion_setup("glide"))
+
+
+def test_a_run_longer_than_asked_warns_in_python_and_notes_on_the_command_line(tmp_path, capsys, monkeypatch):
+    """seconds × fps not whole: a FishmotionNote from Simulation.run; the command prints it as a note, and passes
+    any other warning on."""
+    import warnings
+
+    from fishmotion import api
+    from fishmotion.cli import main
+    from fishmotion.errors import FishmotionNote
+
+    with pytest.warns(FishmotionNote, match=r"1.4 s is not a whole number of frames at 1 fps; simulating 2 s"):
+        fishmotion.simulate_motion("glide", seconds=1.4, fps=1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", FishmotionNote)
+        fishmotion.simulate_motion("glide", seconds=2, fps=1)
+
+    def warns_too(*args, **kw):
+        warnings.warn("something else", RuntimeWarning, stacklevel=2)
+        return write(*args, **kw)
+
+    write = api.write_motion
+    monkeypatch.setattr(api, "write_motion", warns_too)
+    with pytest.warns(RuntimeWarning, match="something else"):
+        assert main(["motion", "glide", "--seconds", "1.4", "--fps", "1", "--out", str(tmp_path / "g.csv")]) == 0
+    err = capsys.readouterr().err
+    assert "note: 1.4 s is not a whole number of frames at 1 fps; simulating 2 s (2 frame intervals)" in err
+    assert "something else" not in err  # (passed on as a warning, not printed as a note)

@@ -290,7 +290,7 @@ def test_a_clip_that_ends_before_its_motion_says_so(tmp_path, capsys):
                        (["brake", "--seconds", "1"], "at 1 s the brake is still in its stage 'bend'"),
                        (["c-turn", "--seconds", "0.4"], "at 0.4 s the c-turn is still in its stage 'recover'")):
         assert main(["motion", *args, "--out", str(out)]) == 0
-        assert f"note: {note}: give more --seconds to see it end" in capsys.readouterr().err
+        assert f"note: {note}: a longer run shows its end" in capsys.readouterr().err
     for args in (["brake", "--seconds", "3"], ["c-turn"], ["glide", "--seconds", "1.2"], ["cruise"]):
         assert main(["motion", *args, "--out", str(out)]) == 0
         assert "note:" not in capsys.readouterr().err, args
@@ -310,6 +310,8 @@ def test_a_run_is_a_whole_number_of_frames_never_shorter_than_asked(tmp_path, ca
     assert frame_count(10, 30) == 301 and frame_count(10, 29.97) == 301  # 299.7 intervals → 300
     assert frame_count(1.4, 1) == 3 and frame_count(1, 0.5) == 2 and frame_count(0.01, 30) == 2
     assert length_note(10, 30) is None and length_note(2, 1 / 3) is not None
+    assert length_note(1000.0004, 1000) is not None and length_note(50000.01, 30) is not None  # long runs too
+    assert "simulating 10000.03333 s (300001 frame intervals)" in length_note(10000.01, 30)
     out = tmp_path / "g.csv"
     assert main(["motion", "glide", "--out", str(out), "--seconds", "1.4", "--fps", "1"]) == 0
     assert sorted(set(pacsv.read_csv(out)["time_s"].to_pylist())) == pytest.approx([0.0, 1.0, 2.0])

@@ -36,9 +36,13 @@ def side_sign(side):
     if isinstance(side, str):
         if side in SIDES:
             return SIDES[side]
-        if side.strip() not in ("1", "+1", "-1", "1.0", "+1.0", "-1.0"):  # as typed on the command line
+        try:  # a sign as typed on the command line ("-1"), then held to ±1 as numbers are
+            number = float(side)
+        except ValueError:
+            raise FishmotionError(f"side must be left or right (or 1 or -1), got {side!r}") from None
+        if number not in (-1.0, 1.0):
             raise FishmotionError(f"side must be left or right (or 1 or -1), got {side!r}")
-        return float(side)
+        return number
     try:
         values = np.asarray(side, float)
     except (TypeError, ValueError):
@@ -139,4 +143,4 @@ def unfinished(sim: Simulation, name: str) -> str | None:
 def _note_unfinished(sim: Simulation, name: str) -> None:
     left = unfinished(sim, name)
     if left:
-        warnings.warn(f"{left}: give more seconds to see it end", FishmotionNote, stacklevel=3)
+        warnings.warn(f"{left}: a longer run shows its end", FishmotionNote, stacklevel=3)

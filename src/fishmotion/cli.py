@@ -12,7 +12,7 @@ import click
 from .errors import FishmotionError, FishmotionNote
 from .motions import MOTION_NAMES
 
-SIZE_HELP = "Picture size of a video or sheet (.mp4, .gif, .png), WIDTHxHEIGHT  [default: 1280x720; .gif 480x270]"
+SIZE_HELP = "Picture size of a video or sheet (.mp4, .gif, .png), WIDTHxHEIGHT  [default: .mp4 1280x720, .gif 480x270]"
 CAMERA_HELP = "Camera of a video (.mp4, .gif): front, top, follow[:K] or orbit  [default: front]"
 OUTPUT_HELP = "Output file; its suffix picks the format (.csv, .parquet, .glb, .usda, .usdc, .usd, .mp4, .gif, .png)."
 
@@ -26,13 +26,18 @@ def _frames_written(out, n_frames: int, fps: float) -> str:
     return written(n_frames, fps) if written is not None else f"{n_frames} frames at {fps:g} fps"
 
 
-def _note_length(seconds: float, fps: float) -> None:
-    """Say so where the run was longer than asked (seconds not a whole number of frames at fps)."""
-    from .simulation import length_note
-
-    note = length_note(seconds, fps)
-    if note:
-        click.echo(note, err=True)
+@contextmanager
+def _notes():
+    """The run inside may raise FishmotionNote warnings (a run longer than asked, a clip that ends before its
+    motion): each printed after it as a "note:" line; any other warning passed on as it came."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", FishmotionNote)
+        yield
+    for w in caught:
+        if issubclass(w.category, FishmotionNote):
+            click.echo(f"note: {w.message}", err=True)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
 
 
 @contextmanager
@@ -89,20 +94,15 @@ def motion(name, out, species, seconds, fps, angle, side, offset, height, gestur
     if name not in MOTION_NAMES:
         raise FishmotionError(f"unknown motion {name!r}; choose one of: {', '.join(MOTION_NAMES)}")
     params = {"side": side_sign(side)}
-    _picture(out, size, camera)  # bad picture options before the run
+    picture = _picture(out, size, camera)  # bad picture options before the run
     for key, value in (("angle", angle), ("offset", offset), ("height", height)):
         if value is not None:
             params[key] = value
-    with progress_bar(f"{name}") as progress, _writing(out), warnings.catch_warnings(record=True) as notes:
-        warnings.simplefilter("always", FishmotionNote)
-        info = write_motion(name, out, seconds=seconds, fps=fps, species=species, seed=seed,
-                            gestures=gestures, progress=progress, writer_options=_picture(out, size, camera),
-                            **params)
-    click.echo(f"wrote {out}: {name} ({species}), {_frames_written(out, info.n_frames, fps)}", err=True)
-    _note_length(seconds, fps)
-    for note in notes:
-        if issubclass(note.category, FishmotionNote):
-            click.echo(f"note: {str(note.message).replace('more seconds', 'more --seconds')}", err=True)
+    with _notes():
+        with progress_bar(f"{name}") as progress, _writing(out):
+            info = write_motion(name, out, seconds=seconds, fps=fps, species=species, seed=seed,
+                                gestures=gestures, progress=progress, writer_options=picture, **params)
+        click.echo(f"wrote {out}: {name} ({species}), {_frames_written(out, info.n_frames, fps)}", err=True)
 
 
 @cli.command("species")
@@ -173,14 +173,15 @@ def demo(scenario_arg, out, scenario, fish, seconds, fps, size, camera, seed, st
     scenario = scenario_arg or scenario or "paper-fig13"
     not_an_input(out, scenario)
     not_an_input(still, scenario)
-    with progress_bar("demo") as progress, _writing(out):
-        sim, writer, wall = run_demo(out, scenario=scenario, fish=fish, seconds=seconds, fps=fps,
-                                     size=_parse_size(size), camera=camera, seed=seed, still=still,
-                                     progress=progress)
-    n_frames = frame_count(sim.state.time, fps)
-    click.echo(f"wrote {out}: {sim.state.n} fish, {sim.state.time:.1f} s, {_frames_written(out, n_frames, fps)}, "
-               f"made in {wall:.1f} s ({wall / max(sim.state.time, 1e-9):.2f} s per simulated second)")
-    _note_length(seconds, fps)
+    with _notes():
+        with progress_bar("demo") as progress, _writing(out):
+            sim, writer, wall = run_demo(out, scenario=scenario, fish=fish, seconds=seconds, fps=fps,
+                                         size=_parse_size(size), camera=camera, seed=seed, still=still,
+                                         progress=progress)
+        n_frames = frame_count(sim.state.time, fps)
+        click.echo(f"wrote {out}: {sim.state.n} fish, {sim.state.time:.1f} s, "
+                   f"{_frames_written(out, n_frames, fps)}, made in {wall:.1f} s "
+                   f"({wall / max(sim.state.time, 1e-9):.2f} s per simulated second)")
     if still:
         click.echo(f"wrote {still}")
     click.echo("cost profile (as the paper's Table 3, share of the work):")
@@ -212,8 +213,10 @@ def _picture(out, size, camera) -> dict:
     any other output."""
     from pathlib import Path
 
+    from .exporters import exporter_class
     from .render.camera import parse_camera
 
+    exporter_class(out)  # an unknown suffix first, as without these options
     suffix = Path(out).suffix.lower()
     if (size is not None or camera is not None) and suffix not in (".mp4", ".gif", ".png"):
         given = "--size" if camera is None else "--camera" if size is None else "--size and --camera"
@@ -278,10 +281,11 @@ def tank(scenario, out, fish, seconds, fps, seed, size, camera):
     check_disk_room(sink, out, sc.n_fish, frame_count(sc.seconds, sc.fps))
     sim = tank_simulation(sc)
     t0 = time.perf_counter()
-    with progress_bar(f"tank {sc.name}") as progress, _writing(out):
-        info = sim.run(sc.seconds, sc.fps, [sink], progress=progress, title=f"tank {sc.name}")
-    click.echo(f"wrote {out}: {sc.n_fish} fish ({sc.name}), {_frames_written(out, info.n_frames, sc.fps)}", err=True)
-    _note_length(sc.seconds, sc.fps)
+    with _notes():
+        with progress_bar(f"tank {sc.name}") as progress, _writing(out):
+            info = sim.run(sc.seconds, sc.fps, [sink], progress=progress, title=f"tank {sc.name}")
+        click.echo(f"wrote {out}: {sc.n_fish} fish ({sc.name}), {_frames_written(out, info.n_frames, sc.fps)}",
+                   err=True)
     click.echo(summary(sim, time.perf_counter() - t0), err=True)
 
 

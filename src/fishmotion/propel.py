@@ -172,20 +172,20 @@ def _advance_kernel(dt, one_species, species, position, rotation, speed, phase, 
     n = position.shape[0]
     if one_species >= 0:
         om, ln, cr = omega[one_species], length[one_species], cruise[one_species]
-        for f in numba.prange(n):
+        for f in range(n):
             stage_time[f], phase[f], intensity[f], relaxing[f] = _wave_step(
                 relaxing[f], stage_time[f], phase[f], intensity[f], target[f], om, dt, wave[f])
-        for f in numba.prange(n):
+        for f in range(n):
             level = 0.0 if relaxing[f] else intensity[f]
             speed[f] = _speed_after(speed[f], level, drag[f], fin_brake[f], fin_to[f], ln, cr, dt * wave[f])
     else:
-        for f in numba.prange(n):
+        for f in range(n):
             s = species[f]
             stage_time[f], phase[f], intensity[f], relaxing[f] = _wave_step(
                 relaxing[f], stage_time[f], phase[f], intensity[f], target[f], omega[s], dt, wave[f])
             speed[f] = _speed_after(speed[f], 0.0 if relaxing[f] else intensity[f], drag[f], fin_brake[f],
                                     fin_to[f], length[s], cruise[s], dt * wave[f])
-    for f in numba.prange(n):
+    for f in range(n):
         ds = 0.0 if follow[f] else speed[f] * dt * wave[f]
         for a in range(3):
             position[f, a] += rotation[f, a, 0] * ds

@@ -8,12 +8,13 @@ from __future__ import annotations
 import math
 import numbers
 import time
+import warnings
 from collections import defaultdict
 from collections.abc import Callable, Iterable
 
 import numpy as np
 
-from .errors import FishmotionError
+from .errors import FishmotionError, FishmotionNote
 from .motions import MotionLibrary
 from .play import current_gesture, play
 from .propel import propel
@@ -77,12 +78,11 @@ def frame_count(seconds: float, fps: float) -> int:
 
 def length_note(seconds: float, fps: float) -> str | None:
     """A line for the user where a run of ``seconds`` at ``fps`` simulates longer than asked (not a whole number of
-    frame intervals), else None."""
+    frame intervals, by `frame_count`'s tolerance), else None."""
     intervals = frame_count(seconds, fps) - 1
-    simulated = intervals / fps
-    if simulated - seconds <= 1e-6 * max(1.0, seconds):
+    if intervals - seconds * fps <= 1e-6:
         return None
-    return (f"note: {seconds:g} s is not a whole number of frames at {fps:g} fps; simulating {simulated:g} s "
+    return (f"{seconds:.10g} s is not a whole number of frames at {fps:g} fps; simulating {intervals / fps:.10g} s "
             f"({intervals} frame interval{'s' if intervals != 1 else ''})")
 
 
@@ -175,6 +175,9 @@ class Simulation:
         """
         check_run(seconds, fps)
         seconds, fps = float(seconds), float(fps)  # np.float32's 1/fps would set another dt
+        note = length_note(seconds, fps)
+        if note:
+            warnings.warn(note, FishmotionNote, stacklevel=2)
         dt, per_frame = step_size(fps)
         n_frames = frame_count(seconds, fps)
         sinks = list(sinks)

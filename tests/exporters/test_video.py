@@ -18,7 +18,7 @@ pytest.importorskip("moderngl")
 av = pytest.importorskip("av")
 from PIL import Image  # noqa: E402
 
-from fishmotion import FishmotionError  # noqa: E402
+from fishmotion import FishmotionError, Recording  # noqa: E402
 from fishmotion.api import motion_setup  # noqa: E402
 from fishmotion.exporters import exporter_for  # noqa: E402
 
@@ -382,3 +382,18 @@ def test_a_full_disk_under_the_mp4_encoder_or_the_still_names_that_file(tmp_path
     with pytest.raises(FishmotionError, match=rf"^cannot write {str(still)!r}: No space left on device$"):
         run_motion(out, size=(160, 90), still=str(still))
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("background", [True, False], ids=["background", "in-process"])
+def test_an_abort_with_frames_still_queued_leaves_nothing(tmp_path, background):
+    """Frames sent and not yet drawn or encoded when the run stops: taken back from the child's queue (or skipped
+    by the encoder), the worker gone, no file left."""
+    rec = Recording()
+    motion_setup("cruise").run(1.0, 10.0, [rec])
+    out = tmp_path / "q.mp4"
+    video = exporter_for(out, size=(160, 90), background=background)
+    video.open(rec.info)
+    for frame in rec.frames:
+        video.write(frame)
+    video.abort()
+    assert video.worker is None and list(tmp_path.iterdir()) == []

@@ -75,7 +75,7 @@ def check_disk_room(sink, out, n_fish, n_frames) -> None:
     least = getattr(sink, "least_bytes", None)
     if least is None:
         return
-    need, free = least(n_fish, n_frames), shutil.disk_usage(Path(out).resolve().parent).free
+    need, free = least(n_fish, n_frames), shutil.disk_usage(Path(os.path.realpath(out)).parent).free
     if need > free:
         need_text, free_text = _sizes(need, free)
         ways = ["fewer frames (--fps)", "fewer seconds"]
@@ -118,7 +118,7 @@ class AtomicFile:
 
     def __init__(self, path: Path):
         # through a symbolic link to its target, as a shell's > writes (renamed onto the link, the file replaced it)
-        self.path = Path(path).resolve() if Path(path).is_symlink() else Path(path)
+        self.path = Path(os.path.realpath(path)) if Path(path).is_symlink() else Path(path)  # (a loop: no raise)
         if self.path.parent.exists() and not self.path.parent.is_dir():
             raise FishmotionError(f"cannot write {str(path)!r}: {str(self.path.parent)!r} is a file, not a folder")
         if not self.path.parent.is_dir():

@@ -231,8 +231,8 @@ class _VideoWriter:
     def abort(self) -> None:
         if self.worker is not None:
             try:
-                # the frames it has not read need not be drawn and encoded to be thrown away: a demo stopped by
-                # SIGTERM took 2.6–5.3 s to exit, the child rendering up to 8 queued frames first
+                # the frames it has not read need not be drawn and encoded to be thrown away (a demo stopped by
+                # SIGTERM to its group: 1.15–1.66 s to exit while the child drew up to 8 queued frames, 0.47–0.51)
                 self._take_back_unread()
                 self.inbox.put(("abort", None), timeout=5)
                 self.worker.join(timeout=30)

@@ -123,7 +123,7 @@ class Brain:
         self.slot = offsets[self.rng.integers(0, batches, n)]
         self.rank = self.rng.permutation(n).astype(float)  # who goes first of two fish at rest in each other's way
         lo, hi = self.params.altitude_m
-        self.altitude = self.rng.uniform(lo, max(lo, hi), n)
+        self.altitude = self.rng.uniform(lo, hi, n)  # (lo ≤ hi: the scenario refuses a reversed range)
         self.width = np.array([max(max(s.half_width), max(s.half_height)) for s in sim.table.species]) * \
             sim.table.length_m
         lib = sim.library
