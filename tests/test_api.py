@@ -148,3 +148,21 @@ def test_a_run_longer_than_asked_warns_in_python_and_notes_on_the_command_line(t
     err = capsys.readouterr().err
     assert "note: 1.4 s is not a whole number of frames at 1 fps; simulating 2 s (2 frame intervals)" in err
     assert "something else" not in err  # (passed on as a warning, not printed as a note)
+
+
+def test_a_writer_refuses_options_it_does_not_take_and_a_second_run(tmp_path):
+    """An option the suffix's writer does not take is one line naming both, before any run; a writer that has
+    written its file refuses to start another (each run its own writer)."""
+    from fishmotion.exporters import exporter_for
+
+    for name, options, message in (("a.csv", dict(size=(64, 64)), r"a .csv writer \(CsvWriter\) takes no option"),
+                                   ("a.glb", dict(fps=3), r"a .glb writer \(GlbWriter\) takes no option 'fps'"),
+                                   ("a.mp4", dict(bogus=1), "a .mp4 writer takes no option 'bogus'; it takes size"),
+                                   ("a.mp4", dict(crf="abc"), "crf must be a whole number from 0 to 51, got 'abc'")):
+        with pytest.raises(FishmotionError, match=message):
+            exporter_for(tmp_path / name, **options)
+    writer, sim = exporter_for(tmp_path / "t.csv"), motion_setup("glide")
+    sim.run(0.2, 30, [writer])
+    with pytest.raises(FishmotionError, match="again with the writer that wrote it: make a new one"):
+        sim.run(0.2, 30, [writer])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["t.csv"]

@@ -94,7 +94,17 @@ def motion_setup(name: str, species: str = "rainbow-trout", seed: int = 0, gestu
 
 def simulate_motion(name: str, seconds: float = 3.0, fps: float = 30.0, species: str = "rainbow-trout",
                     seed: int = 0, gestures: str | Path | None = None, **params) -> Recording:
-    """Simulate one fish performing ``name``; the frames in memory (see `Recording`)."""
+    """Simulate one fish performing motion ``name``; the frames in memory (a `Recording`: ``rec.stack("speed")``
+    is (frames, 1) m/s).
+
+    name: cruise, burst, glide, brake, c-turn, l-turn, s-turn, ascend or descend (MOTION_NAMES). The fish starts
+    at the origin heading +X, upright, cruising at its species' steady speed. seconds (3) and fps (30) make
+    frames at t = 0, 1/fps, … (`simulation.frame_count`); species (see `species_names`, default rainbow-trout);
+    seed sets where in its tail beat the fish starts; gestures: a TOML file replacing the motion's key frames.
+    params: side "left" or "right" (or ±1; default left), angle in degrees (c-turn 1 to the species' limit,
+    default 120; l-turn 45–120, default 90), offset (s-turn) and height (ascend, descend) in metres (default a
+    body length). FishmotionError (one line) for bad input; a FishmotionNote warning where the clip ends before
+    the motion does or runs longer than asked."""
     check_run(seconds, fps, seed)
     sim = motion_setup(name, species=species, seed=seed, gestures=gestures, **params)
     rec = Recording()
@@ -106,8 +116,9 @@ def simulate_motion(name: str, seconds: float = 3.0, fps: float = 30.0, species:
 def write_motion(name: str, out: str | Path, seconds: float = 3.0, fps: float = 30.0,
                  species: str = "rainbow-trout", seed: int = 0, gestures=None, progress=None,
                  writer_options: dict | None = None, **params):
-    """Simulate ``name`` and write it to ``out`` (format from the suffix; ``writer_options`` for its writer, e.g. a
-    video's size and camera). Returns the RecordingInfo."""
+    """`simulate_motion`, written to ``out`` as it runs (the format by its suffix: .csv, .parquet, .glb, .usda,
+    .usdc, .usd, .mp4, .gif, .png; written to a temporary file renamed into place). ``writer_options`` go to its
+    writer (`exporters.exporter_for`: a video's size, fps, camera…). Returns the RecordingInfo."""
     check_run(seconds, fps, seed)
     not_an_input(out, gestures)
     sink = exporter_for(out, **(writer_options or {}))

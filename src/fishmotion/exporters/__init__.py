@@ -52,8 +52,17 @@ def exporter_class(path: str | Path) -> type:
 
 
 def exporter_for(path: str | Path, **options):
-    """A sink writing ``path``, by its suffix; FishmotionError for an unknown suffix."""
-    return exporter_class(path)(Path(path), **options)
+    """A sink writing ``path``, by its suffix, made with ``options`` (a video's size, fps, camera, crf…; see each
+    writer); FishmotionError for an unknown suffix or an option its writer does not take."""
+    cls = exporter_class(path)
+    try:
+        return cls(Path(path), **options)
+    except TypeError as exc:  # an unknown keyword: say which writer refused which, not the constructor's name
+        if "unexpected keyword argument" not in str(exc):
+            raise
+        name = str(exc).rsplit(" ", 1)[-1]
+        raise FishmotionError(f"a {Path(path).suffix.lower()} writer ({cls.__name__}) takes no option {name}") \
+            from None
 
 
 def not_an_input(out, *inputs) -> None:
@@ -126,10 +135,12 @@ class AtomicFile:
         if self.path.is_dir():
             raise FishmotionError(f"cannot write {str(path)!r}: it is a directory")
         self._tmp = None
+        self.closed = False  # committed or discarded: a writer writes one run
 
     @property
     def tmp(self) -> Path:
         if self._tmp is None:
+            self._check_open()
             try:
                 fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".part" + self.path.suffix,
                                            dir=self.path.parent)
@@ -139,7 +150,13 @@ class AtomicFile:
             self._tmp = Path(tmp)
         return self._tmp
 
+    def _check_open(self) -> None:
+        if self.closed:
+            raise FishmotionError(f"cannot write {str(self.path)!r} again with the writer that wrote it: make a "
+                                  "new one (exporter_for) for each run")
+
     def commit(self) -> None:
+        self.closed = True
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(self.tmp, 0o666 & ~umask)  # mkstemp makes files private; outputs get the usual permissions
@@ -147,6 +164,7 @@ class AtomicFile:
         self._tmp = None
 
     def discard(self) -> None:
+        self.closed = True
         if self._tmp is not None:
             self._tmp.unlink(missing_ok=True)
             self._tmp = None

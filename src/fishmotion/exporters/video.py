@@ -80,6 +80,17 @@ class _VideoWriter:
         self.camera = camera
         self.samples = samples
         self.render_options = render
+        if render:  # passed on to the renderer at open: refused now, before the run
+            import inspect
+
+            from ..render.renderer import Renderer
+
+            takes = set(inspect.signature(Renderer).parameters) - {"info", "width", "height", "samples", "camera"}
+            unknown = sorted(set(render) - takes)
+            if unknown:
+                raise FishmotionError(f"a {self.path.suffix} writer takes no option {unknown[0]!r}; it takes size, "
+                                      f"fps, camera, samples, still, still_at, background, "
+                                      f"{', '.join(sorted(takes - {'ctx', 'mesh_for'}))}")
         self.file = AtomicFile(self.path)
         if still and Path(still).suffix.lower() != ".png":
             raise FishmotionError(f"cannot write still {str(still)!r}: a still is saved as PNG; name it .png")
@@ -328,6 +339,8 @@ class Mp4Writer(_VideoWriter):
 
     def __init__(self, path: Path, crf: int = 20, preset: str = "ultrafast", **options):
         super().__init__(path, **options)
+        if not (isinstance(crf, (int, np.integer)) and 0 <= crf <= 51):  # libx264's range
+            raise FishmotionError(f"crf must be a whole number from 0 to 51, got {crf!r}")
         self.crf, self.preset = int(crf), preset
         self.container = None
 
