@@ -118,6 +118,9 @@ def test_tank_entry_points_take_a_name_and_refuse_a_single_motion():
 
     sim = tank_simulation("paper-50")
     assert sim.state.n == 50
+    sim.run(0.1, 30, [Recording()])
+    last = summary(sim).splitlines()[-1]  # the time per stage, a sink's as what it wrote
+    assert last.startswith("time per stage: ") and "writing recording" in last and "output:" not in last
     with pytest.raises(FishmotionError, match="summary reports on a tank's simulation"):
         summary(motion_setup("glide"))
 

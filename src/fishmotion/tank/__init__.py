@@ -89,8 +89,16 @@ def summary(sim: Simulation, wall_s: float | None = None) -> str:
          + (f"between bodies {g.smallest_gap * 1000:.1f} mm" if np.isfinite(g.smallest_gap)
             else "one fish: no gap between bodies" if sim.state.n == 1
             else f"no two bodies within {g.exact_m * 1000:.0f} mm")),
-        "time per stage: " + (", ".join(f"{k} {v:.2f} s" for k, v in sim.timings.items()) or "none"),
+        "time per stage: " + (", ".join(f"{_stage_label(k)} {v:.2f} s" for k, v in sim.timings.items()) or "none"),
     ]
     if g.first:
         lines.append("first violations (time s, fish, kind): " + ", ".join(map(str, g.first)))
     return "\n".join(lines)
+
+
+def _stage_label(key: str) -> str:
+    """A timing's name as the summary shows it: "output:ParquetWriter" (the run waiting on a sink) as "writing
+    parquet"."""
+    if key.startswith("output:"):
+        return "writing " + key.removeprefix("output:").removesuffix("Writer").lower()
+    return key
