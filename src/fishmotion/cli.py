@@ -135,7 +135,7 @@ def scenarios_cmd():
 @cli.command(short_help="Draw a figure: envelope, controllable-wave, speed, trajectories.")
 @click.argument("name")
 @click.option("--out", "out", required=True, help="PNG file to write.")
-@click.option("--species", default="rainbow-trout", show_default=True)
+@click.option("--species", default="rainbow-trout", show_default=True, help="Species (see `fishmotion species`).")
 def figure(name, out, species):
     """Draw figure NAME: envelope, controllable-wave, speed (and trajectories)."""
     from .figures import FIGURES, draw_figure
