@@ -44,6 +44,7 @@ def test_numpy_numbers_are_numbers_and_bools_are_not():
     (dict(offset="abc"), "offset must be a number, got 'abc'"),
     (dict(height=[0.1]), r"height must be a number, got \[0.1\]"),
     (dict(side=[1, -1]), r"side of one fish must be one value, got \[1, -1\]"),
+    (dict(side=True), "side must be left or right"),
     (dict(gestures=5), "gestures must be a TOML file's path, got 5"),
 ])
 def test_a_bad_motion_parameter_is_one_line(kw, message):
@@ -160,8 +161,10 @@ def test_a_writer_refuses_options_it_does_not_take_and_a_second_run(tmp_path):
 
     for name, options, message in (("a.csv", dict(size=(64, 64)), r"a .csv writer \(CsvWriter\) takes no option"),
                                    ("a.glb", dict(fps=3), r"a .glb writer \(GlbWriter\) takes no option 'fps'"),
-                                   ("a.mp4", dict(bogus=1), "a .mp4 writer takes no option 'bogus'; it takes size"),
-                                   ("a.mp4", dict(crf="abc"), "crf must be a whole number from 0 to 51, got 'abc'")):
+                                   ("a.mp4", dict(bogus=1), "takes no option 'bogus'; it takes crf, preset, size"),
+                                   ("a.mp4", dict(crf="abc"), r"crf must be a whole number from 0 to 51 \(libx264's\)"),
+                                   ("a.mp4", dict(crf=True), "crf must be a whole number from 0 to 51"),
+                                   ("a.png", dict(sample=4), "takes no option 'sample'; it takes samples, size")):
         with pytest.raises(FishmotionError, match=message):
             exporter_for(tmp_path / name, **options)
     writer, sim = exporter_for(tmp_path / "t.csv"), motion_setup("glide")
@@ -169,3 +172,20 @@ def test_a_writer_refuses_options_it_does_not_take_and_a_second_run(tmp_path):
     with pytest.raises(FishmotionError, match="again with the writer that wrote it: make a new one"):
         sim.run(0.2, 30, [writer])
     assert sorted(p.name for p in tmp_path.iterdir()) == ["t.csv"]
+
+
+def test_a_run_that_fails_still_prints_its_notes(tmp_path, capsys, monkeypatch):
+    """A note raised before a run's error is printed too, before the error's one line."""
+    import warnings
+
+    from fishmotion import api
+    from fishmotion.cli import main
+    from fishmotion.errors import FishmotionNote
+
+    def noted_then_failed(*args, **kw):
+        warnings.warn("a note first", FishmotionNote, stacklevel=2)
+        raise FishmotionError("then the error")
+
+    monkeypatch.setattr(api, "write_motion", noted_then_failed)
+    assert main(["motion", "glide", "--out", str(tmp_path / "g.csv")]) == 2
+    assert capsys.readouterr().err == "note: a note first\nfishmotion: error: then the error\n"

@@ -45,6 +45,8 @@ def side_sign(side):
         return number
     try:
         values = np.asarray(side, float)
+        if np.asarray(side).dtype == bool:  # True is not a side
+            raise ValueError
     except (TypeError, ValueError):
         values = np.array([np.nan])
     if values.size == 0 or not np.all(np.isin(values, (-1.0, 1.0))):
@@ -67,9 +69,12 @@ def motion_setup(name: str, species: str = "rainbow-trout", seed: int = 0, gestu
                               f"{', '.join(MOTION_PARAMETERS)}")
     for key in ("angle", "offset", "height"):
         if params.get(key) is not None:
-            if not is_number(params[key]):  # one fish: one number (a string, a list or an array is refused)
+            value = params[key]
+            if isinstance(value, np.ndarray) and value.ndim == 0:  # np.array(90.0): one number
+                value = value.item()
+            if not is_number(value):  # one fish: one number (a string, a list or an array is refused)
                 raise FishmotionError(f"{key} must be a number, got {params[key]!r}")
-            params[key] = float(params[key])
+            params[key] = float(value)
     if "side" in params:
         params["side"] = side_sign(params["side"])
         if np.ndim(params["side"]) != 0:

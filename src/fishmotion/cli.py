@@ -30,14 +30,17 @@ def _frames_written(out, n_frames: int, fps: float) -> str:
 def _notes():
     """The run inside may raise FishmotionNote warnings (a run longer than asked, a clip that ends before its
     motion): each printed after it as a "note:" line; any other warning passed on as it came."""
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", FishmotionNote)
-        yield
-    for w in caught:
-        if issubclass(w.category, FishmotionNote):
-            click.echo(f"note: {w.message}", err=True)
-        else:
-            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    caught = []
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", FishmotionNote)
+            yield
+    finally:  # a run that failed too says what it noted, before its error
+        for w in caught:
+            if issubclass(w.category, FishmotionNote):
+                click.echo(f"note: {w.message}", err=True)
+            else:
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
 
 
 @contextmanager

@@ -50,6 +50,11 @@ class FishState:
     time: float = field(default=0.0)
 
     def __post_init__(self):
+        self.position = np.asarray(self.position, float)
+        if self.position.ndim != 2 or self.position.shape[1] != 3:
+            from .errors import FishmotionError
+
+            raise FishmotionError(f"FishState.position must have shape (N, 3), got {self.position.shape}")
         n = len(self.position)
         defaults = dict(
             phase=np.zeros(n),
@@ -76,9 +81,13 @@ class FishState:
         self.rotation = np.asarray(self.rotation, float)
         self.speed = np.asarray(self.speed, float)
         self.relaxing = np.asarray(self.relaxing, bool)  # read as a flag by the propel kernel
+        for f in fields(self):  # lists and tuples as arrays, so their lengths are checked too
+            value = getattr(self, f.name)
+            if f.name != "time" and value is not None and not isinstance(value, np.ndarray):
+                setattr(self, f.name, np.asarray(value))
+        self._check_shapes(n)
         if self.heading is None:
             self.heading = heading_pitch(self.rotation)[0]
-        self._check_shapes(n)
 
     def _check_shapes(self, n: int) -> None:
         """FishmotionError where a field has not one row per fish (the kernels would read past its end)."""
@@ -86,7 +95,7 @@ class FishState:
                     "path_arc": (ARC_SAMPLES,)}
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name != "time" and isinstance(value, np.ndarray) and value.shape != (n, *trailing.get(f.name, ())):
+            if f.name != "time" and value is not None and value.shape != (n, *trailing.get(f.name, ())):
                 from .errors import FishmotionError
 
                 raise FishmotionError(f"FishState.{f.name} must have shape {(n, *trailing.get(f.name, ()))} "

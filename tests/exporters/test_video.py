@@ -386,8 +386,8 @@ def test_a_full_disk_under_the_mp4_encoder_or_the_still_names_that_file(tmp_path
 
 @pytest.mark.parametrize("background", [True, False], ids=["background", "in-process"])
 def test_an_abort_with_frames_still_queued_leaves_nothing(tmp_path, background):
-    """Frames sent and not yet drawn or encoded when the run stops: taken back from the child's queue (or skipped
-    by the encoder), the worker gone, no file left."""
+    """Frames sent and not yet drawn or encoded when the run stops (taken back from the child's queue, or skipped
+    by the encoder): the worker gone, no file left."""
     rec = Recording()
     motion_setup("cruise").run(1.0, 10.0, [rec])
     out = tmp_path / "q.mp4"
@@ -397,3 +397,13 @@ def test_an_abort_with_frames_still_queued_leaves_nothing(tmp_path, background):
         video.write(frame)
     video.abort()
     assert video.worker is None and list(tmp_path.iterdir()) == []
+
+
+def test_a_still_past_the_last_frame_kept_is_the_last_frame_kept(tmp_path):
+    """A video that keeps one frame in 2.5 (4 fps of a 10 fps run) and a still asked for past the run's end: the
+    still is the last frame the video kept, not never drawn (an empty still, then a false error)."""
+    out, still = tmp_path / "s.mp4", tmp_path / "s.png"
+    motion_setup("glide").run(0.9, 10, [exporter_for(out, size=(160, 90), fps=4, still=still, still_at=100)])
+    assert Image.open(still).size == (160, 90)
+    with av.open(str(out)) as c:
+        assert len(list(c.decode(video=0))) == 4  # frames 0, 3, 5, 8 of 0–9

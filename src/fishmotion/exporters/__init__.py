@@ -8,6 +8,7 @@ Modules are imported only when their suffix is asked for, so optional dependenci
 from __future__ import annotations
 
 import importlib
+import inspect
 import math
 import os
 import shutil
@@ -55,14 +56,14 @@ def exporter_for(path: str | Path, **options):
     """A sink writing ``path``, by its suffix, made with ``options`` (a video's size, fps, camera, crf…; see each
     writer); FishmotionError for an unknown suffix or an option its writer does not take."""
     cls = exporter_class(path)
-    try:
-        return cls(Path(path), **options)
-    except TypeError as exc:  # an unknown keyword: say which writer refused which, not the constructor's name
-        if "unexpected keyword argument" not in str(exc):
-            raise
-        name = str(exc).rsplit(" ", 1)[-1]
-        raise FishmotionError(f"a {Path(path).suffix.lower()} writer ({cls.__name__}) takes no option {name}") \
-            from None
+    takes = inspect.signature(cls).parameters
+    if not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in takes.values()):  # (a video checks its own)
+        unknown = sorted(set(options) - set(takes))
+        if unknown:
+            raise FishmotionError(f"a {Path(path).suffix.lower()} writer ({cls.__name__}) takes no option "
+                                  f"{unknown[0]!r}" + (f"; it takes {', '.join(sorted(set(takes) - {'path'}))}"
+                                                       if len(takes) > 1 else ""))
+    return cls(Path(path), **options)
 
 
 def not_an_input(out, *inputs) -> None:
@@ -156,12 +157,13 @@ class AtomicFile:
                                   "new one (exporter_for) for each run")
 
     def commit(self) -> None:
-        self.closed = True
+        if self._tmp is None:  # (nothing was written: not a file to put in place)
+            raise FishmotionError(f"cannot write {str(self.path)!r}: nothing was written to it")
         umask = os.umask(0)
         os.umask(umask)
-        os.chmod(self.tmp, 0o666 & ~umask)  # mkstemp makes files private; outputs get the usual permissions
-        os.replace(self.tmp, self.path)
-        self._tmp = None
+        os.chmod(self._tmp, 0o666 & ~umask)  # mkstemp makes files private; outputs get the usual permissions
+        os.replace(self._tmp, self.path)
+        self._tmp, self.closed = None, True
 
     def discard(self) -> None:
         self.closed = True

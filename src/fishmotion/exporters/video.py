@@ -88,8 +88,10 @@ class _VideoWriter:
             takes = set(inspect.signature(Renderer).parameters) - {"info", "width", "height", "samples", "camera"}
             unknown = sorted(set(render) - takes)
             if unknown:
-                raise FishmotionError(f"a {self.path.suffix} writer takes no option {unknown[0]!r}; it takes size, "
-                                      f"fps, camera, samples, still, still_at, background, "
+                own = [n for cls in type(self).__mro__[:-1] if "__init__" in vars(cls)
+                       for n in inspect.signature(cls).parameters if n not in ("path", "options", "render")]
+                raise FishmotionError(f"a {self.path.suffix} writer takes no option {unknown[0]!r}; it takes "
+                                      f"{', '.join(dict.fromkeys(own))} and the renderer's "
                                       f"{', '.join(sorted(takes - {'ctx', 'mesh_for'}))}")
         self.file = AtomicFile(self.path)
         if still and Path(still).suffix.lower() != ".png":
@@ -110,8 +112,12 @@ class _VideoWriter:
             raise FishmotionError(f"video fps must be in (0, {info.fps:g}] (the run's frame rate), got {fps:g}")
         self.out_fps = fps = fps / self.kept_every(fps)
         at = (info.n_frames - 1) / info.fps / 2 if self.still_at is None else self.still_at
-        self.still_index = int(round(min(max(at, 0.0), (info.n_frames - 1) / info.fps) * info.fps))
         self.every = info.fps / fps  # take a frame whenever its index crosses a multiple of this
+        # the still is the first frame kept at or after its time: no later than the last frame kept
+        last_kept = info.n_frames - 1
+        while last_kept > 0 and int((last_kept - 1) / self.every + 1e-9) == int(last_kept / self.every + 1e-9):
+            last_kept -= 1
+        self.still_index = min(int(round(min(max(at, 0.0), (info.n_frames - 1) / info.fps) * info.fps)), last_kept)
         self.renderer = Renderer(info, *self.size, samples=self.samples, camera=self.camera, **self.render_options)
         self._start(info)
 
@@ -339,8 +345,9 @@ class Mp4Writer(_VideoWriter):
 
     def __init__(self, path: Path, crf: int = 20, preset: str = "ultrafast", **options):
         super().__init__(path, **options)
-        if not (isinstance(crf, (int, np.integer)) and 0 <= crf <= 51):  # libx264's range
-            raise FishmotionError(f"crf must be a whole number from 0 to 51, got {crf!r}")
+        if isinstance(crf, (bool, np.bool_)) or not (isinstance(crf, (int, float, np.integer, np.floating))
+                                                     and float(crf).is_integer() and 0 <= crf <= 51):
+            raise FishmotionError(f"crf must be a whole number from 0 to 51 (libx264's), got {crf!r}")
         self.crf, self.preset = int(crf), preset
         self.container = None
 
