@@ -272,13 +272,17 @@ def tank(scenario, out, fish, seconds, fps, seed, size, camera):
     Prints a summary to stderr: violations of the guarantees, motions chosen, smallest clearances, steps/s.
     """
     import time
+    from pathlib import Path
 
     from .exporters import check_disk_room, exporter_for, not_an_input
     from .simulation import frame_count
     from .tank import load_scenario, summary, tank_simulation
 
     not_an_input(out, scenario)
-    sink = exporter_for(out, **_picture(out, size, camera))  # a bad --out is refused before placement
+    options = _picture(out, size, camera)
+    if Path(out).suffix.lower() in (".mp4", ".gif"):  # drawn and encoded in a process of its own, as the demo's
+        options["background"] = True
+    sink = exporter_for(out, **options)  # a bad --out is refused before placement
     with progress_bar("placing", "fish") as placed:
         sc = load_scenario(scenario, fish=fish, seconds=seconds, seed=seed, fps=fps, progress=placed)
     check_disk_room(sink, out, sc.n_fish, frame_count(sc.seconds, sc.fps))
