@@ -167,11 +167,14 @@ def test_a_writer_refuses_options_it_does_not_take_and_a_second_run(tmp_path):
                                    ("a.png", dict(sample=4), "takes no option 'sample'; it takes samples, size")):
         with pytest.raises(FishmotionError, match=message):
             exporter_for(tmp_path / name, **options)
-    writer, sim = exporter_for(tmp_path / "t.csv"), motion_setup("glide")
-    sim.run(0.2, 30, [writer])
-    with pytest.raises(FishmotionError, match="again with the writer that wrote it: make a new one"):
-        sim.run(0.2, 30, [writer])
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["t.csv"]
+    names = ["t.csv", "t.parquet", "t.glb", "t.png", "t.mp4"]
+    for name in names:  # every kind of writer, the video's child process too
+        writer = exporter_for(tmp_path / name, **({"size": (160, 90), "background": True} if name == "t.mp4" else {}))
+        sim = motion_setup("glide")
+        sim.run(0.5, 10, [writer])
+        with pytest.raises(FishmotionError, match="again with the writer that wrote it: make a new one"):
+            sim.run(0.5, 10, [writer])
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(names)
 
 
 def test_a_run_that_fails_still_prints_its_notes(tmp_path, capsys, monkeypatch):

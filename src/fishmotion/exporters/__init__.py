@@ -121,6 +121,15 @@ def _sizes(need: int, free: int) -> tuple[str, str]:
     return _size(need, figures), _size(free, figures)
 
 
+def open_once(writer, path) -> None:
+    """Called first in a writer's ``open``: FishmotionError where it has opened before (a writer writes one run;
+    its file, thread or child are done with)."""
+    if getattr(writer, "_opened", False):
+        raise FishmotionError(f"cannot write {str(path)!r} again with the writer that wrote it: make a new one "
+                              "(exporter_for) for each run")
+    writer._opened = True
+
+
 class AtomicFile:
     """A temporary file beside ``path`` (made on first use of ``tmp``), renamed onto it by ``commit`` or removed by
     ``discard``; a symbolic link's target is written. Bad targets (a missing folder, a directory) are refused at
@@ -136,12 +145,10 @@ class AtomicFile:
         if self.path.is_dir():
             raise FishmotionError(f"cannot write {str(path)!r}: it is a directory")
         self._tmp = None
-        self.closed = False  # committed or discarded: a writer writes one run
 
     @property
     def tmp(self) -> Path:
         if self._tmp is None:
-            self._check_open()
             try:
                 fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".part" + self.path.suffix,
                                            dir=self.path.parent)
@@ -151,11 +158,6 @@ class AtomicFile:
             self._tmp = Path(tmp)
         return self._tmp
 
-    def _check_open(self) -> None:
-        if self.closed:
-            raise FishmotionError(f"cannot write {str(self.path)!r} again with the writer that wrote it: make a "
-                                  "new one (exporter_for) for each run")
-
     def commit(self) -> None:
         if self._tmp is None:  # (nothing was written: not a file to put in place)
             raise FishmotionError(f"cannot write {str(self.path)!r}: nothing was written to it")
@@ -163,10 +165,9 @@ class AtomicFile:
         os.umask(umask)
         os.chmod(self._tmp, 0o666 & ~umask)  # mkstemp makes files private; outputs get the usual permissions
         os.replace(self._tmp, self.path)
-        self._tmp, self.closed = None, True
+        self._tmp = None
 
     def discard(self) -> None:
-        self.closed = True
         if self._tmp is not None:
             self._tmp.unlink(missing_ok=True)
             self._tmp = None

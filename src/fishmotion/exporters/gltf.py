@@ -28,7 +28,7 @@ from .. import __version__
 from ..errors import FishmotionError
 from ..mesh import LEFT_FIN_NODE, N_NODES, RIGHT_FIN_NODE, fish_mesh, inverse_bind_matrices, rest_node_translations
 from ..skeleton import joint_local_angles, yaw_matrix
-from . import AtomicFile
+from . import AtomicFile, open_once
 
 FLOAT, UBYTE, USHORT, UINT = 5126, 5121, 5123, 5125
 ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER = 34962, 34963
@@ -266,6 +266,7 @@ class GlbWriter:
         self.file: AtomicFile | None = None
 
     def open(self, info) -> None:
+        open_once(self, self.path)
         self.info = info
         self.file = AtomicFile(self.path)
         self.times, self.positions, self.roots, self.angles = [], [], [], []

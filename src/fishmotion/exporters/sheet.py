@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import FishmotionError
 from ..recording import Frame, RecordingInfo
-from . import AtomicFile
+from . import AtomicFile, open_once
 
 SNAPSHOTS = 5
 PATH_FISH = 10  # draw head paths for runs of at most this many fish
@@ -48,6 +48,7 @@ class SheetWriter:
         self.file = AtomicFile(self.path)
 
     def open(self, info: RecordingInfo) -> None:
+        open_once(self, self.path)
         self.info = info
         self.wanted = set(np.round(np.linspace(0, info.n_frames - 1, SNAPSHOTS)).astype(int).tolist())
         self.frames: list[Frame] = []

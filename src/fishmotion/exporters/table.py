@@ -22,7 +22,7 @@ import pyarrow.parquet as pq
 
 from ..recording import Frame, RecordingInfo
 from ..species import N_POINTS
-from . import AtomicFile
+from . import AtomicFile, open_once
 
 COLUMNS = (
     "time_s", "fish", "point", "x_m", "y_m", "z_m", "motion", "stage",
@@ -75,6 +75,7 @@ class _TableWriter:
         return cls.LEAST_BYTES_PER_ROW * N_POINTS * n_fish * n_frames
 
     def open(self, info: RecordingInfo) -> None:
+        open_once(self, self.file.path)
         lib = info.library
         # names as Arrow strings, taken by index per frame in Arrow's C++ (building 1.7M Python strings a frame
         # of 100k fish took 0.09 s a column); stage labels per (motion, stage) pair, flattened

@@ -31,7 +31,7 @@ import numpy as np
 
 from ..errors import FishmotionError, write_error
 from ..recording import Frame, RecordingInfo
-from . import AtomicFile
+from . import AtomicFile, open_once
 
 
 def _check_size(size) -> tuple[int, int]:
@@ -102,6 +102,7 @@ class _VideoWriter:
         self.renderer = None
 
     def open(self, info: RecordingInfo) -> None:
+        open_once(self, self.path)
         if self.background:
             self._open_worker(info)
             return
