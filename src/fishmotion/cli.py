@@ -216,20 +216,20 @@ def _picture(out, size, camera) -> dict:
     any other output."""
     from pathlib import Path
 
-    from .exporters import exporter_class
+    from .exporters import PICTURE_SUFFIXES, VIDEO_SUFFIXES, exporter_class
     from .render.camera import parse_camera
 
     exporter_class(out)  # an unknown suffix first, as without these options
     suffix = Path(out).suffix.lower()
-    if (size is not None or camera is not None) and suffix not in (".mp4", ".gif", ".png"):
+    if (size is not None or camera is not None) and suffix not in PICTURE_SUFFIXES:
         given = "--size" if camera is None else "--camera" if size is None else "--size and --camera"
-        raise FishmotionError(f"{given}: for a video or a sheet of snapshots (.mp4, .gif, .png), not "
+        raise FishmotionError(f"{given}: for a video or a sheet of snapshots ({', '.join(PICTURE_SUFFIXES)}), not "
                               f"{suffix or 'a file without a suffix'}")
     options = {}
     if size is not None:
         options["size"] = _parse_size(size)
     if camera is not None:
-        if suffix == ".png":
+        if suffix not in VIDEO_SUFFIXES:
             raise FishmotionError("--camera: a sheet of snapshots (.png) has its own views; leave it out")
         parse_camera(camera)
         options["camera"] = camera
@@ -274,13 +274,13 @@ def tank(scenario, out, fish, seconds, fps, seed, size, camera):
     import time
     from pathlib import Path
 
-    from .exporters import check_disk_room, exporter_for, not_an_input
+    from .exporters import VIDEO_SUFFIXES, check_disk_room, exporter_for, not_an_input
     from .simulation import frame_count
     from .tank import load_scenario, summary, tank_simulation
 
     not_an_input(out, scenario)
     options = _picture(out, size, camera)
-    if Path(out).suffix.lower() in (".mp4", ".gif"):  # drawn and encoded in a process of its own, as the demo's
+    if Path(out).suffix.lower() in VIDEO_SUFFIXES:  # drawn and encoded in a process of its own, as the demo's
         options["background"] = True
     sink = exporter_for(out, **options)  # a bad --out is refused before placement
     with progress_bar("placing", "fish") as placed:

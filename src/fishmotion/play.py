@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from .errors import FishmotionError
 from .kernels import PARALLEL_MIN_FISH, serial_and_parallel
 from .motions import END, MotionLibrary
 from .species import N_CENTERLINE_JOINTS, SpeciesTable
@@ -211,8 +212,6 @@ def start_motion(lib: MotionLibrary, table: SpeciesTable, state: FishState, whic
     """
     which = np.asarray(which, bool)
     if which.shape != (state.n,):
-        from .errors import FishmotionError
-
         raise FishmotionError(f"which must be {state.n} booleans, one a fish, got shape {which.shape}")
     ids = np.flatnonzero(which)
 

@@ -7,10 +7,11 @@ tests and figures.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from .errors import FishmotionError
 from .motions import MotionLibrary
 from .species import SpeciesTable
 
@@ -94,10 +95,6 @@ class Recording:
 
     def stack(self, name: str) -> np.ndarray:
         """One frame attribute (a field of `Frame`: "speed", "points" …) over all frames: (n_frames, ...)."""
-        from dataclasses import fields
-
-        from .errors import FishmotionError
-
         names = [f.name for f in fields(Frame)]
         if name not in names:
             raise FishmotionError(f"a frame has no {name!r}; it has {', '.join(names)}")

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from .errors import FishmotionError
 from .species import N_JOINTS
 
 ARC_SAMPLES = 65  # samples of a path's arc length (s at uniform Bezier t), for advancing by arc length
@@ -52,8 +53,6 @@ class FishState:
     def __post_init__(self):
         self.position = np.asarray(self.position, float)
         if self.position.ndim != 2 or self.position.shape[1] != 3:
-            from .errors import FishmotionError
-
             raise FishmotionError(f"FishState.position must have shape (N, 3), got {self.position.shape}")
         n = len(self.position)
         defaults = dict(
@@ -81,23 +80,23 @@ class FishState:
         self.rotation = np.asarray(self.rotation, float)
         self.speed = np.asarray(self.speed, float)
         self.relaxing = np.asarray(self.relaxing, bool)  # read as a flag by the propel kernel
-        for f in fields(self):  # lists and tuples as arrays, so their lengths are checked too
-            value = getattr(self, f.name)
-            if f.name != "time" and value is not None and not isinstance(value, np.ndarray):
-                setattr(self, f.name, np.asarray(value))
         self._check_shapes(n)
         if self.heading is None:
             self.heading = heading_pitch(self.rotation)[0]
 
     def _check_shapes(self, n: int) -> None:
-        """FishmotionError where a field has not one row per fish (the kernels would read past its end)."""
+        """FishmotionError where a field has not one row per fish (the kernels would read past its end); lists and
+        tuples become arrays first, so their lengths are checked too."""
         trailing = {"position": (3,), "rotation": (3, 3), "gesture_from": (N_JOINTS,), "path": (4, 3),
                     "path_arc": (ARC_SAMPLES,)}
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name != "time" and value is not None and value.shape != (n, *trailing.get(f.name, ())):
-                from .errors import FishmotionError
-
+            if f.name == "time" or value is None:
+                continue
+            if not isinstance(value, np.ndarray):
+                value = np.asarray(value)
+                setattr(self, f.name, value)
+            if value.shape != (n, *trailing.get(f.name, ())):
                 raise FishmotionError(f"FishState.{f.name} must have shape {(n, *trailing.get(f.name, ()))} "
                                       f"({n} fish, as position has), got {value.shape}")
 

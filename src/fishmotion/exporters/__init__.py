@@ -29,6 +29,8 @@ EXPORTERS = {
     ".usdc": ("usd", "UsdWriter", "USD binary crate (UsdSkel), as .usda; needs usd-core"),
     ".usd": ("usd", "UsdWriter", "USD, written as a binary crate like .usdc; needs usd-core"),
 }
+VIDEO_SUFFIXES = tuple(s for s, (module, *_) in EXPORTERS.items() if module == "video")
+PICTURE_SUFFIXES = VIDEO_SUFFIXES + tuple(s for s, (module, *_) in EXPORTERS.items() if module == "sheet")
 
 
 def register(suffix: str, module: str, cls: str, what: str) -> None:

@@ -12,9 +12,9 @@ import time
 from pathlib import Path
 
 from ..errors import FishmotionError
-from ..exporters import exporter_for
+from ..exporters import PICTURE_SUFFIXES, exporter_for
 
-DEMO_SUFFIXES = (".mp4", ".gif", ".png")
+DEMO_SUFFIXES = PICTURE_SUFFIXES  # video or a sheet of snapshots
 
 
 def run_demo(out="fishmotion-demo.mp4", scenario="paper-fig13", fish=None, seconds=20.0, fps=30.0,

@@ -21,6 +21,7 @@ os.environ.setdefault("OMP_WAIT_POLICY", "passive")
 
 import numpy as np  # noqa: E402
 
+from ..errors import FishmotionError  # noqa: E402
 from ..motions import default_library  # noqa: E402
 from ..simulation import Simulation  # noqa: E402
 from ..species import SpeciesTable, get_species  # noqa: E402
@@ -65,8 +66,6 @@ TURNS = ("c-turn", "l-turn", "s-turn")
 def summary(sim: Simulation, wall_s: float | None = None) -> str:
     """The end-of-run report: fish, steps, steps/s, violations by kind, motions chosen, smallest clearances."""
     if not hasattr(sim, "guard"):
-        from ..errors import FishmotionError
-
         raise FishmotionError("summary reports on a tank's simulation (tank_simulation), not a single motion's")
     g, b = sim.guard, sim.brain
     spent = sum(v for k, v in sim.timings.items() if not k.startswith("output"))

@@ -171,11 +171,10 @@ def _draw_headings(world, rng, given, tolerance, origin, rounds=HEADING_ROUNDS):
     if not free.any():
         return headings
     for _ in range(rounds):
-        now = [(i, g, p, h) for (i, g, p, _), h in zip(given, headings, strict=True)]
-        points, radius, *_, where = _bodies(now)
-        out = _overlaps(world, now, tolerance)
-        bad = np.zeros(len(out), bool)
-        bad[np.flatnonzero(out >= 0)] = True
+        bodies = _bodies([(i, g, p, h) for (i, g, p, _), h in zip(given, headings, strict=True)])
+        points, where = bodies[0], bodies[-1]
+        out = _overlaps(world, bodies, tolerance)
+        bad = out >= 0  # both fish of an overlapping pair
         bad[out[out >= 0]] = True
         bad |= world.clearance(points.reshape(-1, 3)).reshape(len(points), -1).min(axis=1) < 0
         redo = np.flatnonzero(bad & free)
@@ -206,9 +205,9 @@ def _bodies(given):
     return points, radius, reach, np.concatenate(known), np.concatenate(drawn), where
 
 
-def _overlaps(world, given, tolerance) -> np.ndarray:
-    """(K,) for each given fish the first fish after it that it overlaps (`_overlapping`), else −1."""
-    points, radius, reach, known, drawn, _ = _bodies(given)
+def _overlaps(world, bodies, tolerance) -> np.ndarray:
+    """(K,) for each given fish (its `_bodies`) the first fish after it that it overlaps (`_overlapping`), else −1."""
+    points, radius, reach, known, drawn, _ = bodies
     mids = np.ascontiguousarray(points[:, points.shape[1] // 2])
     grid = build_grid(mids, world.size, grid_cell_size(world.size, 2.0 * reach.max()))
     out = np.empty(len(points), np.int64)
@@ -225,8 +224,9 @@ def _check_apart(world, given, tolerance, origin):
     points: given fish may be thousands."""
     if sum(len(p) for _, _, p, _ in given) < 2:
         return
-    points, radius, _, _, drawn, where = _bodies(given)
-    out = _overlaps(world, given, tolerance)
+    bodies = _bodies(given)
+    points, radius, _, _, drawn, where = bodies
+    out = _overlaps(world, bodies, tolerance)
     bad = np.flatnonzero(out >= 0)
     if len(bad) == 0:
         return
