@@ -30,10 +30,10 @@ def test_numpy_numbers_are_numbers_and_bools_are_not():
     turned = fishmotion.simulate_motion("c-turn", seconds=1, angle=np.int64(90)).stack("heading_deg")
     np.testing.assert_array_equal(turned, fishmotion.simulate_motion("c-turn", seconds=1, angle=90.0)
                                   .stack("heading_deg"))
-    for kw, message in ((dict(seconds=True), "--seconds must be a positive finite number, got True"),
-                        (dict(seed=np.True_), "--seed must be a whole number ≥ 0"),
-                        (dict(seed=1.5), "--seed must be a whole number ≥ 0, got 1.5")):
-        with pytest.raises(FishmotionError, match=message):
+    for kw, message in ((dict(seconds=True), "seconds must be a positive finite number, got True"),
+                        (dict(seed=np.True_), "seed must be a whole number ≥ 0"),
+                        (dict(seed=1.5), "seed must be a whole number ≥ 0, got 1.5")):
+        with pytest.raises(FishmotionError, match=f"^{message}"):  # a Python argument's name, not the flag's
             fishmotion.simulate_motion("glide", **kw)
 
 
@@ -46,9 +46,11 @@ def test_numpy_numbers_are_numbers_and_bools_are_not():
     (dict(side=[1, -1]), r"side of one fish must be one value, got \[1, -1\]"),
     (dict(side=True), "side must be left or right"),
     (dict(gestures=5), "gestures must be a TOML file's path, got 5"),
+    (dict(angle=400), "^angle for c-turn must be between 1 and"),  # a Python argument's name, not --angle
+    (dict(name="cruise", side="right"), "^side applies to c-turn, l-turn and s-turn, not cruise"),
 ])
 def test_a_bad_motion_parameter_is_one_line(kw, message):
-    name = "s-turn" if "offset" in kw else "ascend" if "height" in kw else "c-turn"
+    name = kw.pop("name", "s-turn" if "offset" in kw else "ascend" if "height" in kw else "c-turn")
     with pytest.raises(FishmotionError, match=message):
         fishmotion.simulate_motion(name, seconds=1, **kw)
 
@@ -63,11 +65,11 @@ def test_a_bad_output_is_one_line(tmp_path):
 
 def test_run_and_step_check_their_arguments():
     sim = motion_setup("glide")
-    for args, message in (((1, 0), "--fps must be between 0.1 and 1000, got 0"),
-                          (("1", 30), "--seconds must be a positive finite number, got '1'"),
-                          ((math.nan, 30), "--seconds must be a positive finite number, got nan"),
-                          ((-1, 30), "--seconds must be a positive finite number, got -1")):
-        with pytest.raises(FishmotionError, match=message):
+    for args, message in (((1, 0), "fps must be between 0.1 and 1000, got 0"),
+                          (("1", 30), "seconds must be a positive finite number, got '1'"),
+                          ((math.nan, 30), "seconds must be a positive finite number, got nan"),
+                          ((-1, 30), "seconds must be a positive finite number, got -1")):
+        with pytest.raises(FishmotionError, match=f"^{message}"):
             sim.run(*args, [])
     for dt in (0.05, 0.0, -0.01, math.nan):
         with pytest.raises(FishmotionError, match=r"dt must be above 0 and at most 0.005 s"):

@@ -250,6 +250,7 @@ def test_small_things_a_user_review_found(tmp_path, capsys):
     """A missing motion NAME lists the choices; a name that is all suffix (".csv", a hidden file) says so; an
     output that is a symbolic link is written through to its target; the tank's and the motion's --seed, --fish,
     --seconds and --fps errors read alike; a shipped scenario is named as typed; one fish has no gap to report."""
+    from fishmotion.errors import FishmotionError
     from fishmotion.tank import load_scenario, summary, tank_simulation
 
     def one_line(args, *parts):
@@ -270,6 +271,11 @@ def test_small_things_a_user_review_found(tmp_path, capsys):
         one_line([*cmd, "--fps", "0", "--out", out], "--fps must be between 0.1 and 1000, got 0")
         one_line([*cmd, "--seconds", "inf", "--out", out], "--seconds must be a positive finite number, got inf")
     one_line(["tank", "paper-50", "--fish", "0", "--out", out], "--fish must be a whole number ≥ 1, got 0")
+    one_line(["motion", "l-turn", "--angle", "30", "--out", out], "error: --angle for l-turn must be between 45")
+    one_line(["motion", "cruise", "--side", "right", "--out", out],
+             "error: --side applies to c-turn, l-turn and s-turn, not cruise")
+    with pytest.raises(FishmotionError, match="^fish must be a whole number ≥ 1, got 0"):  # Python: no flag
+        load_scenario("paper-50", fish=0)
     one_line(["tank", "paper-50", "--fish", "100000", "--out", out], "scenario paper-50: ")
     sim = tank_simulation(load_scenario("paper-50", fish=1, seconds=0.1))
     sim.run(0.1, 30)

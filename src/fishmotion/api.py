@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import FishmotionError, FishmotionNote
+from .errors import FishmotionError, FishmotionNote, option
 from .exporters import check_disk_room, exporter_for, not_an_input
-from .motions import END, default_library, shipped_motion, with_gestures_file
+from .motions import END, MOTION_NAMES, default_library, shipped_motion, with_gestures_file
 from .play import start_motion
 from .recording import Recording
 from .simulation import Simulation, check_run, frame_count, is_number
@@ -81,6 +81,9 @@ def motion_setup(name: str, species: str = "rainbow-trout", seed: int = 0, gestu
             raise FishmotionError(f"side of one fish must be one value, got {params['side']!r}")
     sp = get_species(species)
     motion = shipped_motion(name)
+    if "side" in params and not motion.sided:  # as an angle is refused where it does not apply
+        sided = [n for n in MOTION_NAMES if shipped_motion(n).sided]
+        raise FishmotionError(f"{option('side')} applies to {', '.join(sided[:-1])} and {sided[-1]}, not {name}")
     check_params(name, sp.max_turn_deg, params.get("angle"), params.get("offset"), params.get("height"))
     overrides = {name: with_gestures_file(motion, gestures)} if gestures else None
     lib = default_library(overrides)

@@ -9,7 +9,7 @@ from contextlib import contextmanager
 
 import click
 
-from .errors import FishmotionError, FishmotionNote
+from .errors import FishmotionError, FishmotionNote, as_flags
 from .motions import MOTION_NAMES
 
 SIZE_HELP = "Picture size of a video or sheet (.mp4, .gif, .png), WIDTHxHEIGHT  [default: .mp4 1280x720, .gif 480x270]"
@@ -75,7 +75,8 @@ def cli():
 @click.option("--fps", default=30.0, show_default=True, type=float, help="Frames recorded per second.")
 @click.option("--angle", type=float, default=None,
               help="Turning angle, degrees: c-turn 1 to the species' limit (default 120), l-turn 45–120 (default 90).")
-@click.option("--side", type=str, default="left", show_default=True, help="left or right, or 1 or -1 (turns).")
+@click.option("--side", type=str, default=None,
+              help="left or right, or 1 or -1 (c-turn, l-turn, s-turn; default left).")
 @click.option("--offset", type=float, default=None,
               help="Sideways offset of an s-turn, metres (default: a body length).")
 @click.option("--height", type=float, default=None,
@@ -96,7 +97,7 @@ def motion(name, out, species, seconds, fps, angle, side, offset, height, gestur
         raise FishmotionError(f"give a motion NAME: one of {', '.join(MOTION_NAMES)}")
     if name not in MOTION_NAMES:
         raise FishmotionError(f"unknown motion {name!r}; choose one of: {', '.join(MOTION_NAMES)}")
-    params = {"side": side_sign(side)}
+    params = {} if side is None else {"side": side_sign(side)}
     picture = _picture(out, size, camera)  # bad picture options before the run
     for key, value in (("angle", angle), ("offset", offset), ("height", height)):
         if value is not None:
@@ -325,7 +326,8 @@ def main(argv=None) -> int:
         argv = ["--help"]
     try:
         try:
-            cli.main(args=argv, prog_name="fishmotion", standalone_mode=False)
+            with as_flags():  # errors name parameters as flags (--seconds), not as Python's arguments
+                cli.main(args=argv, prog_name="fishmotion", standalone_mode=False)
         except Exception:
             _check_terminated()  # an error that a SIGTERM caused is an interruption
             raise

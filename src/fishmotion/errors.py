@@ -1,7 +1,11 @@
 """The one error type users see: bad input, reported as one line and exit status 2 by the CLI; and the reading of
 a user's text file (a scenario, a gestures file) with such errors."""
 
+from contextlib import contextmanager
+from contextvars import ContextVar
 from pathlib import Path
+
+_AS_FLAGS = ContextVar("fishmotion_as_flags", default=False)
 
 
 class FishmotionError(ValueError):
@@ -14,6 +18,22 @@ class FishmotionError(ValueError):
 class FishmotionNote(UserWarning):
     """Something the user may not expect of a run that did what was asked (a clip that ends before its motion
     does); the CLI prints it as a "note:" line."""
+
+
+def option(name: str) -> str:
+    """A parameter named as its user gave it: ``--name`` where the command line runs (`as_flags`), else ``name``
+    (a Python caller passed ``seconds=``, not ``--seconds``)."""
+    return f"--{name}" if _AS_FLAGS.get() else name
+
+
+@contextmanager
+def as_flags():
+    """Inside, `option` names parameters as the command line's flags."""
+    token = _AS_FLAGS.set(True)
+    try:
+        yield
+    finally:
+        _AS_FLAGS.reset(token)
 
 
 def read_user_text(path, what: str) -> str:

@@ -14,7 +14,7 @@ from collections.abc import Callable, Iterable
 
 import numpy as np
 
-from .errors import FishmotionError, FishmotionNote
+from .errors import FishmotionError, FishmotionNote, option
 from .motions import MotionLibrary
 from .play import current_gesture, play
 from .propel import propel
@@ -58,9 +58,9 @@ def check_run(seconds: float, fps: float, seed: int = 0) -> None:
     problem = run_problem(seconds, fps)
     if problem is not None:
         name, what = problem
-        raise FishmotionError(f"--{name} {what}, got {seconds if name == 'seconds' else fps!r}")
+        raise FishmotionError(f"{option(name)} {what}, got {seconds if name == 'seconds' else fps!r}")
     if not (is_whole(seed) and seed >= 0):
-        raise FishmotionError(f"--seed must be a whole number ≥ 0, got {seed!r}")
+        raise FishmotionError(f"{option('seed')} must be a whole number ≥ 0, got {seed!r}")
 
 
 def step_size(fps: float, max_dt: float = MAX_DT) -> tuple[float, int]:

@@ -21,7 +21,7 @@ from functools import cache
 import numba
 import numpy as np
 
-from .errors import FishmotionError
+from .errors import FishmotionError, option
 from .kernels import serial_and_parallel
 from .species import SpeciesTable
 from .state import ARC_SAMPLES
@@ -172,23 +172,23 @@ def check_params(motion: str, max_turn_deg: float, angle_deg=None, offset_m=None
     """FishmotionError (one line) for parameters a motion cannot take."""
     if angle_deg is not None:
         if motion not in ("c-turn", "l-turn"):
-            raise FishmotionError(f"--angle applies to c-turn and l-turn, not {motion}")
+            raise FishmotionError(f"{option('angle')} applies to c-turn and l-turn, not {motion}")
         a = np.asarray(angle_deg, float)
         low, limit = (1.0, max_turn_deg) if motion == "c-turn" else L_TURN_RANGE_DEG
         if not np.all(np.isfinite(a)) or np.any(a < low) or np.any(a > limit):
             raise FishmotionError(
-                f"--angle for {motion} must be between {low:g} and {limit:g} degrees, got {angle_deg}")
+                f"{option('angle')} for {motion} must be between {low:g} and {limit:g} degrees, got {angle_deg}")
     if offset_m is not None:
         if motion != "s-turn":
-            raise FishmotionError(f"--offset applies to s-turn, not {motion}")
+            raise FishmotionError(f"{option('offset')} applies to s-turn, not {motion}")
         o = np.asarray(offset_m, float)
         if not np.all(np.isfinite(o)) or np.any(o <= 0) or np.any(o > MAX_OFFSET_M):
-            raise FishmotionError(f"--offset must be a distance in metres, above 0 and at most {MAX_OFFSET_M:g}, "
-                                  f"got {offset_m}")
+            raise FishmotionError(f"{option('offset')} must be a distance in metres, above 0 and at most "
+                                  f"{MAX_OFFSET_M:g}, got {offset_m}")
     if height_m is not None:
         if motion not in ("ascend", "descend"):
-            raise FishmotionError(f"--height applies to ascend and descend, not {motion}")
+            raise FishmotionError(f"{option('height')} applies to ascend and descend, not {motion}")
         h = np.asarray(height_m, float)
         if not np.all(np.isfinite(h)) or np.any(h <= 0) or np.any(h > MAX_OFFSET_M):
-            raise FishmotionError(f"--height must be a distance in metres, above 0 and at most {MAX_OFFSET_M:g}, "
-                                  f"got {height_m}")
+            raise FishmotionError(f"{option('height')} must be a distance in metres, above 0 and at most "
+                                  f"{MAX_OFFSET_M:g}, got {height_m}")

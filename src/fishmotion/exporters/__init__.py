@@ -15,7 +15,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from ..errors import FishmotionError, write_error
+from ..errors import FishmotionError, option, write_error
 
 # suffix -> (module, class, what it writes)
 EXPORTERS = {
@@ -90,9 +90,9 @@ def check_disk_room(sink, out, n_fish, n_frames) -> None:
     need, free = least(n_fish, n_frames), shutil.disk_usage(Path(os.path.realpath(out)).parent).free
     if need > free:
         need_text, free_text = _sizes(need, free)
-        ways = ["fewer frames (--fps)", "fewer seconds"]
+        ways = [f"fewer frames ({option('fps')})", "fewer seconds"]
         if n_fish > 1:
-            ways.insert(0, "fewer fish (--fish)")
+            ways.insert(0, f"fewer fish ({option('fish')})")
             # for one fish Parquet is the bigger (155–163 bytes a row, CSV 96–134); from 2 fish on, the smaller
             if Path(out).suffix.lower() == ".csv":
                 ways.insert(0, ".parquet (~7× smaller than .csv at 100 fish)")

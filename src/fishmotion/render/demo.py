@@ -11,7 +11,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from ..errors import FishmotionError
+from ..errors import FishmotionError, option
 from ..exporters import PICTURE_SUFFIXES, exporter_for
 
 DEMO_SUFFIXES = PICTURE_SUFFIXES  # video or a sheet of snapshots
@@ -24,10 +24,11 @@ def run_demo(out="fishmotion-demo.mp4", scenario="paper-fig13", fish=None, secon
 
     suffix = Path(out).suffix.lower()
     if suffix not in DEMO_SUFFIXES:
-        raise FishmotionError(f"demo writes video or a snapshot sheet: --out must end in "
+        raise FishmotionError(f"demo writes video or a snapshot sheet: {option('out')} must end in "
                               f"{', '.join(DEMO_SUFFIXES)}, got {str(out)!r}")
     if still and suffix == ".png":
-        raise FishmotionError("--still saves a frame of a video: with a snapshot sheet (.png) out, leave it out")
+        raise FishmotionError(f"{option('still')} saves a frame of a video: with a snapshot sheet (.png) out, "
+                              "leave it out")
     sc = load_scenario(scenario, fish=fish, seconds=seconds, seed=seed, fps=fps)
     sim = tank_simulation(sc)
     if suffix == ".png":

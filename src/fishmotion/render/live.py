@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FishmotionError
+from ..errors import FishmotionError, option
 from ..recording import RecordingInfo
 from ..simulation import step_size
 from .camera import Camera, camera_rig, front_camera, top_camera
@@ -199,7 +199,7 @@ def run_live(scenario="paper-fig13", fish=None, size=(1280, 720), seed=None, fra
 
     size = _check_size(size)  # before the window: a bad size is not a missing display
     if screenshot and Path(screenshot).suffix.lower() != ".png":
-        raise FishmotionError(f"--screenshot saves a PNG: its name must end in .png, got {str(screenshot)!r}")
+        raise FishmotionError(f"{option('screenshot')} saves a PNG: its name must end in .png, got {str(screenshot)!r}")
     try:
         import moderngl_window as mglw
         from moderngl_window.conf import settings
@@ -209,7 +209,7 @@ def run_live(scenario="paper-fig13", fish=None, size=(1280, 720), seed=None, fra
     from ..tank import load_scenario, tank_simulation
 
     if frames is not None and frames < 1:
-        raise FishmotionError(f"--frames must be a positive whole number, got {frames!r}")
+        raise FishmotionError(f"{option('frames')} must be a positive whole number, got {frames!r}")
     shot = AtomicFile(screenshot) if screenshot else None
     sim = tank_simulation(load_scenario(scenario, fish=fish, seed=seed))
     settings.WINDOW.update({"class": "moderngl_window.context.pyglet.Window", "size": tuple(size),

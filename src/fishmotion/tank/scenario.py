@@ -20,7 +20,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from ..errors import FishmotionError, read_user_text
+from ..errors import FishmotionError, option, read_user_text
 from ..simulation import check_run, is_whole, run_problem
 from ..species import get_species, species_names
 from .sense import MAX_CELLS
@@ -360,9 +360,9 @@ def load_scenario(name_or_path="paper-fig13", fish: int | None = None, seconds: 
     called after each round of random placement (hundreds of thousands of fish take rounds of seconds).
     FishmotionError (one line) on any problem."""
     origin, model = read_scenario_file(name_or_path)
-    for key, value in (("--fish", fish), ("--seed", seed)):
-        if value is not None and (not is_whole(value) or value < (1 if key == "--fish" else 0)):
-            raise FishmotionError(f"{key} must be a whole number ≥ {1 if key == '--fish' else 0}, got {value!r}")
+    for key, value, least in (("fish", fish, 1), ("seed", seed, 0)):
+        if value is not None and (not is_whole(value) or value < least):
+            raise FishmotionError(f"{option(key)} must be a whole number ≥ {least}, got {value!r}")
     # the run's options, before placement (seconds for 100k fish), by the command line's bounds
     check_run(model.run.seconds if seconds is None else seconds, model.run.fps if fps is None else fps)
     seed = model.seed if seed is None else seed
