@@ -194,3 +194,15 @@ def test_a_run_that_fails_still_prints_its_notes(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(api, "write_motion", noted_then_failed)
     assert main(["motion", "glide", "--out", str(tmp_path / "g.csv")]) == 2
     assert capsys.readouterr().err == "note: a note first\nfishmotion: error: then the error\n"
+
+
+def test_frames_fall_at_whole_multiples_of_the_frame_interval():
+    """Frame k is at k / fps exactly, not the sum of its steps (630 steps of 1/210 s sum to 2.9999999999999907 s),
+    and a second run goes on from where the first ended."""
+    rec = fishmotion.simulate_motion("glide", seconds=3, fps=30)
+    np.testing.assert_array_equal(rec.stack("time"), np.arange(91) / 30)
+    sim = motion_setup("glide")
+    sim.run(1, 30, [])
+    again = fishmotion.Recording()
+    sim.run(1, 30, [again])
+    np.testing.assert_array_equal(again.stack("time"), 1 + np.arange(31) / 30)

@@ -187,10 +187,13 @@ class Simulation:
             for sink in sinks:
                 sink.open(info)
                 opened.append(sink)
+            start = self.state.time
             for k in range(n_frames):
                 if k:
                     for _ in range(per_frame):
                         self.step(dt)
+                    # each frame at its own time: 630 sums of 1/210 s make 2.9999999999999907 s, not 3
+                    self.state.time = start + k / fps
                 # the after-step pose, where there is one; none at k = 0: the state may have changed since that step
                 frame = self.frame(k, self.posed if k else None)
                 for sink in sinks:
