@@ -295,7 +295,7 @@ def test_world_certificates_follow_the_points_not_the_model():
 
     sim.run(0.5, 30.0, [])
     while st.time < 5.0 and not (len(far()) and g.smallest_clearance < g.exact_m):  # some fish came near the world
-        sim.run(0.25, 30.0, [])
+        sim.run(0.2, 30.0, [])
     certified = far()
     assert len(certified) and g.smallest_clearance < g.exact_m  # certificates in use, no fallback
     f = certified[0]

@@ -232,7 +232,7 @@ def test_bad_scenario_exits_2_with_one_line(case, tmp_path, capsys):
     assert main(["tank", str(path), "--out", str(out), "--seconds", "0.1", *options]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1, err
-    assert err.startswith("fishmotion: error: scenario bad.toml: ")
+    assert err.startswith(f"fishmotion: error: scenario {path}: ")  # the file as given, folder and all
     assert expected in err, err
     assert not out.exists()
 
@@ -294,7 +294,7 @@ def test_scenario_not_utf8_exits_2_with_one_line(data, tmp_path, capsys):
     assert main(["tank", str(path), "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1, err
-    assert err.startswith("fishmotion: error: scenario bad.toml: not UTF-8 text (byte 0x"), err
+    assert err.startswith(f"fishmotion: error: scenario {path}: not UTF-8 text (byte 0x"), err
     assert not out.exists()
 
 

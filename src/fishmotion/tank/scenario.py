@@ -266,7 +266,7 @@ def _validate(raw: dict, origin: str) -> ScenarioModel:
 def _resolve(name_or_path) -> tuple[str, str]:
     p = Path(str(name_or_path))
     if str(name_or_path) and (p.suffix == ".toml" or p.exists()):  # '' would be Path('.'), the directory
-        return p.name, read_user_text(p, f"scenario {p.name}")
+        return str(p), read_user_text(p, f"scenario {p}")  # named as typed, folder too: sub/a.toml, not a.toml
     if str(name_or_path) in scenario_names():
         f = _scenarios_dir() / f"{name_or_path}.toml"
         return str(name_or_path), f.read_text(encoding="utf-8")  # named as given: "scenario paper-50: …"
@@ -386,6 +386,6 @@ def load_scenario(name_or_path="paper-fig13", fish: int | None = None, seconds: 
                                             tolerance=model.guarantees.overlap_tolerance_m)
     if len(species) == 0:
         raise FishmotionError(f"scenario {origin}: fish: no fish to simulate")
-    return Scenario(origin.removesuffix(".toml"), model, world, names, species, position, heading,
+    return Scenario(Path(origin).name.removesuffix(".toml"), model, world, names, species, position, heading,
                     model.run.seconds if seconds is None else float(seconds),
                     model.run.fps if fps is None else float(fps), seed)
