@@ -206,3 +206,16 @@ def test_frames_fall_at_whole_multiples_of_the_frame_interval():
     again = fishmotion.Recording()
     sim.run(1, 30, [again])
     np.testing.assert_array_equal(again.stack("time"), 1 + np.arange(31) / 30)
+
+
+def test_objects_holding_arrays_print_and_compare_plainly():
+    """A Scenario prints in a line; a Recording, a Frame or a World compared with == is itself and only itself
+    (the dataclasses' field-by-field == asked NumPy for the truth of an array and raised)."""
+    from fishmotion.tank import load_scenario
+
+    sc = load_scenario("paper-50", fish=3)
+    assert repr(sc) == ("<Scenario 'paper-50': 3 rainbow-trout in a 2.5 × 1 × 1.2 m tank with 10 obstacles; "
+                        "20 s at 30 fps, seed 2>")
+    a, b = (fishmotion.simulate_motion("glide", seconds=1) for _ in range(2))
+    assert a == a and a != b and a.frames[0] == a.frames[0] and a.frames[0] != b.frames[0]
+    assert sc.world == sc.world and sc.world != load_scenario("paper-50", fish=3).world

@@ -279,7 +279,7 @@ def with_gestures_file(motion: Motion, path: str | Path) -> Motion:
     return Motion(**{**motion.__dict__, "gestures": merged})
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: == is identity, not NumPy's ambiguous truth
 class MotionLibrary:
     """All motions compiled to arrays. Motion ids index ``names``; stage ids index each motion's stages."""
 

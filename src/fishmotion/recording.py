@@ -16,7 +16,7 @@ from .motions import MotionLibrary
 from .species import SpeciesTable
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: == is identity, not NumPy's ambiguous truth
 class RecordingInfo:
     """Fixed facts of a run: who swims, in what, how often frames were taken."""
 
@@ -39,7 +39,7 @@ class RecordingInfo:
                 f"dt {self.dt:g} s>")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: == is identity, not NumPy's ambiguous truth
 class Frame:
     """All fish at one instant. Shapes per fish (N); SI units; world frame (Y up).
 
@@ -65,7 +65,7 @@ class Frame:
     intensity: np.ndarray  # (N,) I(t)
 
 
-@dataclass(repr=False)
+@dataclass(repr=False, eq=False)  # holds arrays: == is identity, not NumPy's ambiguous truth
 class Recording:
     """A sink that keeps every frame; arrays over frames come from `stack`; ``len`` is the number of frames."""
 

@@ -114,7 +114,7 @@ def get_species(name: str = DEFAULT_SPECIES) -> Species:
 
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: == is identity, not NumPy's ambiguous truth
 class SpeciesTable:
     """Several species stacked into arrays of shape (n_species, ...), gathered per fish by species index."""
 

@@ -12,7 +12,7 @@ from .species import N_JOINTS
 ARC_SAMPLES = 65  # samples of a path's arc length (s at uniform Bezier t), for advancing by arc length
 
 
-@dataclass
+@dataclass(eq=False)  # holds arrays: == is identity, not NumPy's ambiguous truth
 class FishState:
     """Shapes are per fish; units SI; frames as in `fishmotion.skeleton`.
 

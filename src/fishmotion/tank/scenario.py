@@ -201,6 +201,13 @@ class Scenario:
     def n_fish(self) -> int:
         return len(self.species)
 
+    def __repr__(self) -> str:
+        counts = np.bincount(self.species, minlength=len(self.species_names))
+        fish = ", ".join(f"{c} {n}" for n, c in zip(self.species_names, counts, strict=True) if c)
+        size = " × ".join(f"{v:g}" for v in self.world.size)
+        return (f"<Scenario {self.name!r}: {fish or 'no fish'} in a {size} m tank with "
+                f"{len(self.world.obstacles)} obstacles; {self.seconds:g} s at {self.fps:g} fps, seed {self.seed}>")
+
 
 def _scenarios_dir():
     return resources.files("fishmotion") / "data" / "scenarios"

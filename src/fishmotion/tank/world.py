@@ -32,7 +32,7 @@ NEAR_CELL = 0.5  # m
 NEAR_MAX_CELLS = 200_000
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: == is identity, not NumPy's ambiguous truth
 class Obstacle:
     """One obstacle. ``shape`` "box", "sphere" or "cylinder" (upright, axis along Y_w); ``center`` (3,) m.
 
@@ -53,7 +53,7 @@ class Obstacle:
         return np.array([self.size[0], self.size[1] / 2, self.size[0]])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: == is identity, not NumPy's ambiguous truth
 class Seabed:
     """Sea bed height y = h(x, z) on a regular grid: ``heights`` (nx, nz) metres at x = i·dx, z = j·dz."""
 
@@ -107,7 +107,7 @@ def grid_seabed(size, heights) -> Seabed:
     return Seabed(h, size[0] / (h.shape[0] - 1), size[2] / (h.shape[1] - 1))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: == is identity, not NumPy's ambiguous truth
 class World:
     """The tank: water fills [0, size] on each axis (Y up) above the sea bed and outside the obstacles."""
 
