@@ -166,6 +166,7 @@ def test_a_writer_refuses_options_it_does_not_take_and_a_second_run(tmp_path):
                                    ("a.mp4", dict(bogus=1), "takes no option 'bogus'; it takes crf, preset, size"),
                                    ("a.mp4", dict(crf="abc"), r"crf must be a whole number from 0 to 51 \(libx264's\)"),
                                    ("a.mp4", dict(crf=True), "crf must be a whole number from 0 to 51"),
+                                   ("a.mp4", dict(preset="quick"), "preset must be one of libx264's: ultrafast, "),
                                    ("a.png", dict(sample=4), "takes no option 'sample'; it takes samples, size")):
         with pytest.raises(FishmotionError, match=message):
             exporter_for(tmp_path / name, **options)

@@ -332,6 +332,11 @@ def _worker(cls, path, options, info, inbox, outbox) -> None:
         outbox.put(("error", message))
 
 
+# libx264's speed presets, fastest first (x264 --fullhelp)
+X264_PRESETS = ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow", "slower", "veryslow",
+                "placebo")
+
+
 class Mp4Writer(_VideoWriter):
     """H.264 in MP4, yuv420p BT.709 (even width and height), constant frame rate.
 
@@ -349,6 +354,8 @@ class Mp4Writer(_VideoWriter):
         if isinstance(crf, (bool, np.bool_)) or not (isinstance(crf, (int, float, np.integer, np.floating))
                                                      and float(crf).is_integer() and 0 <= crf <= 51):
             raise FishmotionError(f"crf must be a whole number from 0 to 51 (libx264's), got {crf!r}")
+        if preset not in X264_PRESETS:  # libx264 refuses it only when the encoder opens, after the run's first frame
+            raise FishmotionError(f"preset must be one of libx264's: {', '.join(X264_PRESETS)}; got {preset!r}")
         self.crf, self.preset = int(crf), preset
         self.container = None
 
