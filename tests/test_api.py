@@ -101,7 +101,8 @@ def test_the_state_is_checked_where_it_is_made():
 
 def test_a_recording_in_a_notebook():
     """len is its frames, its repr one line, a second run into it replaces the first's frames, and a name that
-    is no frame field (a table column's, "speed_mps") says which there are."""
+    is no frame field says which there are, and the table's names for fields (speed_mps, time_s, wave_intensity)
+    are taken."""
     rec = Recording()
     assert repr(rec) == "<Recording: empty>"
     with pytest.raises(FishmotionError, match="the recording has no frames"):
@@ -111,8 +112,10 @@ def test_a_recording_in_a_notebook():
     sim.run(0.5, 30, [rec])
     assert len(rec) == 16 == rec.info.n_frames
     assert repr(rec) == "<Recording: 16 frames of 1 fish at 30 fps>"
-    with pytest.raises(FishmotionError, match="a frame has no 'speed_mps'; it has index, time, position"):
-        rec.stack("speed_mps")
+    with pytest.raises(FishmotionError, match="a frame has no 'speed_m'; it has index, time, position"):
+        rec.stack("speed_m")
+    for column, field in (("speed_mps", "speed"), ("time_s", "time"), ("wave_intensity", "intensity")):
+        np.testing.assert_array_equal(rec.stack(column), rec.stack(field))
     assert rec.motion_name(int(rec.frames[-1].motion[0])) == "glide"
 
 

@@ -225,6 +225,8 @@ def test_side_by_name_in_the_python_api():
     by_name = fishmotion.simulate_motion("c-turn", seconds=1, side="right").stack("heading_deg")
     by_sign = fishmotion.simulate_motion("c-turn", seconds=1, side=-1).stack("heading_deg")
     np.testing.assert_array_equal(by_name, by_sign)
+    np.testing.assert_array_equal(by_name, fishmotion.simulate_motion("c-turn", seconds=1, side="Right")
+                                  .stack("heading_deg"))  # as a user may type it
     assert by_name[-1] < -90  # a right turn: heading falls
     for bad in ("rigth", 2, 0):  # a side of 2 turned 240°, past the trout's 180°; 0 not at all
         with pytest.raises(FishmotionError, match=rf"side must be left or right \(or 1 or -1\), got '?{bad}'?"):

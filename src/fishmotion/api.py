@@ -34,8 +34,8 @@ def side_sign(side):
     numbers (a scalar or (N,)) that are ±1 each (a side of 2 mirrored the key frames twice as far, past the
     species' largest turn)."""
     if isinstance(side, str):
-        if side in SIDES:
-            return SIDES[side]
+        if side.strip().lower() in SIDES:  # "Right" as typed
+            return SIDES[side.strip().lower()]
         try:  # a sign as typed on the command line ("-1"), then held to ±1 as numbers are
             number = float(side)
         except ValueError:

@@ -141,7 +141,7 @@ def scenarios_cmd():
 @click.option("--out", "out", required=True, help="PNG file to write.")
 @click.option("--species", default="rainbow-trout", show_default=True, help="Species (see `fishmotion species`).")
 def figure(name, out, species):
-    """Draw figure NAME: envelope, controllable-wave, speed (and trajectories)."""
+    """Draw figure NAME: envelope, controllable-wave, speed or trajectories (PNG)."""
     from .figures import FIGURES, draw_figure
 
     if name not in FIGURES:

@@ -65,6 +65,10 @@ class Frame:
     intensity: np.ndarray  # (N,) I(t)
 
 
+# the kinematics table's names of Frame fields that it names otherwise (its motion and stage are names, not ids)
+TABLE_COLUMN_FIELDS = {"time_s": "time", "speed_mps": "speed", "wave_intensity": "intensity"}
+
+
 @dataclass(repr=False, eq=False)  # holds arrays: == is identity, not NumPy's ambiguous truth
 class Recording:
     """A sink that keeps every frame; arrays over frames come from `stack`; ``len`` is the number of frames."""
@@ -94,7 +98,9 @@ class Recording:
         pass
 
     def stack(self, name: str) -> np.ndarray:
-        """One frame attribute (a field of `Frame`: "speed", "points" …) over all frames: (n_frames, ...)."""
+        """One frame attribute (a field of `Frame`: "speed", "points" …, or the table's name for it: "speed_mps")
+        over all frames: (n_frames, ...)."""
+        name = TABLE_COLUMN_FIELDS.get(name, name)
         names = [f.name for f in fields(Frame)]
         if name not in names:
             raise FishmotionError(f"a frame has no {name!r}; it has {', '.join(names)}")

@@ -169,7 +169,7 @@ BAD = {
     "far too many fish": (GOOD.replace("count = 5", "count = 100000"),
                           "fish: too many fish for the tank (100000; no more than"),
     # fewer than that, but more than random placement finds room for: after its rounds, with how many it placed
-    "too many fish": (GOOD.replace("count = 5", "count = 300"), "no room to keep them apart ("),
+    "too many fish": (GOOD.replace("count = 5", "count = 300"), "no room found to keep 300 fish placed at random a body length apart: "),
     # refused from the counts before any pose is drawn (drawing them first wanted ~30 GB)
     "no positions": (GOOD.replace("count = 5", "positions = []"),
                      "fish[0].positions: empty (leave it out to place `count` fish at random)"),

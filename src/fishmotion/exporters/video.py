@@ -447,7 +447,8 @@ class GifWriter(_VideoWriter):
 
     Streams through Pillow's frame-level GIF writer, so memory stays flat. Default 480×270: GIFs are large.
     GIF delays are whole centiseconds, so each frame's delay is the step between its rounded end times (30 fps:
-    30, 40, 30 ms …) and the delays add up to the clip's length. Browsers play delays under 20 ms at 100 ms,
+    30, 40, 30 ms …) and the delays add up to one interval a frame, the last one's too (31 frames of a 1 s clip at
+    30 fps: 1.03 s). Browsers play delays under 20 ms at 100 ms,
     so above 50 fps every k-th frame is kept (60 fps → 30, 100 → 50).
     """
 

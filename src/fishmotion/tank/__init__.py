@@ -79,7 +79,7 @@ def summary(sim: Simulation, wall_s: float | None = None) -> str:
         f"fish {sim.state.n}, steps {sim.steps}, simulated {sim.state.time:.2f} s, {rate:.0f} steps/s",
         f"violations {g.total}: " + ", ".join(f"{k} {v}" for k, v in g.violations.items()),
         "motions chosen: " + (", ".join(f"{k} {v}" for k, v in sorted((+b.chosen).items())) or "none")
-        + f"; no free candidate {b.stuck} times; held still {held} times"
+        + f"; no free candidate {_times(b.stuck)}; held still {_times(held)}"
         + (" (" + ", ".join(f"{k} {v}" for k, v in sorted(held_for.items())) + ")" if held_for else ""),
         (f"a fish-second: {turns / fish_s:.2f} turns (C, L, S), {b.stuck / fish_s:.2f} decisions with no free "
          f"candidate, {held / fish_s:.3f} holds" if fish_s > 0 else "a fish-second: none (no time simulated)"),
@@ -93,6 +93,10 @@ def summary(sim: Simulation, wall_s: float | None = None) -> str:
     if g.first:
         lines.append("first violations (time s, fish, kind): " + ", ".join(map(str, g.first)))
     return "\n".join(lines)
+
+
+def _times(n: int) -> str:
+    return "once" if n == 1 else f"{n} times"
 
 
 def _stage_label(key: str) -> str:

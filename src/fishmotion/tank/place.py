@@ -335,11 +335,17 @@ def _separate(world, rng, species, position, heading, lengths, fixed, origin, na
     # a segment's points lie within half its length of its middle: two segments within gap of each other have
     # their middles within both half lengths and the gap
     cell = grid_cell_size(world.size, (1 + FRONT_LENGTHS + GAP_LENGTHS) * lengths.max())
-    earlier = np.where(fixed, -1, np.arange(n))  # given fish always win
+    # longer species first: an eel redrawn among trout and goldfish kept before it rarely finds its lane (3
+    # eels among 20 of them: 4 seeds of 12 gave up); ranked before them, it has them redrawn instead
+    tier = np.unique(-lengths, return_inverse=True)[1] * (n * (MAX_ROUNDS + 1))  # above any rank below
+    earlier = np.where(fixed, -1, tier + np.arange(n))  # given fish always win
     rank = n  # the next redrawn fish's place: every fish's is its own, so of two that meet one always yields
-    # a fish kept in a round stays clear: whoever is redrawn after it ranks after it. So only the random fish
-    # are looked at first (given ones rank first and are never crowded), then only those redrawn
-    redo = np.flatnonzero(~fixed)
+    # a fish kept in a round stays clear where whoever is redrawn after it ranks after it: of one length, so only
+    # the random fish are looked at first (given ones rank first and are never crowded), then only those
+    # redrawn; of several, a redrawn long fish may crowd a short one kept, so every random fish each round
+    random_fish = np.flatnonzero(~fixed)
+    one_length = len(np.unique(lengths[random_fish])) <= 1
+    redo = random_fish
     crowded = np.zeros(n, bool)
     fronts, tails, mids = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
 
@@ -355,6 +361,7 @@ def _separate(world, rng, species, position, heading, lengths, fixed, origin, na
     while since < stall and rounds < MAX_ROUNDS:
         rounds += 1
         grid = build_grid(mids, world.size, cell)
+        redo = redo if one_length else random_fish
         _crowded(redo, fronts, tails, mids, earlier, grid.start, grid.order, grid.cell, grid.dims,
                  GAP_LENGTHS * lengths, crowded)
         redo = redo[crowded[redo]]
@@ -368,8 +375,11 @@ def _separate(world, rng, species, position, heading, lengths, fixed, origin, na
             p, h = _draw(world, rng, len(idx), lengths[idx[0]], names[sp], f"scenario {origin}: fish")
             position[idx], heading[idx] = p, h
         segments(redo)
-        earlier[redo] = rank + np.arange(len(redo))  # redrawn fish yield to those kept
+        earlier[redo] = tier[redo] + rank + np.arange(len(redo))  # redrawn fish yield to those kept
         rank += len(redo)
-    raise FishmotionError(f"scenario {origin}: fish: too many fish for the tank; no room to keep them apart "
-                          f"({drawn - len(redo)} of {drawn} placed at random a body length apart after {rounds} "
-                          "rounds)")
+    left = ", ".join(f"{c} {names[sp]}" for sp, c in zip(*np.unique(species[redo], return_counts=True), strict=True))
+    # not "N of M placed": the most ever apart at once is no count that loads (paper-fig13: 293 of 300 apart, and
+    # 240–290 then fail with most seeds)
+    raise FishmotionError(f"scenario {origin}: fish: no room found to keep {drawn} fish placed at random a body "
+                          f"length apart: {left} still crowded after {rounds} rounds of redrawing; give fewer fish "
+                          "or a bigger tank")
