@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from tank_helpers import parked, put
 
 
 def _no_violations(sim):
@@ -128,17 +129,14 @@ def test_fish_at_rest_nose_on_to_a_wall_backs_off_and_turns_away(tank_run):
     from fishmotion.play import enter
 
     def at_rest(sim):
+        put(sim, [[2.999, 0.6, 0.75]], [0.0])
         lib, st = sim.library, sim.state
         brake = lib.id("brake")
         enter(lib, st, np.array([0]), brake, lib.stage_names(brake).index("rest"))
         st.speed[:] = 0.0
         st.intensity[:] = 1.0
 
-    sim, track = tank_run("""
-[[fish]]
-positions = [[2.999, 0.6, 0.75]]
-headings_deg = [0.0]
-""", seconds=8.0, setup=at_rest)
+    sim, track = tank_run(parked(1), seconds=8.0, setup=at_rest)
     speed, head = track["speed"][:, 0], track["position"][:, 0]
     assert sim.brain.chosen["back-off"] >= 1
     assert speed.min() < 0.0  # it swam backward…
@@ -159,11 +157,7 @@ shape = "box"
 center = [2.83, 0.6, 0.75]
 size = [0.04, 0.3, 0.3]
 """ if blocked else ""
-    sim, _ = tank_run("""
-[[fish]]
-positions = [[2.999, 0.6, 0.75]]
-headings_deg = [0.0]
-""" + rock, seconds=0.005)
+    sim, _ = tank_run(parked(1) + rock, seconds=0.005, setup=lambda sim: put(sim, [[2.999, 0.6, 0.75]], [0.0]))
     length = sim.table.length_m[sim.state.species]
     gap = sim.state.position[0, 0] - length[0] - 2.85  # from the tail back to the rock's near face
     assert 0.0 < gap < 0.5 * length[0]
@@ -178,17 +172,14 @@ def test_two_fish_at_rest_head_to_tail_take_turns_and_swim_off(tank_run):
     from fishmotion.play import enter
 
     def at_rest(sim):
+        put(sim, [[1.31, 0.6, 0.772], [1.386, 0.6, 0.712]], [9.7, 41.3])
         lib, st = sim.library, sim.state
         brake = lib.id("brake")
         enter(lib, st, np.array([0, 1]), brake, lib.stage_names(brake).index("rest"))
         st.speed[:] = 0.0
         st.intensity[:] = 1.0
 
-    sim, track = tank_run("""
-[[fish]]
-positions = [[1.31, 0.6, 0.772], [1.386, 0.6, 0.712]]
-headings_deg = [9.7, 41.3]
-""", seconds=6.0, setup=at_rest)
+    sim, track = tank_run(parked(2), seconds=6.0, setup=at_rest)
     length = sim.table.length_m[sim.state.species]
     assert 0.0 < sim.guard.smallest_gap < 0.01  # in contact at the start
     moved = np.linalg.norm(track["position"][-1] - track["position"][0], axis=1)
@@ -204,19 +195,17 @@ def test_three_fish_at_rest_head_to_tail_by_a_wall_go_one_at_a_time(tank_run):
     not back into its head: with that rule dropped it does); then all three swim off, without a violation."""
     from fishmotion.play import enter
 
+    heads = 0.135 + np.array([0.22, 0.11, 0.0])  # 105 mm trout, 5 mm apart
+
     def at_rest(sim):
+        put(sim, [[x, 0.6, 0.75] for x in heads.tolist()], [0.0, 0.0, 0.0])
         lib, st = sim.library, sim.state
         brake = lib.id("brake")
         enter(lib, st, np.arange(3), brake, lib.stage_names(brake).index("rest"))
         st.speed[:] = 0.0
         st.intensity[:] = 1.0
 
-    heads = 0.135 + np.array([0.22, 0.11, 0.0])  # 105 mm trout, 5 mm apart
-    sim, _ = tank_run(f"""
-[[fish]]
-positions = {[[x, 0.6, 0.75] for x in heads.tolist()]}
-headings_deg = [0.0, 0.0, 0.0]
-""", seconds=0.005, setup=at_rest)  # the first step: every fish decides
+    sim, _ = tank_run(parked(3), seconds=0.005, setup=at_rest)  # the first step: every fish decides
     lib, st = sim.library, sim.state
     brake = lib.id("brake")
     assert lib.names[st.motion[0]] == "cruise" and not st.on_path[0]

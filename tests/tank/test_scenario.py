@@ -130,19 +130,25 @@ BAD = {
     "two entries at one place": (GOOD + '[[fish]]\npositions = [[1.5, 0.6, 0.75]]\n[[fish]]\nspecies = "goldfish"\n'
                                  "positions = [[2.5, 0.6, 0.75], [1.5, 0.6, 0.75]]\n",
                                  "fish[1].positions[0]: its head is 0 mm from that of fish[2].positions[1]: with "
-                                 "headings drawn (no headings_deg) heads must be 23.9 mm apart (the widest radii of "
-                                 "both bodies, less guarantees.overlap_tolerance_m); move them apart"),
+                                 "headings drawn (no headings_deg) heads must be 36.5 mm apart (the widest radii of "
+                                 "both bodies, each widened by its tail beat's swing, less "
+                                 "guarantees.overlap_tolerance_m); move them apart"),
+    "tail beat through a wall": (GOOD.replace("count = 5", "positions = [[1.5, 0.6, 1.499]]\nheadings_deg = [0.0]"),
+                                 "fish[0].positions[0]: at the heading given its body comes within 1 mm of the "
+                                 "water's edges or an obstacle (midline point 16), where its tail beat needs 14.2 mm; "
+                                 "move it or turn it"),
     "heads 1 cm apart": (GOOD.replace("count = 5", "positions = [[1.5, 0.6, 0.75], [1.5, 0.6, 0.76]]"),
                          "fish[0].positions[0]: its head is 10 mm from that of fish[0].positions[1]: with headings "
-                         "drawn (no headings_deg) heads must be 21.1 mm apart"),
+                         "drawn (no headings_deg) heads must be 36.9 mm apart"),
     "side by side": (TWO.format(z=0.77, h=0.0),
-                     "fish[0].positions[0]: its body overlaps that of fish[0].positions[1] by 3.1 mm at the headings "
-                     "given, more than guarantees.overlap_tolerance_m (2 mm); move them apart"),
+                     "fish[0].positions[0]: its body and that of fish[0].positions[1] would overlap by up to 18.9 mm "
+                     "as their tails beat (straight at the headings given, each point widened by its swing), more "
+                     "than guarantees.overlap_tolerance_m (2 mm); move them apart"),
     "crossing": (TWO.format(z=0.7, h=90.0).replace("[1.5, 0.6, 0.7]", "[1.45, 0.6, 0.7]"),
-                 "fish[0].positions[0]: its body overlaps that of fish[0].positions[1] by 17.3 mm at the headings "
-                 "given"),
+                 "fish[0].positions[0]: its body and that of fish[0].positions[1] would overlap by up to 35.4 mm"),
     "side by side, --fish": (TWO.format(z=0.77, h=0.0),
-                             "fish[0].positions[0]: its body overlaps that of fish[0].positions[1] by 3.1 mm",
+                             "fish[0].positions[0]: its body and that of fish[0].positions[1] would overlap by up to "
+                             "18.9 mm",
                              "--fish", "5"),
     "two entries at one place, --fish": (GOOD + "[[fish]]\npositions = [[1.5, 0.6, 0.75]]\n[[fish]]\n"
                                          "positions = [[1.5, 0.6, 0.75]]\n",
@@ -168,8 +174,9 @@ BAD = {
     # more than could ever be kept apart in the water: at once, with the bound (place.py `_check_room`)
     "far too many fish": (GOOD.replace("count = 5", "count = 100000"),
                           "fish: too many fish for the tank (100000; no more than"),
-    # fewer than that, but more than random placement finds room for: after its rounds, with how many it placed
-    "too many fish": (GOOD.replace("count = 5", "count = 300"), "no room found to keep 300 fish placed at random a body length apart: "),
+    # fewer than that, but more than random placement finds room for: after its rounds, naming who is left
+    "too many fish": (GOOD.replace("count = 5", "count = 300"),
+                      "no room found to keep 300 fish placed at random a body length apart: "),
     # refused from the counts before any pose is drawn (drawing them first wanted ~30 GB)
     "no positions": (GOOD.replace("count = 5", "positions = []"),
                      "fish[0].positions: empty (leave it out to place `count` fish at random)"),
@@ -238,20 +245,21 @@ def test_bad_scenario_exits_2_with_one_line(case, tmp_path, capsys):
 
 
 @pytest.mark.parametrize("case", ["lowest altitude within reach", "altitude of one height", "flat sea bed",
-                                  "sea bed of mounds", "grid sea bed", "side by side within the tolerance",
+                                  "sea bed of mounds", "grid sea bed", "side by side, tail beats clear",
                                   "in line head to tail", "heads drawn just apart", "eels in a tank just long enough"])
 def test_a_scenario_near_an_edge_loads(case, tmp_path):
     """Just inside each rule above: the file loads. Trout reach 1.2 − 0.21 = 0.99 m above a level bed; side by
-    side, 21.1 mm is where their bodies would overlap deeper than the tolerance (and heads with drawn headings
-    are refused nearer than that); an eel needs 0.16 + 0.3 + 1.5 + 0.16 = 2.12 m along the tank."""
+    side, 36.9 mm is where their bodies, widened by their tail beats' swing (`swing_m`), would overlap deeper than
+    the tolerance (and heads with drawn headings are refused nearer than that); head to tail, 15.9 mm from one's
+    tail tip to the other's head; an eel needs 0.16 + 0.3 + 1.5 + 0.16 = 2.12 m along the tank."""
     text = {"lowest altitude within reach": GOOD + "[behaviour]\naltitude_m = [0.98, 5.0]\n",
             "altitude of one height": GOOD + "[behaviour]\naltitude_m = [0.3, 0.3]\n",
             "flat sea bed": GOOD + "[seabed]\n" + BEDS["flat"],
             "sea bed of mounds": GOOD + "[seabed]\n" + BEDS["mounds"],
             "grid sea bed": GOOD + "[seabed]\n" + BEDS["grid"],
-            "side by side within the tolerance": TWO.format(z=0.7712, h=0.0),
-            "in line head to tail": TWO.format(z=0.75, h=0.0).replace("[1.5, 0.6, 0.75]]", "[1.39, 0.6, 0.75]]"),
-            "heads drawn just apart": GOOD.replace("count = 5", "positions = [[1.5, 0.6, 0.75], [1.5, 0.6, 0.7712]]"),
+            "side by side, tail beats clear": TWO.format(z=0.7870, h=0.0),
+            "in line head to tail": TWO.format(z=0.75, h=0.0).replace("[1.5, 0.6, 0.75]]", "[1.379, 0.6, 0.75]]"),
+            "heads drawn just apart": GOOD.replace("count = 5", "positions = [[1.5, 0.6, 0.75], [1.5, 0.6, 0.7870]]"),
             "eels in a tank just long enough": EELS}[case]
     path = tmp_path / "edge.toml"
     path.write_text(text)
@@ -260,23 +268,41 @@ def test_a_scenario_near_an_edge_loads(case, tmp_path):
         assert sc.n_fish == (5 if "altitude" in case or "bed" in case else 2)
 
 
+@pytest.mark.parametrize("case", ["wall", "side by side"])
+def test_given_fish_just_clear_of_their_tail_beats_keep_the_guarantees(case, tmp_path):
+    """Given 0.5 mm farther than the least the check takes (a wall 14.2 mm from a trout's straight midline, two
+    trout side by side 36.9 mm apart), 3 s of swimming make no violation. Before the tail beat's swing was
+    checked, a trout 1 mm from a wall made 8–10 and two 21.5 mm apart overlapped at every step."""
+    from fishmotion.tank import tank_simulation
+
+    positions = {"wall": "[[1.5, 0.6, 1.4853]]", "side by side": "[[1.5, 0.6, 0.75], [1.5, 0.6, 0.7874]]"}[case]
+    path = tmp_path / "near.toml"
+    headings = [0.0] * positions.count("[1.5")
+    path.write_text(GOOD.replace("count = 5", f"positions = {positions}\nheadings_deg = {headings}"))
+    sim = tank_simulation(load_scenario(path, seconds=3))
+    sim.run(3, 30)
+    assert sim.guard.total == 0 and sim.guard.checked_steps == 630, dict(sim.guard.violations)
+
+
 def test_headings_not_given_are_drawn_clear_of_the_world_and_each_other(tmp_path):
-    """Three trout given side by side 25 mm apart, a fourth 20 mm from a wall, none with a heading: for every seed
-    they load, no straight body out of the water or deeper than the tolerance into another (by brute force over
-    every pair of midline points; drawn again where one was), each seed with headings of its own."""
+    """Three trout given side by side 40 mm apart, a fourth 20 mm from a wall, none with a heading: for every seed
+    they load, each straight body leaves its tail beat's swing (`swing_m`) of water and, widened by it, comes no
+    deeper than the tolerance into another (by brute force over every pair of midline points; drawn again where
+    one did not), each seed with headings of its own."""
     from fishmotion.species import get_species
+    from fishmotion.tank.place import swing_m
 
     path = tmp_path / "close.toml"
-    path.write_text(GOOD.replace("count = 5", "positions = [[1.5, 0.6, 0.70], [1.5, 0.6, 0.725], [1.5, 0.6, 0.75], "
+    path.write_text(GOOD.replace("count = 5", "positions = [[1.5, 0.6, 0.70], [1.5, 0.6, 0.74], [1.5, 0.6, 0.78], "
                                               "[0.02, 0.6, 0.4]]"))
-    trout = get_species("rainbow-trout")
-    arc, radius = trout.points_m, np.maximum(trout.half_width, trout.half_height) * trout.length_m
+    trout, swing = get_species("rainbow-trout"), swing_m("rainbow-trout")
+    arc, radius = trout.points_m, np.maximum(trout.half_width, trout.half_height) * trout.length_m + swing
     headings = set()
     for seed in range(8):
         sc = load_scenario(path, seed=seed)
         forward = np.stack([np.cos(sc.heading), np.zeros(4), -np.sin(sc.heading)], axis=1)
         body = sc.position[:, None, :] - forward[:, None, :] * arc[None, :, None]  # (4, 17, 3)
-        assert sc.world.clearance(body.reshape(-1, 3)).min() >= 0, seed
+        assert (sc.world.clearance(body.reshape(-1, 3)).reshape(4, -1) >= swing).all(), seed
         d = np.linalg.norm(body[:, None, :, None] - body[None, :, None, :], axis=-1)  # (4, 4, 17, 17)
         gap = d - radius[None, None, :, None] - radius[None, None, None, :]
         gap[np.arange(4), np.arange(4)] = np.inf

@@ -7,12 +7,18 @@ vectorised rejection while they gain, never a loop over fish.
 
 from __future__ import annotations
 
+from functools import cache
+
 import numba
 import numpy as np
 
 from ..errors import FishmotionError
 from ..kernels import PARALLEL_MIN_FISH, serial_and_parallel
-from ..species import get_species
+from ..motions import default_library
+from ..simulation import MAX_DT
+from ..skeleton import pose_now
+from ..species import SpeciesTable, get_species
+from ..state import FishState, heading_rotation
 from .sense import build_grid, cells_around, grid_cell_size, segment_segment
 
 BODY_POINTS = 5  # head tip to tail tip, for placement checks
@@ -28,9 +34,31 @@ MAX_ROUNDS = 2_000
 HEADING_ROUNDS = 60  # draws of a given fish's heading, to clear its body of the world and the given fish
 
 
+@cache
+def swing_m(name: str) -> np.ndarray:
+    """(P,) m: how far each midline point of a cruising fish of species ``name`` comes from its place on the
+    straight body over a tail beat (posed at 256 phases), plus a step at twice the cruising speed: the water a
+    given fish needs around its straight body from its first step, whatever phase its tail beat starts at (a
+    trout given 1 mm from a wall beat its tail through it: 8–10 violations; two trout side by side 21.5 mm apart,
+    accepted straight, overlapped by up to 7.7 mm every step)."""
+    sp, phases = get_species(name), 256
+    fish = FishState(species=np.zeros(phases, np.int64), position=np.zeros((phases, 3)),
+                     rotation=heading_rotation(np.zeros(phases)), speed=np.full(phases, sp.cruise_speed_mps),
+                     phase=np.linspace(0.0, 2.0 * np.pi, phases, endpoint=False))
+    posed = pose_now(SpeciesTable.of((sp,)), default_library(), fish)
+    straight = -sp.points_m[:, None] * np.array([1.0, 0.0, 0.0])  # heading 0: +X_w, the head tip at the origin
+    return np.linalg.norm(posed - straight, axis=-1).max(axis=0) + 2.0 * sp.cruise_speed_mps * MAX_DT
+
+
 def _forward(heading):
     """(K, 3) unit forward vectors of level fish at headings (K,) rad (left positive, +X_w at 0)."""
     return np.stack([np.cos(heading), np.zeros_like(heading), -np.sin(heading)], -1)
+
+
+def _midline(position, heading, name):
+    """(K, P, 3) the midline points of straight fish of species ``name`` with heads at position (K, 3), level,
+    at headings (K,) rad."""
+    return position[:, None, :] - _forward(heading)[:, None, :] * get_species(name).points_m[None, :, None]
 
 
 def _body(position, heading, length):
@@ -170,13 +198,15 @@ def _draw_headings(world, rng, given, tolerance, origin, rounds=HEADING_ROUNDS):
     free = np.concatenate(drawn) if drawn else np.zeros(0, bool)
     if not free.any():
         return headings
+    swing = np.concatenate([np.broadcast_to(swing_m(g.species), (len(p), len(swing_m(g.species))))
+                            for _, g, p, _ in given])
     for _ in range(rounds):
         bodies = _bodies([(i, g, p, h) for (i, g, p, _), h in zip(given, headings, strict=True)])
         points, where = bodies[0], bodies[-1]
         out = _overlaps(world, bodies, tolerance)
         bad = out >= 0  # both fish of an overlapping pair
         bad[out[out >= 0]] = True
-        bad |= world.clearance(points.reshape(-1, 3)).reshape(len(points), -1).min(axis=1) < 0
+        bad |= (world.clearance(points.reshape(-1, 3)).reshape(points.shape[:2]) < swing).any(axis=1)
         redo = np.flatnonzero(bad & free)
         if len(redo) == 0:
             return headings
@@ -193,8 +223,9 @@ def _bodies(given):
     points, radius, reach, known, drawn, where = [], [], [], [], [], []
     for g_index, g, p, h in given:  # once per group
         s = get_species(g.species)
-        arc, r = s.points_m, np.maximum(s.half_width, s.half_height) * s.length_m
-        points.append(p[:, None, :] - _forward(np.zeros(len(p)) if h is None else h)[:, None, :] * arc[None, :, None])
+        arc = s.points_m
+        r = np.maximum(s.half_width, s.half_height) * s.length_m + swing_m(g.species)  # as its tail beats
+        points.append(_midline(p, np.zeros(len(p)) if h is None else h, g.species))
         radius.append(np.broadcast_to(r, (len(p), len(r))))
         # every surface point of the straight body lies within this of its middle point
         reach.append(np.full(len(p), np.abs(arc - arc[len(arc) // 2]).max() + r.max()))
@@ -237,12 +268,13 @@ def _check_apart(world, given, tolerance, origin):
     if (drawn[f] or drawn[o]) and apart < near:  # first: the same file fails the same way whatever the seed
         raise FishmotionError(f"{head}its head is {apart * 1000:.3g} mm from that of {where[o]}: with headings "
                               f"drawn (no headings_deg) heads must be {near * 1000:.3g} mm apart (the widest radii of "
-                              "both bodies, less guarantees.overlap_tolerance_m); move them apart")
+                              "both bodies, each widened by its tail beat's swing, less "
+                              "guarantees.overlap_tolerance_m); move them apart")
     d = np.linalg.norm(points[f][:, None] - points[o][None, :], axis=-1)
     deep = -(d - radius[f][:, None] - radius[o][None, :]).min()
-    raise FishmotionError(f"{head}its body overlaps that of {where[o]} by {deep * 1000:.3g} mm at the headings "
-                          f"given, more than guarantees.overlap_tolerance_m ({tolerance * 1000:g} mm); move them "
-                          "apart")
+    raise FishmotionError(f"{head}its body and that of {where[o]} would overlap by up to {deep * 1000:.3g} mm as "
+                          f"their tails beat (straight at the headings given, each point widened by its swing), "
+                          f"more than guarantees.overlap_tolerance_m ({tolerance * 1000:g} mm); move them apart")
 
 
 def _given(world, rng, g, g_index, origin):
@@ -253,13 +285,14 @@ def _given(world, rng, g, g_index, origin):
         h = np.radians(np.array(g.headings_deg, float))
     else:
         h = None if rng is None else rng.uniform(-np.pi, np.pi, len(p))
-    _check_given(world, p, h, get_species(g.species).length_m, f"scenario {origin}: fish[{g_index}].positions")
+    _check_given(world, p, h, g.species, f"scenario {origin}: fish[{g_index}].positions")
     return p, h
 
 
-def _check_given(world, p, h, length, where):
-    """FishmotionError for the first of the given heads p (K, 3) out of the water or in an obstacle, or (where
-    headings h (K,) rad are given, not None) whose straight body reaches out of the water or into an obstacle."""
+def _check_given(world, p, h, name, where):
+    """FishmotionError for the first of the given heads p (K, 3) of species ``name`` out of the water or in an
+    obstacle, or (where headings h (K,) rad are given, not None) whose straight body leaves its tail beat
+    (`swing_m`) too little water."""
     outside = (p[:, 0] < 0) | (p[:, 0] > world.size[0]) | (p[:, 2] < 0) | (p[:, 2] > world.size[2]) | \
         (p[:, 1] > world.size[1]) | (p[:, 1] < world.seabed.height_at(p[:, 0], p[:, 2]))
     inside = world.inside_obstacle(p)
@@ -270,11 +303,16 @@ def _check_given(world, p, h, length, where):
             raise FishmotionError(f"{where}[{i}]: inside obstacles[{inside[i]}]")
     if h is None:  # (no headings: the heads only)
         return
-    body, _ = _body(p, h, np.full(len(p), length))
-    clear = world.clearance(body).min(axis=1)
-    bad = np.flatnonzero(clear < 0)
+    points = _midline(p, h, name)
+    short = world.clearance(points.reshape(-1, 3)).reshape(points.shape[:2]) - swing_m(name)
+    bad = np.flatnonzero(short.min(axis=1) < 0)
     if len(bad):
-        raise FishmotionError(f"{where}[{bad[0]}]: the body reaches out of the water or into an obstacle")
+        i = bad[0]
+        j = int(np.argmin(short[i]))
+        raise FishmotionError(f"{where}[{i}]: at the heading given its body comes within "
+                              f"{(short[i, j] + swing_m(name)[j]) * 1000:.3g} mm of the water's edges or an "
+                              f"obstacle (midline point {j}), where its tail beat needs {swing_m(name)[j] * 1000:.3g}"
+                              " mm; move it or turn it")
 
 
 def _draw(world, rng, count, length, name, where, rounds=60):
