@@ -176,9 +176,10 @@ def test_a_sigterm_whose_interrupt_was_lost_still_ends_the_run_cleanly(tmp_path,
     args = ["motion", "c-turn", "--seconds", "1", "--out", str(out)]
     assert main(args) == 0 and out.exists()  # the run itself is fine
     out.unlink()
+    capsys.readouterr()
     monkeypatch.setattr(cli_module, "_terminated", True)
     assert main(args) == 130
-    assert "interrupted" in capsys.readouterr().err
+    assert capsys.readouterr().err == "fishmotion: interrupted\n"  # one line (click's Abort began with a blank one)
     assert list(tmp_path.iterdir()) == []
 
     def broken(*args, **kwargs):

@@ -61,7 +61,19 @@ def progress_bar(label: str, unit: str = "frames"):
                                                                    description=f"{label} {done}/{total} {unit}"))
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class _Interrupted(Exception):
+    """A Ctrl-C or SIGTERM inside a command, carried past click (which prints a blank line for it)."""
+
+
+class _Group(click.Group):
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt as exc:
+            raise _Interrupted from exc
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="fishmotion")
 def cli():
     """Fish that burst, glide, brake and turn as real fish do (Ueng & Chen 2014)."""
@@ -334,7 +346,7 @@ def main(argv=None) -> int:
     except FishmotionError as exc:
         click.echo(f"fishmotion: error: {exc}", err=True)
         return 2
-    except (click.exceptions.Abort, KeyboardInterrupt):
+    except (click.exceptions.Abort, KeyboardInterrupt, _Interrupted):
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGTERM, signal.SIG_IGN)  # the clean-up is done: a second one must not undo the exit
         click.echo("fishmotion: interrupted", err=True)
