@@ -263,6 +263,7 @@ def test_small_things_a_user_review_found(tmp_path, capsys):
 
     one_line(["motion", "--out", str(tmp_path / "x.csv")], "give a motion NAME: one of cruise, burst, glide")
     one_line(["motion", "glide", "--out", str(tmp_path / ".csv")], "the name has no suffix to pick a format by")
+    one_line(["motion", "glide", "--out", ""], "error: the output needs a file's name (its suffix picks the format)")
     (tmp_path / "real").mkdir()
     (tmp_path / "link.csv").symlink_to(tmp_path / "real" / "t.csv")
     assert main(["motion", "glide", "--seconds", "1", "--out", str(tmp_path / "link.csv")]) == 0
@@ -391,6 +392,13 @@ def test_errors_while_writing_name_the_output(tmp_path, capsys, monkeypatch):
     assert main(["motion", "glide", "--out", str(out)]) == 2
     assert capsys.readouterr().err == f"fishmotion: error: cannot write {str(out)!r}: No space left on device\n"
     assert list(tmp_path.iterdir()) == []
+
+    def full_as_arrow_says(self, frame):  # pyarrow's OSError has no errno, only its text
+        raise OSError("Error writing bytes to file. Detail: [errno 28] No space left on device")
+
+    monkeypatch.setattr(GlbWriter, "write", full_as_arrow_says)
+    assert main(["motion", "glide", "--out", str(out)]) == 2
+    assert capsys.readouterr().err == f"fishmotion: error: cannot write {str(out)!r}: No space left on device\n"
 
 
 def test_a_gif_above_50_fps_says_the_frames_it_holds(tmp_path, capsys):

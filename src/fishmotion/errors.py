@@ -1,6 +1,8 @@
 """The one error type users see: bad input, reported as one line and exit status 2 by the CLI; and the reading of
 a user's text file (a scenario, a gestures file) with such errors."""
 
+import os
+import re
 from contextlib import contextmanager
 from contextvars import ContextVar
 from pathlib import Path
@@ -18,6 +20,12 @@ class FishmotionError(ValueError):
 class FishmotionNote(UserWarning):
     """Something the user may not expect of a run that did what was asked (a clip that ends before its motion
     does); the CLI prints it as a "note:" line."""
+
+
+def printable(text: str) -> str:
+    """text as it may stand in a one-line message: as it is, or with its newlines and other unprintable
+    characters escaped (a TOML key or a file name may hold them)."""
+    return text if text.isprintable() else text.encode("unicode_escape").decode("ascii")
 
 
 def option(name: str) -> str:
@@ -53,7 +61,9 @@ def read_user_text(path, what: str) -> str:
 def write_error(path, exc: OSError) -> FishmotionError:
     """The one line for an OSError while writing ``path`` (a full disk, a folder that refuses it): the file asked
     for and the system's reason, not errno or a temporary file's name."""
-    import os
-
-    reason = exc.strerror or (os.strerror(exc.errno) if exc.errno else str(exc))
+    errno = exc.errno
+    if errno is None:  # pyarrow's: "Error writing bytes to file. Detail: [errno 28] No space left on device"
+        found = re.search(r"\[errno (\d+)\]", str(exc))
+        errno = int(found.group(1)) if found else None
+    reason = exc.strerror or (os.strerror(errno) if errno else str(exc))
     return FishmotionError(f"cannot write {str(path)!r}: {reason}")

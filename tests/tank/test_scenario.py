@@ -155,6 +155,24 @@ BAD = {
                                          "fish[1].positions[0]: its head is 0 mm from that of fish[2].positions[0]",
                                          "--fish", "5"),
     "unknown key": (GOOD.replace("seed = 1", "seed = 1\ncolour = 'red'"), "colour: unknown key"),
+    # a length's square overflowed to a traceback (1e155 m), a width's underflowed to NaN heights (1e-300 m)
+    "mound too wide": (GOOD + '[seabed]\nmounds = [{center=[1.0, 0.6], radius=1e155, height=0.1}]\n',
+                       "seabed.mounds[0].radius: must be at most 10000"),
+    "mound too narrow": (GOOD + '[seabed]\nmounds = [{center=[1.0, 0.6], radius=1e-300, height=0.5}]\n',
+                         "seabed.mounds[0].radius: 1e-300 m is narrower than the bed's resolution (0.05 m) and "
+                         "would not show; give a wider mound or a finer resolution"),
+    "tank too big": (GOOD.replace("size = [3.0, 1.2, 1.5]", "size = [1e300, 1.2, 1.5]"), "tank.size: must be at most"),
+    "nested too deeply": (GOOD.replace("seed = 1", "seed = " + "[" * 3000 + "]" * 3000), "not valid TOML (nested too"),
+    "nested past any entry": (GOOD.replace("seed = 1", "seed = 1\ndescription = " + "[" * 250 + "]" * 250),
+                              "description[0][0][0][0]: nested deeper than any entry takes"),
+    "a date": (GOOD.replace("seed = 1", "seed = 1\ndescription = 1979-05-27T07:32:00Z"),
+               "description: a date or time is no value a scenario takes"),
+    "a key with brackets": (GOOD.replace("size = [3.0, 1.2, 1.5]", 'size = [3.0, 1.2, 1.5]\n"size(2)" = 1'),
+                            "tank.size(2): unknown key"),
+    "a key with a newline": (GOOD.replace("size = [3.0, 1.2, 1.5]", 'size = [3.0, 1.2, 1.5]\n"a\\nb" = 1'),
+                             "tank.a\\nb: unknown key"),
+    "tolerance deeper than a body": (GOOD + "[guarantees]\noverlap_tolerance_m = 1.0\n",
+                                     "guarantees.overlap_tolerance_m: must be at most 0.01"),
     "unknown nested key": (GOOD.replace('shape = "box"', 'shape = "box"\nweight = 3'),
                            "obstacles[0].weight: unknown key"),
     "wrong type": (GOOD.replace("count = 5", 'count = "five"'), "fish[0].count"),
@@ -204,11 +222,11 @@ BAD = {
                          "height = 0.1 }]\n",
                          "seabed.resolution: 1e-06 m over the 3 × 1.5 m floor (tank.size) makes 4,500,004,500,001 "
                          "heights (no more than 10,000,000)"),
-    "sea bed over a huge floor": (GOOD.replace("size = [3.0, 1.2, 1.5]", "size = [1e6, 1.2, 1e6]")
+    "sea bed over a huge floor": (GOOD.replace("size = [3.0, 1.2, 1.5]", "size = [1e4, 1.2, 1e4]")
                                   + "[seabed]\nmounds = [{ center = [2.5, 0.7], radius = 0.3, height = 0.1 }]\n",
-                                  "seabed.resolution: 0.05 m over the 1e+06 × 1e+06 m floor (tank.size) makes"),
-    "long flat tank": (GOOD.replace("size = [3.0, 1.2, 1.5]", "size = [1e6, 1.2, 1e6]"),
-                       "tank.size: 1e+06 × 1.2 × 1e+06 m is too long for how thin it is: its lookup grids would "
+                                  "seabed.resolution: 0.05 m over the 10000 × 10000 m floor (tank.size) makes"),
+    "long flat tank": (GOOD.replace("size = [3.0, 1.2, 1.5]", "size = [1e4, 0.05, 1e4]"),
+                       "tank.size: 10000 × 0.05 × 10000 m is too long for how thin it is: its lookup grids would "
                        "take up to"),
     "decision interval too long": (GOOD + "[behaviour]\ndecision_interval_s = 1e9\n",
                                    "behaviour.decision_interval_s: must be at most 60"),
@@ -426,3 +444,20 @@ def test_given_fish_without_headings_are_checked_by_their_heads_only_under_fish(
     path.write_text(GOOD + '[[fish]]\nspecies = "rainbow-trout"\npositions = [[0.03, 0.6, 0.75]]\n')
     for seed in range(1, 9):
         assert load_scenario(path, fish=10, seed=seed).n_fish == 10
+
+
+def test_fish_asked_for_are_shared_out_among_the_groups_exactly(tmp_path):
+    """--fish N over groups is N fish in all, each group's share whole and ≥ 0 by the largest remainders: 2 over
+    groups of 1, 3, 3, 3 made −1, 1, 1, 1 (each rounded, the first given the difference) and simulated 3 fish."""
+    from fishmotion.tank.scenario import _shares
+
+    path = tmp_path / "groups.toml"
+    path.write_text(GOOD.replace("count = 5", "count = 1\n[[fish]]\ncount = 3\n[[fish]]\ncount = 3\n[[fish]]\n"
+                                              "count = 3"))
+    assert load_scenario(path, fish=2).n_fish == 2
+    assert _shares(2, [1, 3, 3, 3]) == [0, 1, 1, 0]
+    assert _shares(10, [1, 3, 3, 3]) == [1, 3, 3, 3] and _shares(7, [0, 5]) == [0, 7]
+    for total in range(30):
+        shares = _shares(total, [2, 7, 1, 5])
+        assert sum(shares) == total and min(shares) >= 0
+        assert all(abs(s - total * w / 15) < 1 for s, w in zip(shares, [2, 7, 1, 5], strict=True))

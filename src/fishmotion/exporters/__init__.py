@@ -41,6 +41,8 @@ def exporter_class(path: str | Path) -> type:
     """The sink class that writes ``path``, by its suffix; FishmotionError for an unknown suffix."""
     if not isinstance(path, (str, os.PathLike)):
         raise FishmotionError(f"the output must be a file's path (its suffix picks the format), got {path!r}")
+    if not str(path):  # (Path("") is the working folder)
+        raise FishmotionError("the output needs a file's name (its suffix picks the format), got ''")
     if Path(path).is_dir():
         raise FishmotionError(f"cannot write {str(path)!r}: it is a directory")
     suffix = Path(path).suffix.lower()

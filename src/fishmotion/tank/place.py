@@ -147,8 +147,7 @@ def place_fish(world, groups, names, seed, origin, progress=None, *, tolerance):
     rng = np.random.default_rng(seed)
     # before any pose is drawn: a hundred million fish would take gigabytes and seconds to be refused
     randomly = [g for g in groups if g.positions is None]
-    _check_room(world, np.array([g.count for g in randomly], float),
-                np.array([get_species(g.species).length_m for g in randomly]), origin)
+    _check_room(world, randomly, origin)
     species, position, heading, fixed, given = [], [], [], [], []
     for g_index, g in enumerate(groups):  # once per group
         sp = names.index(g.species)
@@ -343,13 +342,15 @@ def _draw(world, rng, count, length, name, where, rounds=60):
     return got_p, got_h
 
 
-def _check_room(world, counts, lengths, origin):
-    """Fail at once where the randomly placed fish (counts (G,) of lengths (G,) m, by group) cannot all be kept
+def _check_room(world, randomly, origin):
+    """Fail at once where the randomly placed fish (the groups ``randomly``) cannot all be kept
     apart at all: each one's segment (its body and the water FRONT_LENGTHS ahead) keeps GAP_LENGTHS·L from every
     other's, so capsules of half the least such gap around the segments are disjoint, and each lies in the tank
     (the segment's ends, and so all of it, keep ROOM_LENGTHS·L from the walls, no less than that half gap). Their
     volumes summed may not exceed the tank's. (Random placement gives up well below this bound; the bound only
     spares minutes of trying where no placement exists, and is taken from the counts: no pose drawn yet.)"""
+    counts = np.array([g.count for g in randomly], float)
+    lengths = np.array([get_species(g.species).length_m for g in randomly])
     counts, lengths = counts[counts > 0], lengths[counts > 0]
     if len(counts) == 0:
         return
@@ -358,7 +359,8 @@ def _check_room(world, counts, lengths, origin):
     n, taken = counts.sum(), (counts * capsules).sum()
     if taken > np.prod(world.size):
         fit = int(np.prod(world.size) / (taken / n))  # at the groups' mean capsule
-        raise FishmotionError(f"scenario {origin}: fish: too many fish for the tank ({int(n)}; no more than "
+        asked = sum(g.count for g in randomly)  # as given (a float of 1e26 fish printed other digits)
+        raise FishmotionError(f"scenario {origin}: fish: too many fish for the tank ({asked}; no more than "
                               f"{fit} fit kept a body length apart)")
 
 

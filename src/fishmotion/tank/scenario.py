@@ -10,6 +10,7 @@ Shipped scenarios live in ``fishmotion/data/scenarios`` and are found by name (`
 
 from __future__ import annotations
 
+import datetime
 import json
 import math
 import tomllib
@@ -20,7 +21,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from ..errors import FishmotionError, option, read_user_text
+from ..errors import FishmotionError, option, printable, read_user_text
 from ..simulation import check_run, is_whole, run_problem
 from ..species import get_species, species_names
 from .sense import MAX_CELLS
@@ -29,6 +30,12 @@ from .world import Obstacle, Seabed, World, grid_seabed, mound_seabed
 Pos = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 NonNeg = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 Num = Annotated[float, Field(allow_inf_nan=False)]
+# lengths, heights and places are at most 10 km: squares and volumes of 1e155 m overflowed to a traceback or
+# spilled NumPy's overflow warnings (large-100k's tank is 30 m long)
+MAX_LENGTH_M = 10_000.0
+Length = Annotated[float, Field(gt=0, le=MAX_LENGTH_M, allow_inf_nan=False)]
+Height = Annotated[float, Field(ge=0, le=MAX_LENGTH_M, allow_inf_nan=False)]
+Place = Annotated[float, Field(ge=-MAX_LENGTH_M, le=MAX_LENGTH_M, allow_inf_nan=False)]
 # Brain.setup makes an array of decision batches ~10 per second of the interval: fish decide a few times a second,
 # and a minute keeps that array small where 1e9 s asked for 74 GiB
 MAX_DECISION_INTERVAL_S = 60.0
@@ -46,13 +53,13 @@ class _Model(BaseModel):
 
 
 class TankModel(_Model):
-    size: tuple[Pos, Pos, Pos]
+    size: tuple[Length, Length, Length]
 
 
 class MoundModel(_Model):
-    center: tuple[Num, Num]  # x, z metres
-    radius: Pos
-    height: Pos
+    center: tuple[Place, Place]  # x, z metres
+    radius: Length
+    height: Length
 
 
 # the sea bed kinds that use each key (build_world): "grid" takes its heights as they are
@@ -61,10 +68,10 @@ SEABED_KEYS = {"base": ("flat", "mounds"), "mounds": ("mounds",), "heights": ("g
 
 class SeabedModel(_Model):
     kind: Literal["flat", "mounds", "grid"] = "mounds"
-    base: NonNeg = 0.0  # m above the tank floor
+    base: Height = 0.0  # m above the tank floor
     mounds: list[MoundModel] = []
-    heights: list[list[NonNeg]] | None = None  # grid (nx, nz) over the whole floor, for kind = "grid"
-    resolution: Pos = 0.05  # m, grid spacing mounds are rasterised at
+    heights: list[list[Height]] | None = None  # grid (nx, nz) over the whole floor, for kind = "grid"
+    resolution: Length = 0.05  # m, grid spacing mounds are rasterised at
 
     @model_validator(mode="after")
     def _check(self):
@@ -72,6 +79,12 @@ class SeabedModel(_Model):
             if key in self.model_fields_set and self.kind not in kinds:
                 raise ValueError(f"{key}: not used by kind = \"{self.kind}\" (only by kind = "
                                  + " or ".join(f'"{k}"' for k in kinds) + ")")
+        for i, m in enumerate(self.mounds if self.kind == "mounds" else ()):
+            # narrower, it falls between the grid's heights and is lost (or, 1e-300 m wide, makes them NaN)
+            if m.radius < self.resolution:
+                raise ValueError(f"mounds[{i}].radius: {m.radius:g} m is narrower than the bed's resolution "
+                                 f"({self.resolution:g} m) and would not show; give a wider mound or a finer "
+                                 "resolution")
         if self.kind == "grid":
             if not self.heights or len(self.heights) < 2 or len({len(r) for r in self.heights}) != 1 \
                     or len(self.heights[0]) < 2:
@@ -81,10 +94,10 @@ class SeabedModel(_Model):
 
 class ObstacleModel(_Model):
     shape: Literal["box", "sphere", "cylinder"]
-    center: tuple[Num, Num, Num]
-    size: tuple[Pos, Pos, Pos] | None = None  # box edge lengths
-    radius: Pos | None = None  # sphere, cylinder
-    height: Pos | None = None  # cylinder
+    center: tuple[Place, Place, Place]
+    size: tuple[Length, Length, Length] | None = None  # box edge lengths
+    radius: Length | None = None  # sphere, cylinder
+    height: Length | None = None  # cylinder
 
     @model_validator(mode="after")
     def _check(self):
@@ -101,7 +114,7 @@ class ObstacleModel(_Model):
 class FishModel(_Model):
     species: str = "rainbow-trout"
     count: Annotated[int, Field(ge=0)] = 0
-    positions: list[tuple[Num, Num, Num]] | None = None  # head tips, metres; count is then their number
+    positions: list[tuple[Place, Place, Place]] | None = None  # head tips, metres; count is then their number
     headings_deg: list[Num] | None = None  # with positions; left turn positive from +X_w
 
     @model_validator(mode="after")
@@ -133,14 +146,15 @@ class BehaviourModel(_Model):
     look_ahead_lengths: Annotated[Pos, Field(le=100)] = 1.5  # look-ahead = this·L + look_ahead_s·speed
     look_ahead_s: Annotated[Pos, Field(le=60)] = 0.75
     clearance_lengths: Annotated[Pos, Field(le=10)] = 0.15  # body points keep this·L + clearance_m from the world
-    clearance_m: NonNeg = 0.015
+    clearance_m: Height = 0.015
     fish_clearance_lengths: Annotated[NonNeg, Field(le=10)] = 0.5  # and this·L from other fish's predicted bodies
     neighbour_horizon_s: Annotated[Pos, Field(le=60)] = 1.0  # how far ahead neighbours' positions are predicted
     spontaneous_turn_per_s: NonNeg = 0.06  # chance per second of an unprompted turn
     burst_per_s: NonNeg = 0.04  # chance per second of a burst-and-glide bout
     glide_end_per_s: NonNeg = 0.3  # chance per second a gliding fish goes back to cruising
-    altitude_m: tuple[NonNeg, NonNeg] = (0.1, 0.5)  # preferred height above the sea bed, drawn per fish
-    follow_bed_lengths: Pos = 1.0  # climb or dive when the preferred height is this many L away
+    altitude_m: tuple[Height, Height] = (0.1, 0.5)  # preferred height above the sea bed, drawn per fish
+    # climb or dive when the preferred height is this many L away
+    follow_bed_lengths: Annotated[Pos, Field(le=100)] = 1.0
 
     @model_validator(mode="after")
     def _check(self):
@@ -151,7 +165,9 @@ class BehaviourModel(_Model):
 
 
 class GuaranteesModel(_Model):
-    overlap_tolerance_m: NonNeg = 0.002  # two bodies may touch this deep before it counts as an overlap
+    # two bodies may touch this deep before it counts as an overlap; deeper than a goldfish is wide (14 mm), the
+    # guarantee would say nothing
+    overlap_tolerance_m: Annotated[NonNeg, Field(le=0.01)] = 0.002
 
 
 class RunModel(_Model):
@@ -224,11 +240,28 @@ def _where(loc) -> str:
         loc.pop()
     out = ""
     for part in loc:
-        out += f"[{part}]" if isinstance(part, int) else ("." if out else "") + str(part)
+        out += f"[{part}]" if isinstance(part, int) else ("." if out else "") + printable(str(part))
     return out
 
 
 VECTOR_FIELDS = {"size", "center", "altitude_m"}
+
+
+def _file_keys(raw, loc) -> list:
+    """pydantic's loc with the tags it adds for a union or a validator ('tuple[float, float]', 'function-after[…]')
+    dropped, the file's own keys kept, brackets and all ("size(2)")."""
+    kept, node = [], raw
+    for part in loc:
+        if isinstance(node, dict) and part in node:
+            node = node[part]
+        elif isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node):
+            node = node[part]
+        elif isinstance(part, str) and ("[" in part or "(" in part):  # a tag: not the file's
+            continue
+        else:  # a field the file leaves out ("required"), an item past a vector's end
+            node = None
+        kept.append(part)
+    return kept
 
 
 def _message(err) -> str:
@@ -241,6 +274,8 @@ def _message(err) -> str:
         return "must be positive"
     if kind == "greater_than_equal" and ctx.get("ge") == 0:
         return "must not be negative"
+    if kind == "greater_than_equal":
+        return f"must be at least {ctx['ge']:g}"
     if kind == "less_than_equal":
         return f"must be at most {ctx['le']:g}"
     if kind == "too_long" and ctx.get("field_type") == "Tuple":
@@ -248,6 +283,25 @@ def _message(err) -> str:
     if kind == "value_error":
         return str(ctx.get("error", err["msg"]))
     return err["msg"][0].lower() + err["msg"][1:]
+
+
+MAX_NESTING = 5  # the deepest any value lies: fish[0].positions[1][2], seabed.mounds[0].center[1]
+
+
+def _check_plain(value, loc, origin) -> None:
+    """Refuse what the models' JSON would take for something else: a TOML date or time (it became a string), and
+    arrays nested deeper than any entry (pydantic reported "invalid JSON" at 250 levels, at a JSON column)."""
+    if isinstance(value, (datetime.date, datetime.time)):  # (a datetime is a date)
+        raise FishmotionError(f"scenario {origin}: {_where(loc) or 'file'}: a date or time is no value a scenario "
+                              "takes")
+    if isinstance(value, (dict, list)) and len(loc) >= MAX_NESTING:
+        raise FishmotionError(f"scenario {origin}: {_where(loc)}: nested deeper than any entry takes")
+    if isinstance(value, dict):
+        for key, item in value.items():
+            _check_plain(item, [*loc, key], origin)
+    elif isinstance(value, list):
+        for i, item in enumerate(value):
+            _check_plain(item, [*loc, i], origin)
 
 
 def _validate(raw: dict, origin: str) -> ScenarioModel:
@@ -262,18 +316,19 @@ def _validate(raw: dict, origin: str) -> ScenarioModel:
             short = [e["loc"][-1] for e in errors if e["type"] == "missing" and list(e["loc"][:-1]) == loc[:-1]]
             loc.pop()
             msg = f"needs {max(short) + 1} numbers, not {len(err['input'])}"
+        # union/literal branches add their tag to loc (e.g. 'tuple[...]'): kept only where it is a key of the file
+        loc = _file_keys(raw, loc)
         if err["type"] == "value_error" and ": " in msg:  # our validators name the field
             key, msg = msg.split(": ", 1)
             loc.append(key)
-        # union/literal branches add their tag to loc (e.g. 'tuple[...]'); keep the field names only
-        loc = [p for p in loc if isinstance(p, int) or ("[" not in str(p) and "(" not in str(p))]
         raise FishmotionError(f"scenario {origin}: {_where(loc) or 'file'}: {msg}") from None
 
 
 def _resolve(name_or_path) -> tuple[str, str]:
     p = Path(str(name_or_path))
     if str(name_or_path) and (p.suffix == ".toml" or p.exists()):  # '' would be Path('.'), the directory
-        return str(p), read_user_text(p, f"scenario {p}")  # named as typed, folder too: sub/a.toml, not a.toml
+        # named as typed, folder too (sub/a.toml, not a.toml), a newline in it escaped: the error is one line
+        return printable(str(p)), read_user_text(p, f"scenario {printable(str(p))}")
     if str(name_or_path) in scenario_names():
         f = _scenarios_dir() / f"{name_or_path}.toml"
         return str(name_or_path), f.read_text(encoding="utf-8")  # named as given: "scenario paper-50: …"
@@ -348,6 +403,20 @@ def build_world(model: ScenarioModel) -> World:
     return World.build(size, obstacles, seabed)
 
 
+def _shares(total: int, weights: list[int]) -> list[int]:
+    """``total`` split in proportion to ``weights`` (whole numbers ≥ 0 summing to total; the largest remainders
+    round up, earlier groups first on a tie): --fish 2 over groups of 1, 3, 3, 3 is 0, 1, 1, 0, where rounding
+    each and giving the first the difference made −1, 1, 1, 1 and simulated 3 fish."""
+    whole = sum(weights)
+    if whole == 0:
+        return [total] + [0] * (len(weights) - 1)
+    base = [total * w // whole for w in weights]
+    by_remainder = sorted(range(len(weights)), key=lambda i: (-(total * weights[i] % whole), i))
+    for i in by_remainder[:total - sum(base)]:
+        base[i] += 1
+    return base
+
+
 def read_scenario_file(name_or_path) -> tuple[str, ScenarioModel]:
     """(its name: a shipped one's, or the file's; the validated ScenarioModel) of a shipped scenario or a TOML file,
     nothing built or placed.
@@ -357,6 +426,9 @@ def read_scenario_file(name_or_path) -> tuple[str, ScenarioModel]:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise FishmotionError(f"scenario {origin}: not valid TOML ({exc})") from None
+    except RecursionError:  # arrays in arrays a few thousand deep
+        raise FishmotionError(f"scenario {origin}: not valid TOML (nested too deeply)") from None
+    _check_plain(raw, [], origin)
     return origin, _validate(raw, origin)
 
 
@@ -383,9 +455,7 @@ def load_scenario(name_or_path="paper-fig13", fish: int | None = None, seconds: 
     if fish is not None:
         # the file's own fish are wrong whatever this run places
         check_given(world, groups, origin, tolerance=model.guarantees.overlap_tolerance_m)
-        total = sum(g.count for g in groups) or 1
-        counts = [round(fish * g.count / total) for g in groups]
-        counts[0] += fish - sum(counts)
+        counts = _shares(fish, [g.count for g in groups])
         groups = [g.model_copy(update={"count": c, "positions": None, "headings_deg": None})
                   for g, c in zip(groups, counts, strict=True)]
     names = tuple(dict.fromkeys(g.species for g in groups))
