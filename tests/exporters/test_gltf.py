@@ -213,3 +213,36 @@ def test_shipped_tank_passes_the_validator(tmp_path):
     world = scenario.world
     assert sum(n.name.startswith("obstacle") for n in g.nodes) == len(world.obstacles) == 11
     assert len(g.skins) == 6
+
+
+def test_a_file_that_cannot_be_assembled_or_held_is_refused_before_the_run(tmp_path, monkeypatch, capsys):
+    """A .glb past the 4 GiB its header can count (every fish animated, as swimming fish are) and a .glb or USD
+    stage that cannot be assembled in the memory available are refused in one line before the run (large-100k
+    for 10 s to .glb made 9 GB of frames and failed with a struct.error; large-10k for 100 s to .usdc was killed
+    for memory); one that fits is not; a document past 4 GiB at the end is one line too."""
+    import fishmotion.exporters as exporters
+    from fishmotion.cli import main
+    from fishmotion.errors import FishmotionError
+    from fishmotion.exporters import check_disk_room, exporter_for
+    from fishmotion.exporters.gltf import GLB_MOST_BYTES, GlbWriter, _Glb
+
+    out = tmp_path / "tank.glb"
+    with pytest.raises(FishmotionError, match=r"100000 fish × 301 frames, animated as swimming fish are, take 9.03 GB, "
+                                              r"past the 4,294,967,295 bytes a .glb file can hold"):
+        check_disk_room(exporter_for(out), out, 100_000, 301)
+    check_disk_room(exporter_for(out), out, 100, 301)  # 100 fish: 9 MB
+    monkeypatch.setattr(exporters, "available_memory", lambda: 10**8)  # 100 MB
+    with pytest.raises(FishmotionError, match=r"a .glb file is assembled in memory at the end of the run, and 1000 "
+                                              r"fish × 301 frames take at least 157 MB of it, where 100 MB is"):
+        check_disk_room(exporter_for(out), out, 1000, 301)
+    assert GlbWriter.least_memory(1000, 301) == 520 * 1000 * 301
+    assert main(["tank", "large-10k", "--fish", "1000", "--seconds", "10", "--out", str(out)]) == 2
+    assert "is assembled in memory" in capsys.readouterr().err and list(tmp_path.iterdir()) == []
+    import fishmotion.exporters.gltf as gltf
+
+    assert GLB_MOST_BYTES == 2**32 - 1
+    monkeypatch.setattr(gltf, "GLB_MOST_BYTES", 1000)  # (not 4 GiB of zeros)
+    big = _Glb()
+    big.bin = bytearray(2000)
+    with pytest.raises(FishmotionError, match="GB, past the 1,000 bytes a .glb's header can count"):
+        big.chunks()

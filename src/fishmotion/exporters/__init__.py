@@ -81,11 +81,39 @@ def not_an_input(out, *inputs) -> None:
             raise FishmotionError(f"cannot write {str(out)!r}: it is the input file {str(given)!r}; write elsewhere")
 
 
+def available_memory() -> int | None:
+    """Bytes of memory the system can give without swapping (Linux's MemAvailable), or None where it cannot say."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
 def check_disk_room(sink, out, n_fish, n_frames) -> None:
-    """Refuse a table that cannot fit on its disk (a 100k-fish CSV takes ~235 MB a frame) before the run: sink is
-    the writer made for out (which refused a missing folder), n_frames the run's."""
+    """Refuse, before the run, a table that cannot fit on its disk (a 100k-fish CSV takes ~235 MB a frame) and a
+    file assembled in memory that cannot fit there (`least_memory`: a .glb or USD stage of large-100k for 10 s
+    wanted ~12 GB): sink is the writer made for out (which refused a missing folder), n_frames the run's."""
     from ..species import N_POINTS
 
+    animated = getattr(sink, "animated_bytes", None)
+    if animated is not None and animated(n_fish, n_frames)[0] > animated(n_fish, n_frames)[1]:
+        size, most = animated(n_fish, n_frames)
+        raise FishmotionError(
+            f"cannot write {str(out)!r}: {n_fish} fish × {n_frames} frames, animated as swimming fish are, take "
+            f"{size / 1e9:.3g} GB, past the {most:,} bytes a {Path(out).suffix.lower()} file can hold; use fewer "
+            f"fish ({option('fish')}), fewer frames ({option('fps')}) or fewer seconds, or .parquet")
+    in_memory, available = getattr(sink, "least_memory", None), available_memory()
+    if in_memory is not None and available is not None and in_memory(n_fish, n_frames) > available:
+        need_text, free_text = _sizes(in_memory(n_fish, n_frames), available)
+        raise FishmotionError(
+            f"cannot write {str(out)!r}: a {Path(out).suffix.lower()} file is assembled in memory at the end of the "
+            f"run, and {n_fish} fish × {n_frames} frames take at least {need_text} of it, where {free_text} is "
+            f"available; use fewer fish ({option('fish')}), fewer frames ({option('fps')}) or fewer seconds, or a "
+            ".parquet table, written as the run goes")
     least = getattr(sink, "least_bytes", None)
     if least is None:
         return

@@ -12,8 +12,10 @@ Layout (glTF 2.0 spec, https://registry.khronos.org/glTF/specs/2.0/glTF-2.0.html
 
 Frames arrive one at a time; only the small per-frame arrays the file needs (time, root pose, 18 joint angles per
 fish) are kept, and the file is assembled at ``close`` and renamed into place (`AtomicFile`).
-Cost: ~0.3 KB per fish per frame in memory and on disk; assembling is NumPy over all fish at once, plus one JSON
-entry per fish and channel.
+Cost: ~0.4 KB per fish per frame on disk, and about as much memory more (10k fish: 0.38 KB a fish-frame, measured
+by peak memory over 1 and 2 s); assembling is NumPy over all fish at once (the joints' quaternions a block of
+frames at a time), plus one JSON entry per fish and channel. A run whose file cannot be assembled in the memory
+available is refused before it starts (`least_memory`, a lower bound; `exporters.check_disk_room`).
 """
 
 from __future__ import annotations
@@ -35,6 +37,11 @@ ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER = 34962, 34963
 _COMPONENTS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
 _NODE_NAMES = ("root", *[f"spine{j:02d}" for j in range(1, 16)], "fin_l", "fin_r")
 _SAME = 1e-7  # a channel whose values all lie this close to its first is constant
+QUAT_FRAMES = 32  # frames whose joint rotations are made at once
+GLB_MOST_BYTES = 2**32 - 1  # a .glb's header counts its length in 32 bits (glTF 2.0, "Binary glTF Layout")
+# bytes of the binary chunk a fish adds a frame where all its channels animate, as a swimming fish's do: its
+# root's translation (VEC3) and 18 joints' rotations (VEC4), float32
+ANIMATED_BYTES_PER_FISH_FRAME = 3 * 4 + 18 * 4 * 4
 
 
 def matrix_to_quaternion(m):
@@ -80,7 +87,7 @@ class _Glb:
     def view(self, data: np.ndarray, target=None) -> int:
         while len(self.bin) % 4:
             self.bin.append(0)
-        raw = np.ascontiguousarray(data).tobytes()
+        raw = memoryview(np.ascontiguousarray(data)).cast("B")  # (no copy of a large array's bytes on the way)
         v = {"buffer": 0, "byteOffset": len(self.bin), "byteLength": len(raw)}
         if target is not None:
             v["target"] = target
@@ -113,7 +120,8 @@ class _Glb:
         self.doc[key].append(item)
         return len(self.doc[key]) - 1
 
-    def bytes(self) -> bytes:
+    def chunks(self) -> list:
+        """The .glb file's bytes in chunks (joined, the binary chunk was held twice more); its header counts them."""
         doc = {k: v for k, v in self.doc.items() if v != []}
         while len(self.bin) % 4:
             self.bin.append(0)
@@ -121,8 +129,11 @@ class _Glb:
         text = json.dumps(doc, separators=(",", ":")).encode()
         text += b" " * (-len(text) % 4)  # the JSON chunk is padded with spaces, the binary one with zeros
         total = 12 + 8 + len(text) + 8 + len(self.bin)
-        return b"".join([struct.pack("<4sII", b"glTF", 2, total), struct.pack("<I4s", len(text), b"JSON"), text,
-                         struct.pack("<I4s", len(self.bin), b"BIN\x00"), bytes(self.bin)])
+        if total > GLB_MOST_BYTES:
+            raise FishmotionError(f"{total / 1e9:.3g} GB, past the {GLB_MOST_BYTES:,} bytes a .glb's header can "
+                                  "count")
+        return [struct.pack("<4sII", b"glTF", 2, total), struct.pack("<I4s", len(text), b"JSON"), text,
+                struct.pack("<I4s", len(self.bin), b"BIN\x00"), self.bin]
 
 
 def _material(glb: _Glb, name, rgba=(1.0, 1.0, 1.0, 1.0), roughness=0.6, blend=False) -> int:
@@ -265,6 +276,22 @@ class GlbWriter:
         self.path = Path(path)
         self.file: AtomicFile | None = None
 
+    # bytes a fish's frame holds at least as the file is assembled: as kept (position 12, root quaternion 32, 18
+    # joint angles 72), stacked over the frames (as much again) and as the joints' float32 quaternions (288);
+    # measured at 10k fish: ~380 more a frame, as the file takes on disk (before the sixteenth session ~1,170)
+    LEAST_MEMORY_PER_FISH_FRAME = 2 * (12 + 32 + 72) + 18 * 4 * 4
+
+    @classmethod
+    def animated_bytes(cls, n_fish: int, n_frames: int) -> tuple[int, int] | None:
+        """(the binary chunk's bytes where every fish animates, the most the format holds): a run past it is
+        refused before it starts (large-100k for 10 s made 9 GB of frames and then failed)."""
+        return ANIMATED_BYTES_PER_FISH_FRAME * n_fish * n_frames, GLB_MOST_BYTES
+
+    @classmethod
+    def least_memory(cls, n_fish: int, n_frames: int) -> int:
+        """A lower bound on the memory that assembling the file of n_fish fish over n_frames frames takes."""
+        return cls.LEAST_MEMORY_PER_FISH_FRAME * n_fish * n_frames
+
     def open(self, info) -> None:
         open_once(self, self.path)
         self.info = info
@@ -300,21 +327,33 @@ class GlbWriter:
 
     def save(self, tmp: Path) -> None:
         """Write the file's bytes to ``tmp`` (subclasses write other formats from the same frames)."""
-        tmp.write_bytes(self.build())
+        try:
+            chunks = self.build().chunks()
+        except FishmotionError as exc:  # past the format's size
+            raise FishmotionError(f"cannot write {str(self.path)!r}: {exc}; use fewer fish or frames") from None
+        with open(tmp, "wb") as fp:
+            for chunk in chunks:
+                fp.write(chunk)
 
-    def build(self) -> bytes:
+    def build(self) -> _Glb:
+        """The document of the frames written (`_Glb.chunks` are its file's bytes)."""
         info = self.info
         glb = _Glb()
         times = np.asarray(self.times, np.float32) - np.float32(self.times[0])
         n_fish = info.n_fish
         species = np.asarray(info.species)
         translation = np.stack(self.positions)  # (T, N, 3)
-        # joint rotations: the root from its matrix, the others about their up axis (Y): q = (0, sin a/2, 0, cos a/2)
-        half = 0.5 * np.stack(self.angles).astype(float)  # (T, N, 18)
-        quat = np.zeros(half.shape + (4,))
-        quat[..., 1], quat[..., 3] = np.sin(half), np.cos(half)
-        quat[:, :, 0] = _continuous(np.stack(self.roots))
-        quat = quat.astype(np.float32)
+        # joint rotations: the root from its matrix, the others about their up axis (Y): q = (0, sin a/2, 0, cos a/2),
+        # made in float64 a block of frames at a time (all at once, they took 4× the memory of the file)
+        angles, roots = np.stack(self.angles), _continuous(np.stack(self.roots))  # (T, N, 18), (T, N, 4)
+        quat = np.empty(angles.shape + (4,), np.float32)
+        for t in range(0, len(angles), QUAT_FRAMES):
+            half = 0.5 * angles[t:t + QUAT_FRAMES].astype(float)
+            block = np.zeros(half.shape + (4,))
+            block[..., 1], block[..., 3] = np.sin(half), np.cos(half)
+            block[:, :, 0] = roots[t:t + QUAT_FRAMES]
+            quat[t:t + QUAT_FRAMES] = block
+        del angles, roots
 
         material = _material(glb, "fish")
         meshes, ibm, rest = {}, {}, {}
@@ -330,19 +369,23 @@ class GlbWriter:
 
         # which channels change: (N,) translation, (N, 18) rotation
         moves = np.any(np.abs(translation - translation[0]) > _SAME, axis=(0, 2))
-        turns = np.any(np.abs(quat - quat[0]) > _SAME, axis=(0, 3))
+        turns = np.zeros(quat.shape[1:3], bool)
+        for t in range(0, len(quat), QUAT_FRAMES):  # (quat − quat[0] whole: another copy of them)
+            turns |= np.any(np.abs(quat[t:t + QUAT_FRAMES] - quat[0]) > _SAME, axis=(0, 3))
         time_acc = glb.array(times, "SCALAR", bounds=True)
         n_t = len(times)
         # all changing channels' values in one view each for translations and rotations, fish by fish
         trans_view = glb.view(np.ascontiguousarray(translation.transpose(1, 0, 2)[moves])) if moves.any() else None
         rot_data = np.ascontiguousarray(quat.transpose(1, 2, 0, 3)[turns])  # (K, T, 4)
+        first = quat[0].astype(float)
+        del quat
         rot_view = glb.view(rot_data) if turns.any() else None
+        del rot_data
         rot_slot = np.cumsum(turns.ravel()).reshape(turns.shape) - 1
         trans_slot = np.cumsum(moves) - 1
 
         samplers, channels = [], []
         scene_nodes = glb.doc["scenes"][0]["nodes"]
-        first = quat[0].astype(float)
         for f in range(n_fish):  # one JSON entry per fish: its nodes, skin and channels (data is written above)
             s = species[f]
             local, fin_parent = rest[s]
@@ -374,4 +417,4 @@ class GlbWriter:
             glb.add("animations", {"name": info.title or "fishmotion", "samplers": samplers, "channels": channels})
         scene_nodes += _scene_nodes(glb, info.scene)
         glb.doc["asset"]["extras"] = {"fps": float(info.fps), "units": "metres, seconds; Y up"}
-        return glb.bytes()
+        return glb

@@ -115,6 +115,12 @@ class UsdWriter(GlbWriter):
     """Sink writing a recording to ``.usda`` / ``.usdc`` / ``.usd`` (see the module docstring); the file's suffix
     picks the encoding (``.usd`` is binary)."""
 
+    animated_bytes = None  # no 4 GiB header as a .glb's
+    # bytes a fish's frame holds at least in `build`: as kept (position 12, root quaternion 32, 18 joint angles 72)
+    # and the joints' float64 quaternions twice as they are rounded (576 each); measured at 10k fish: ~1,320 more a
+    # frame (a 100 s large-10k run asked for ~40 GB and was killed)
+    LEAST_MEMORY_PER_FISH_FRAME = 12 + 32 + 72 + 2 * 18 * 4 * 8
+
     def __init__(self, path: Path):
         if Usd is None:
             raise FishmotionError(f"cannot write {str(path)!r}: USD export needs usd-core; "
