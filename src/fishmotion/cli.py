@@ -6,6 +6,7 @@ import sys
 import threading
 import warnings
 from contextlib import contextmanager
+from pathlib import Path
 
 import click
 
@@ -183,6 +184,7 @@ def demo(scenario_arg, out, scenario, fish, seconds, fps, size, camera, seed, st
     from .exporters import not_an_input
     from .render.demo import cost_profile, run_demo
     from .simulation import frame_count
+    from .tank import summary
 
     if scenario_arg is not None and scenario is not None and scenario_arg != scenario:
         raise FishmotionError(f"two scenarios given: {scenario_arg!r} and --scenario {scenario!r}")
@@ -195,14 +197,16 @@ def demo(scenario_arg, out, scenario, fish, seconds, fps, size, camera, seed, st
                                          size=_parse_size(size), camera=camera, seed=seed, still=still,
                                          progress=progress)
         n_frames = frame_count(sim.state.time, fps)
-        click.echo(f"wrote {out}: {sim.state.n} fish, {sim.state.time:.1f} s, "
-                   f"{_frames_written(out, n_frames, fps)}, made in {wall:.1f} s "
-                   f"({wall / max(sim.state.time, 1e-9):.2f} s per simulated second)")
+        # on stderr, as tank and motion report (stdout stays free for a pipe)
+        click.echo(f"wrote {out}: {sim.state.n} fish ({Path(scenario).name.removesuffix('.toml')}), "
+                   f"{sim.state.time:.1f} s, {_frames_written(out, n_frames, fps)}, made in {wall:.1f} s "
+                   f"({wall / max(sim.state.time, 1e-9):.2f} s per simulated second)", err=True)
     if still:
-        click.echo(f"wrote {still}")
-    click.echo("cost profile (as the paper's Table 3, share of the work):")
+        click.echo(f"wrote {still}", err=True)
+    click.echo(summary(sim).splitlines()[1], err=True)  # the guarantees: "violations 0: wall 0, …"
+    click.echo("cost profile (as the paper's Table 3, share of the work):", err=True)
     for name, spent, percent in cost_profile(sim.timings, getattr(writer, "timings", None), wall):
-        click.echo(f"  {name:28} {spent:7.2f} s {percent:5.1f} %")
+        click.echo(f"  {name:28} {spent:7.2f} s {percent:5.1f} %", err=True)
 
 
 @cli.command()

@@ -17,8 +17,8 @@ def test_demo_writes_the_tank_video_and_a_cost_profile(tmp_path, capsys):
     out, still = tmp_path / "demo.mp4", tmp_path / "still.png"
     assert main(["demo", "--seconds", "2", "--fish", "30", "--size", "320x180", "--out", str(out),
                  "--still", str(still)]) == 0
-    text = capsys.readouterr().out
-    assert f"wrote {out}" in text and "30 fish" in text
+    text = capsys.readouterr().err  # reported on stderr, as tank and motion report
+    assert f"wrote {out}: 30 fish (paper-fig13)" in text and "violations 0: wall 0" in text
     for part in ("motion models", "sensing & decisions", "collision checks", "rendering", "encoding"):
         assert part in text
     percents = [float(line.split()[-2]) for line in text.splitlines() if line.rstrip().endswith("%")]
@@ -38,7 +38,7 @@ def test_demo_takes_its_scenario_as_tank_and_live_do(tmp_path, capsys):
     """SCENARIO as an argument, as `tank` and `live` take it, or --scenario; two different ones: one line."""
     out = tmp_path / "d.png"
     assert main(["demo", "paper-50", "--seconds", "1", "--fish", "10", "--size", "160x90", "--out", str(out)]) == 0
-    assert "10 fish" in capsys.readouterr().out and out.exists()
+    assert "10 fish (paper-50)" in capsys.readouterr().err and out.exists()
     assert main(["demo", "no-such-tank", "--out", str(out)]) == 2
     assert "no-such-tank" in capsys.readouterr().err
     assert main(["demo", "paper-50", "--scenario", "paper-fig13", "--out", str(out)]) == 2
