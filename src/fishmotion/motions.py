@@ -218,7 +218,9 @@ def check_gesture_bounds(gestures: dict, prefix: str, motion_name: str, referenc
     if reference_angle_deg:
         turn = sharpest_turn_deg(motion_name)
         gain = turn / reference_angle_deg
-        played = f" in a {turn:g}° turn (key frames are for {reference_angle_deg:g}°)"
+        # a file is checked as its sharpest turn plays it, whatever angle a run asks for: it may ask for any
+        played = (f" in a {turn:g}° turn, the sharpest a run may ask for (the key frames are for "
+                  f"{reference_angle_deg:g}°)")
     bend_limit = largest_turn_deg()
     for gname, angles in gestures.items():
         what = f"{prefix}gesture {gname!r}"
@@ -232,7 +234,8 @@ def check_gesture_bounds(gestures: dict, prefix: str, motion_name: str, referenc
         over = np.flatnonzero(np.abs(bend) * gain > bend_limit + BOUND_SLACK_DEG)
         if over.size:
             k = int(over[0])
-            shown = f"{bend[k]:g}°, {bend[k] * gain:g}°{played}" if gain != 1.0 else f"{bend[k]:g}°"
+            shown = f"{bend[k]:g}° as written, {bend[k] * gain:g}° as played{played}" if gain != 1.0 else \
+                f"{bend[k]:g}°"
             raise FishmotionError(f"{what}, joints 1–{k + 1} bend the body {shown}, beyond the {bend_limit:g}° "
                                   f"of the sharpest turn (max_turn_deg)")
 
