@@ -35,7 +35,8 @@ def _file(tmp_path, **gestures):
 
 @pytest.mark.parametrize("motion, gestures, message", [
     ("c-turn", dict(bend=_row(at=3, value="1e9"), tail=_row()),
-     "c-turn gesture 'bend', joint 4: 1e+09° plays as 1.5e+09° in a 180° turn, the sharpest a run may ask for (the key frames are for 120°), beyond "
+     "c-turn gesture 'bend', joint 4: 1e+09° plays as 1.5e+09° in a 180° turn,"
+     " the sharpest a run may ask for (the key frames are for 120°), beyond "
      "the 90° one joint can bend"),
     ("c-turn", dict(bend=_row(at=3, value="nan"), tail=_row()),
      "c-turn gesture 'bend', joint 4: nan is not a finite number (degrees)"),
@@ -53,10 +54,12 @@ def _file(tmp_path, **gestures):
     ("brake", dict(bend=_row(at=7, value="-90.5"), stopped=_row()),
      "brake gesture 'bend', joint 8: -90.5° is beyond the 90° one joint can bend"),
     ("c-turn", dict(bend=_row(at=3, value="70"), tail=_row()),
-     "c-turn gesture 'bend', joint 4: 70° plays as 105° in a 180° turn, the sharpest a run may ask for (the key frames are for 120°), beyond the 90° "
+     "c-turn gesture 'bend', joint 4: 70° plays as 105° in a 180° turn,"
+     " the sharpest a run may ask for (the key frames are for 120°), beyond the 90° "
      "one joint can bend"),
     ("l-turn", dict(bend=_row(at=0, value="75"), swing=_row()),
-     "l-turn gesture 'bend', joint 1: 75° plays as 100° in a 120° turn, the sharpest a run may ask for (the key frames are for 90°), beyond the 90° "
+     "l-turn gesture 'bend', joint 1: 75° plays as 100° in a 120° turn,"
+     " the sharpest a run may ask for (the key frames are for 90°), beyond the 90° "
      "one joint can bend"),
     ("brake", dict(bend=_row(at=15, value="95"), stopped=_row()),
      "brake gesture 'bend', joint 16 (left fin): 95° is beyond the 90° one joint can bend"),
@@ -64,7 +67,8 @@ def _file(tmp_path, **gestures):
     ("brake", dict(bend=_row([90] * 17), stopped=_row()),
      "brake gesture 'bend', joints 1–3 bend the body 270°, beyond the 180° of the sharpest turn (max_turn_deg)"),
     ("c-turn", dict(bend=_row([30] * 5), tail=_row()),
-     "c-turn gesture 'bend', joints 1–5 bend the body 150° as written, 225° as played in a 180° turn, the sharpest a run may ask for (the key frames are for 120°), beyond "
+     "c-turn gesture 'bend', joints 1–5 bend the body 150° as written, 225° as played in a 180° turn,"
+     " the sharpest a run may ask for (the key frames are for 120°), beyond "
      "the 180° of the sharpest turn (max_turn_deg)"),
 ])
 def test_a_bad_gesture_value_is_one_line_naming_its_entry(tmp_path, motion, gestures, message):
