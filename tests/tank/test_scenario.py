@@ -134,9 +134,11 @@ BAD = {
                                  "both bodies, each widened by its tail beat's swing, less "
                                  "guarantees.overlap_tolerance_m); move them apart"),
     "tail beat through a wall": (GOOD.replace("count = 5", "positions = [[1.5, 0.6, 1.499]]\nheadings_deg = [0.0]"),
-                                 "fish[0].positions[0]: at the heading given its body comes within 1 mm of the "
-                                 "water's edges or an obstacle (midline point 16), where its tail beat needs 14.2 mm; "
+                                 "fish[0].positions[0]: at the heading given its tail beat would carry midline point "
+                                 "16 11.8 mm too near the water's edges or an obstacle (keeping 2.6 mm for a step); "
                                  "move it or turn it"),
+    "body out of the water": (GOOD.replace("count = 5", "positions = [[0.05, 0.6, 0.75]]\nheadings_deg = [0.0]"),
+                              "fish[0].positions[0]: the body reaches out of the water or into an obstacle"),
     "heads 1 cm apart": (GOOD.replace("count = 5", "positions = [[1.5, 0.6, 0.75], [1.5, 0.6, 0.76]]"),
                          "fish[0].positions[0]: its head is 10 mm from that of fish[0].positions[1]: with headings "
                          "drawn (no headings_deg) heads must be 36.9 mm apart"),
@@ -286,14 +288,15 @@ def test_a_scenario_near_an_edge_loads(case, tmp_path):
         assert sc.n_fish == (5 if "altitude" in case or "bed" in case else 2)
 
 
-@pytest.mark.parametrize("case", ["wall", "side by side"])
+@pytest.mark.parametrize("case", ["wall", "bed", "side by side"])
 def test_given_fish_just_clear_of_their_tail_beats_keep_the_guarantees(case, tmp_path):
-    """Given 0.5 mm farther than the least the check takes (a wall 14.2 mm from a trout's straight midline, two
-    trout side by side 36.9 mm apart), 3 s of swimming make no violation. Before the tail beat's swing was
-    checked, a trout 1 mm from a wall made 8–10 and two 21.5 mm apart overlapped at every step."""
+    """Given 0.5 mm farther than the least the check takes (a wall 12.8 mm from a trout's straight midline, the sea
+    bed 2.7 mm below it, two trout side by side 36.9 mm apart), 3 s of swimming make no violation. Before the tail
+    beat was checked, a trout 1 mm from a wall made 8–10 and two 21.5 mm apart overlapped at every step."""
     from fishmotion.tank import tank_simulation
 
-    positions = {"wall": "[[1.5, 0.6, 1.4853]]", "side by side": "[[1.5, 0.6, 0.75], [1.5, 0.6, 0.7874]]"}[case]
+    positions = {"wall": "[[1.5, 0.6, 1.48667]]", "bed": "[[1.5, 0.00315, 0.3]]",
+                 "side by side": "[[1.5, 0.6, 0.75], [1.5, 0.6, 0.7874]]"}[case]
     path = tmp_path / "near.toml"
     headings = [0.0] * positions.count("[1.5")
     path.write_text(GOOD.replace("count = 5", f"positions = {positions}\nheadings_deg = {headings}"))
@@ -304,11 +307,13 @@ def test_given_fish_just_clear_of_their_tail_beats_keep_the_guarantees(case, tmp
 
 def test_headings_not_given_are_drawn_clear_of_the_world_and_each_other(tmp_path):
     """Three trout given side by side 40 mm apart, a fourth 20 mm from a wall, none with a heading: for every seed
-    they load, each straight body leaves its tail beat's swing (`swing_m`) of water and, widened by it, comes no
-    deeper than the tolerance into another (by brute force over every pair of midline points; drawn again where
-    one did not), each seed with headings of its own."""
+    they load, each body posed over its tail beat (`tail_beat`, turned to its heading) keeps a step (`step_m`)
+    from the world and, its radii widened by its swing (`swing_m`), comes no deeper than the tolerance into
+    another (by brute force over every pair of midline points; drawn again where one did not), each seed with
+    headings of its own."""
     from fishmotion.species import get_species
-    from fishmotion.tank.place import swing_m
+    from fishmotion.state import heading_rotation
+    from fishmotion.tank.place import step_m, swing_m, tail_beat
 
     path = tmp_path / "close.toml"
     path.write_text(GOOD.replace("count = 5", "positions = [[1.5, 0.6, 0.70], [1.5, 0.6, 0.74], [1.5, 0.6, 0.78], "
@@ -320,7 +325,9 @@ def test_headings_not_given_are_drawn_clear_of_the_world_and_each_other(tmp_path
         sc = load_scenario(path, seed=seed)
         forward = np.stack([np.cos(sc.heading), np.zeros(4), -np.sin(sc.heading)], axis=1)
         body = sc.position[:, None, :] - forward[:, None, :] * arc[None, :, None]  # (4, 17, 3)
-        assert (sc.world.clearance(body.reshape(-1, 3)).reshape(4, -1) >= swing).all(), seed
+        for k in range(4):
+            beating = sc.position[k] + tail_beat("rainbow-trout") @ heading_rotation(sc.heading[k:k + 1])[0].T
+            assert sc.world.clearance(beating.reshape(-1, 3)).min() >= step_m("rainbow-trout"), (seed, k)
         d = np.linalg.norm(body[:, None, :, None] - body[None, :, None, :], axis=-1)  # (4, 4, 17, 17)
         gap = d - radius[None, None, :, None] - radius[None, None, None, :]
         gap[np.arange(4), np.arange(4)] = np.inf
@@ -461,3 +468,37 @@ def test_fish_asked_for_are_shared_out_among_the_groups_exactly(tmp_path):
         shares = _shares(total, [2, 7, 1, 5])
         assert sum(shares) == total and min(shares) >= 0
         assert all(abs(s - total * w / 15) < 1 for s, w in zip(shares, [2, 7, 1, 5], strict=True))
+
+
+def test_several_species_placed_at_random_keep_apart(tmp_path):
+    """Trout, goldfish and eels (40 + 40 + 8) with a given trout and goldfish: longer species are placed first
+    (3 eels among 20 trout and goldfish gave up with 4 seeds of 12, 40 + 40 + 6 with all 8 tried) and every
+    random fish is looked at again each round, since a redrawn eel may crowd a short fish kept before it. By
+    brute force over every pair of segments (body and the water ahead, `place._separate`): none nearer than
+    the shorter one's gap, and nearly every seed loads."""
+    from fishmotion import get_species
+    from fishmotion.errors import FishmotionError
+    from fishmotion.tank.place import FRONT_LENGTHS, GAP_LENGTHS, _forward
+    from fishmotion.tank.sense import segment_segment
+
+    path = tmp_path / "mixed.toml"
+    path.write_text("seed = 1\n[tank]\nsize = [3.0, 1.2, 1.5]\n"
+                    "[[fish]]\nspecies = \"rainbow-trout\"\ncount = 40\n[[fish]]\nspecies = \"goldfish\"\ncount = 40\n"
+                    "[[fish]]\nspecies = \"european-eel\"\ncount = 8\n"
+                    "[[fish]]\npositions = [[1.5, 0.6, 0.75]]\nheadings_deg = [0.0]\n"
+                    "[[fish]]\nspecies = \"goldfish\"\npositions = [[0.5, 0.6, 0.3]]\nheadings_deg = [90.0]\n")
+    loaded = 0
+    for seed in range(6):
+        try:
+            sc = load_scenario(path, seed=seed)
+        except FishmotionError:
+            continue
+        loaded += 1
+        length = np.array([get_species(n).length_m for n in sc.species_names])[sc.species]
+        f = _forward(sc.heading)
+        tails, fronts = sc.position - f * length[:, None], sc.position + f * FRONT_LENGTHS * length[:, None]
+        for a in range(sc.n_fish):
+            for b in range(a + 1, sc.n_fish):
+                d = segment_segment(*fronts[a], *tails[a], *fronts[b], *tails[b])
+                assert d >= GAP_LENGTHS * min(length[a], length[b]) - 1e-9, (seed, a, b, d)
+    assert loaded >= 5

@@ -34,20 +34,46 @@ MAX_ROUNDS = 2_000
 HEADING_ROUNDS = 60  # draws of a given fish's heading, to clear its body of the world and the given fish
 
 
+BEAT_PHASES = 256  # phases of a tail beat a given fish is posed at (a trout's tail tip moves ≤ 0.3 mm between)
+
+
+@cache
+def tail_beat(name: str) -> np.ndarray:
+    """(BEAT_PHASES, P, 3) m: the midline points of a cruising fish of species ``name``, its head tip at the origin
+    heading +X_w, level, over a tail beat: where a given fish's points may lie from its first step, whatever phase
+    the seed starts its tail at (a trout given 1 mm from a wall beat its tail through it, 8–10 violations)."""
+    sp = get_species(name)
+    fish = FishState(species=np.zeros(BEAT_PHASES, np.int64), position=np.zeros((BEAT_PHASES, 3)),
+                     rotation=heading_rotation(np.zeros(BEAT_PHASES)), speed=np.full(BEAT_PHASES, sp.cruise_speed_mps),
+                     phase=np.linspace(0.0, 2.0 * np.pi, BEAT_PHASES, endpoint=False))
+    return pose_now(SpeciesTable.of((sp,)), default_library(), fish)
+
+
+def step_m(name: str) -> float:
+    """m a point of a given fish may move in its first step besides its tail beat: a step at twice its cruising
+    speed."""
+    return 2.0 * get_species(name).cruise_speed_mps * MAX_DT
+
+
 @cache
 def swing_m(name: str) -> np.ndarray:
     """(P,) m: how far each midline point of a cruising fish of species ``name`` comes from its place on the
-    straight body over a tail beat (posed at 256 phases), plus a step at twice the cruising speed: the water a
-    given fish needs around its straight body from its first step, whatever phase its tail beat starts at (a
-    trout given 1 mm from a wall beat its tail through it: 8–10 violations; two trout side by side 21.5 mm apart,
-    accepted straight, overlapped by up to 7.7 mm every step)."""
-    sp, phases = get_species(name), 256
-    fish = FishState(species=np.zeros(phases, np.int64), position=np.zeros((phases, 3)),
-                     rotation=heading_rotation(np.zeros(phases)), speed=np.full(phases, sp.cruise_speed_mps),
-                     phase=np.linspace(0.0, 2.0 * np.pi, phases, endpoint=False))
-    posed = pose_now(SpeciesTable.of((sp,)), default_library(), fish)
-    straight = -sp.points_m[:, None] * np.array([1.0, 0.0, 0.0])  # heading 0: +X_w, the head tip at the origin
-    return np.linalg.norm(posed - straight, axis=-1).max(axis=0) + 2.0 * sp.cruise_speed_mps * MAX_DT
+    straight body over a tail beat (`tail_beat`), and a step (`step_m`): two given fish, their radii widened by
+    it, keep apart from their first step (two trout side by side 21.5 mm apart, accepted straight, overlapped by
+    up to 7.7 mm every step). In every direction, though the beat is sideways: fish one above another are kept
+    as far apart as side by side."""
+    straight = -get_species(name).points_m[:, None] * np.array([1.0, 0.0, 0.0])  # heading 0: +X_w, head at 0
+    return np.linalg.norm(tail_beat(name) - straight, axis=-1).max(axis=0) + step_m(name)
+
+
+def beat_clearance(world, position, heading, name) -> np.ndarray:
+    """(K, P) m: the least clearance to the world of each midline point of given fish (heads at position (K, 3),
+    level, at heading (K,) rad) over its tail beat (`tail_beat`), less a step (`step_m`): below 0, the fish's
+    first steps could take that point out of the water or into an obstacle."""
+    beat = tail_beat(name)
+    points = position[:, None, None, :] + np.einsum("kij,bpj->kbpi", heading_rotation(heading), beat)
+    clear = world.clearance(points.reshape(-1, 3)).reshape(len(position), len(beat), -1)
+    return clear.min(axis=1) - step_m(name)
 
 
 def _forward(heading):
@@ -197,15 +223,14 @@ def _draw_headings(world, rng, given, tolerance, origin, rounds=HEADING_ROUNDS):
     free = np.concatenate(drawn) if drawn else np.zeros(0, bool)
     if not free.any():
         return headings
-    swing = np.concatenate([np.broadcast_to(swing_m(g.species), (len(p), len(swing_m(g.species))))
-                            for _, g, p, _ in given])
     for _ in range(rounds):
         bodies = _bodies([(i, g, p, h) for (i, g, p, _), h in zip(given, headings, strict=True)])
-        points, where = bodies[0], bodies[-1]
+        where = bodies[-1]
         out = _overlaps(world, bodies, tolerance)
         bad = out >= 0  # both fish of an overlapping pair
         bad[out[out >= 0]] = True
-        bad |= (world.clearance(points.reshape(-1, 3)).reshape(points.shape[:2]) < swing).any(axis=1)
+        bad |= np.concatenate([(beat_clearance(world, p, h, g.species) < 0).any(axis=1)  # once per group
+                               for (_, g, p, _), h in zip(given, headings, strict=True)])
         redo = np.flatnonzero(bad & free)
         if len(redo) == 0:
             return headings
@@ -290,8 +315,8 @@ def _given(world, rng, g, g_index, origin):
 
 def _check_given(world, p, h, name, where):
     """FishmotionError for the first of the given heads p (K, 3) of species ``name`` out of the water or in an
-    obstacle, or (where headings h (K,) rad are given, not None) whose straight body leaves its tail beat
-    (`swing_m`) too little water."""
+    obstacle, or (where headings h (K,) rad are given, not None) whose body, straight or as its tail beats
+    (`beat_clearance`), reaches out of the water or into an obstacle."""
     outside = (p[:, 0] < 0) | (p[:, 0] > world.size[0]) | (p[:, 2] < 0) | (p[:, 2] > world.size[2]) | \
         (p[:, 1] > world.size[1]) | (p[:, 1] < world.seabed.height_at(p[:, 0], p[:, 2]))
     inside = world.inside_obstacle(p)
@@ -303,15 +328,15 @@ def _check_given(world, p, h, name, where):
     if h is None:  # (no headings: the heads only)
         return
     points = _midline(p, h, name)
-    short = world.clearance(points.reshape(-1, 3)).reshape(points.shape[:2]) - swing_m(name)
-    bad = np.flatnonzero(short.min(axis=1) < 0)
-    if len(bad):
-        i = bad[0]
-        j = int(np.argmin(short[i]))
-        raise FishmotionError(f"{where}[{i}]: at the heading given its body comes within "
-                              f"{(short[i, j] + swing_m(name)[j]) * 1000:.3g} mm of the water's edges or an "
-                              f"obstacle (midline point {j}), where its tail beat needs {swing_m(name)[j] * 1000:.3g}"
-                              " mm; move it or turn it")
+    straight = world.clearance(points.reshape(-1, 3)).reshape(points.shape[:2]).min(axis=1)
+    beat = beat_clearance(world, p, h, name)
+    for i in np.flatnonzero((straight < 0) | (beat.min(axis=1) < 0))[:1]:  # the first bad one
+        if straight[i] < 0:
+            raise FishmotionError(f"{where}[{i}]: the body reaches out of the water or into an obstacle")
+        j = int(np.argmin(beat[i]))
+        raise FishmotionError(f"{where}[{i}]: at the heading given its tail beat would carry midline point {j} "
+                              f"{-beat[i, j] * 1000:.3g} mm too near the water's edges or an obstacle (keeping "
+                              f"{step_m(name) * 1000:.2g} mm for a step); move it or turn it")
 
 
 def _draw(world, rng, count, length, name, where, rounds=60):
