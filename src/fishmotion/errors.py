@@ -34,6 +34,11 @@ def option(name: str) -> str:
     return f"--{name}" if _AS_FLAGS.get() else name
 
 
+def flag_hint(name: str) -> str:
+    """" (--name)" after a remedy where the command line runs ("fewer fish (--fish)"), else nothing."""
+    return f" (--{name})" if _AS_FLAGS.get() else ""
+
+
 @contextmanager
 def as_flags():
     """Inside, `option` names parameters as the command line's flags."""

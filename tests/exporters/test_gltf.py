@@ -227,10 +227,15 @@ def test_a_file_that_cannot_be_assembled_or_held_is_refused_before_the_run(tmp_p
     from fishmotion.exporters.gltf import GLB_MOST_BYTES, GlbWriter, _Glb
 
     out = tmp_path / "tank.glb"
-    with pytest.raises(FishmotionError, match=r"100000 fish × 301 frames, animated as swimming fish are, take 9.03 GB, "
-                                              r"past the 4,294,967,295 bytes a .glb file can hold"):
+    with pytest.raises(FishmotionError, match=r"100000 fish × 301 frames, swimming, take at least 8.27 GB, past "
+                                              r"the 4,294,967,295 bytes a .glb file can hold; use fewer fish, "
+                                              r"fewer frames, fewer seconds or .parquet"):
         check_disk_room(exporter_for(out), out, 100_000, 301)
-    check_disk_room(exporter_for(out), out, 100, 301)  # 100 fish: 9 MB
+    check_disk_room(exporter_for(out), out, 100, 301)  # 100 fish: 8.3 MB
+    check_disk_room(exporter_for(out), out, 1, 15_000_001)  # one cruising fish: 4.02 GB (its fins still), fits
+    with pytest.raises(FishmotionError, match=r"1 fish × 16000001 frames, swimming, take at least 4.35 GB, past the "
+                                              r"4,294,967,295 bytes a .glb file can hold; use fewer frames"):
+        check_disk_room(exporter_for(out), out, 1, 16_000_001)  # (no --fish: a motion has one fish)
     monkeypatch.setattr(exporters, "available_memory", lambda: 10**8)  # 100 MB
     with pytest.raises(FishmotionError, match=r"a .glb file is assembled in memory at the end of the run, and 1000 "
                                               r"fish × 301 frames take at least 157 MB of it, where 100 MB is"):

@@ -15,7 +15,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from ..errors import FishmotionError, option, write_error
+from ..errors import FishmotionError, flag_hint, write_error
 
 # suffix -> (module, class, what it writes)
 EXPORTERS = {
@@ -82,7 +82,9 @@ def not_an_input(out, *inputs) -> None:
 
 
 def available_memory() -> int | None:
-    """Bytes of memory the system can give without swapping (Linux's MemAvailable), or None where it cannot say."""
+    """Bytes of memory the system can give without swapping (Linux's MemAvailable), or None where it cannot say.
+    It counts no swap (a machine that swaps may be refused a run it could finish) and knows no container's limit
+    (there the check may let through a run that the limit ends)."""
     try:
         with open("/proc/meminfo") as f:
             for line in f:
@@ -99,33 +101,33 @@ def check_disk_room(sink, out, n_fish, n_frames) -> None:
     wanted ~12 GB): sink is the writer made for out (which refused a missing folder), n_frames the run's."""
     from ..species import N_POINTS
 
+    ways = [f"fewer frames{flag_hint('fps')}", "fewer seconds"]
+    if n_fish > 1:  # (a motion's one fish: no --fish to give)
+        ways.insert(0, f"fewer fish{flag_hint('fish')}")
+    suffix = Path(out).suffix.lower()
     animated = getattr(sink, "animated_bytes", None)
     if animated is not None and animated(n_fish, n_frames)[0] > animated(n_fish, n_frames)[1]:
         size, most = animated(n_fish, n_frames)
         raise FishmotionError(
-            f"cannot write {str(out)!r}: {n_fish} fish × {n_frames} frames, animated as swimming fish are, take "
-            f"{size / 1e9:.3g} GB, past the {most:,} bytes a {Path(out).suffix.lower()} file can hold; use fewer "
-            f"fish ({option('fish')}), fewer frames ({option('fps')}) or fewer seconds, or .parquet")
+            f"cannot write {str(out)!r}: {n_fish} fish × {n_frames} frames, swimming, take at least "
+            f"{size / 1e9:.3g} GB, past the {most:,} bytes a {suffix} file can hold; use {', '.join(ways)} or "
+            ".parquet")
     in_memory, available = getattr(sink, "least_memory", None), available_memory()
     if in_memory is not None and available is not None and in_memory(n_fish, n_frames) > available:
         need_text, free_text = _sizes(in_memory(n_fish, n_frames), available)
         raise FishmotionError(
-            f"cannot write {str(out)!r}: a {Path(out).suffix.lower()} file is assembled in memory at the end of the "
-            f"run, and {n_fish} fish × {n_frames} frames take at least {need_text} of it, where {free_text} is "
-            f"available; use fewer fish ({option('fish')}), fewer frames ({option('fps')}) or fewer seconds, or a "
-            ".parquet table, written as the run goes")
+            f"cannot write {str(out)!r}: a {suffix} file is assembled in memory at the end of the run, and "
+            f"{n_fish} fish × {n_frames} frames take at least {need_text} of it, where {free_text} is available; "
+            f"use {', '.join(ways)} or a .parquet table, written as the run goes")
     least = getattr(sink, "least_bytes", None)
     if least is None:
         return
     need, free = least(n_fish, n_frames), shutil.disk_usage(Path(os.path.realpath(out)).parent).free
     if need > free:
         need_text, free_text = _sizes(need, free)
-        ways = [f"fewer frames ({option('fps')})", "fewer seconds"]
-        if n_fish > 1:
-            ways.insert(0, f"fewer fish ({option('fish')})")
-            # for one fish Parquet is the bigger (155–163 bytes a row, CSV 96–134); from 2 fish on, the smaller
-            if Path(out).suffix.lower() == ".csv":
-                ways.insert(0, ".parquet (~7× smaller than .csv at 100 fish)")
+        # for one fish Parquet is the bigger (155–163 bytes a row, CSV 96–134); from 2 fish on, the smaller
+        if n_fish > 1 and suffix == ".csv":
+            ways.insert(0, ".parquet (~7× smaller than .csv at 100 fish)")
         raise FishmotionError(
             f"cannot write {str(out)!r}: {n_fish} fish × {N_POINTS} points × {n_frames} frames take at least "
             f"{need_text}, and its disk has {free_text} free; use {', '.join(ways[:-1])} or {ways[-1]}")

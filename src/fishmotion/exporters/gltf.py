@@ -12,9 +12,10 @@ Layout (glTF 2.0 spec, https://registry.khronos.org/glTF/specs/2.0/glTF-2.0.html
 
 Frames arrive one at a time; only the small per-frame arrays the file needs (time, root pose, 18 joint angles per
 fish) are kept, and the file is assembled at ``close`` and renamed into place (`AtomicFile`).
-Cost: ~0.4 KB per fish per frame on disk, and about as much memory more (10k fish: 0.38 KB a fish-frame, measured
-by peak memory over 1 and 2 s); assembling is NumPy over all fish at once (the joints' quaternions a block of
-frames at a time), plus one JSON entry per fish and channel. A run whose file cannot be assembled in the memory
+Cost: at most 0.3 KB per fish per frame on disk and ~6 KB of JSON per fish; in memory at least 520 bytes per fish
+per frame at once while the file is assembled (peaks measured at 10k fish: 0.90 GB for 31 frames, 1.02 GB for 61);
+assembling is NumPy over all fish at once (the joints' quaternions a block of frames at a time), plus one JSON
+entry per fish and channel. A run whose file cannot be assembled in the memory
 available is refused before it starts (`least_memory`, a lower bound; `exporters.check_disk_room`).
 """
 
@@ -39,9 +40,11 @@ _NODE_NAMES = ("root", *[f"spine{j:02d}" for j in range(1, 16)], "fin_l", "fin_r
 _SAME = 1e-7  # a channel whose values all lie this close to its first is constant
 QUAT_FRAMES = 32  # frames whose joint rotations are made at once
 GLB_MOST_BYTES = 2**32 - 1  # a .glb's header counts its length in 32 bits (glTF 2.0, "Binary glTF Layout")
-# bytes of the binary chunk a fish adds a frame where all its channels animate, as a swimming fish's do: its
-# root's translation (VEC3) and 18 joints' rotations (VEC4), float32
-ANIMATED_BYTES_PER_FISH_FRAME = 3 * 4 + 18 * 4 * 4
+# bytes a swimming fish adds to the binary chunk a frame at least: its root's translation (VEC3) and its root's and
+# 15 spine joints' rotations (VEC4), float32 (a cruising fish's fins stay still: no channel); and the JSON a fish
+# takes at least (its 19 nodes and skin; ~6.1 KB measured, with its channels)
+SWIMMING_BYTES_PER_FISH_FRAME = 3 * 4 + 16 * 4 * 4
+JSON_LEAST_PER_FISH = 2_000
 
 
 def matrix_to_quaternion(m):
@@ -276,16 +279,19 @@ class GlbWriter:
         self.path = Path(path)
         self.file: AtomicFile | None = None
 
-    # bytes a fish's frame holds at least as the file is assembled: as kept (position 12, root quaternion 32, 18
-    # joint angles 72), stacked over the frames (as much again) and as the joints' float32 quaternions (288);
-    # measured at 10k fish: ~380 more a frame, as the file takes on disk (before the sixteenth session ~1,170)
+    # bytes a fish's frame holds at least, all at once, as the file is assembled: as kept (position 12, root
+    # quaternion 32, 18 joint angles 72), stacked over the frames (as much again) and as the joints' float32
+    # quaternions (288). Peak memory measured at 10k fish: 0.90 GB for 31 frames, 1.02 GB for 61 (1.36 and 1.71
+    # before the sixteenth session made the quaternions a block of frames at a time)
     LEAST_MEMORY_PER_FISH_FRAME = 2 * (12 + 32 + 72) + 18 * 4 * 4
 
     @classmethod
     def animated_bytes(cls, n_fish: int, n_frames: int) -> tuple[int, int] | None:
-        """(the binary chunk's bytes where every fish animates, the most the format holds): a run past it is
-        refused before it starts (large-100k for 10 s made 9 GB of frames and then failed)."""
-        return ANIMATED_BYTES_PER_FISH_FRAME * n_fish * n_frames, GLB_MOST_BYTES
+        """(bytes the file takes at least where every fish swims, the most the format holds): a run past it is
+        refused before it starts (large-100k for 10 s made 9 GB of frames and then failed at the end, where a
+        run whose fish mostly rest still is)."""
+        least = SWIMMING_BYTES_PER_FISH_FRAME * n_fish * n_frames + 4 * n_frames + JSON_LEAST_PER_FISH * n_fish
+        return least, GLB_MOST_BYTES
 
     @classmethod
     def least_memory(cls, n_fish: int, n_frames: int) -> int:
