@@ -215,28 +215,38 @@ def check_given(world, groups, origin, *, tolerance):
 
 
 def _draw_headings(world, rng, given, tolerance, origin, rounds=HEADING_ROUNDS):
-    """The headings (K,) of each given group, those not given drawn from rng: where a drawn one puts the straight
-    body out of the water, into an obstacle or into another given fish (`_overlapping`), it is drawn again, round
-    after round; FishmotionError naming the first fish no round cleared."""
+    """The headings (K,) of each given group, those not given drawn from rng: where a drawn one brings the fish's
+    tail beat too near the world (`beat_clearance`) or its body too near another given fish (`_overlapping`), it is
+    drawn again, round after round; FishmotionError naming the first fish no round cleared."""
     drawn = [np.zeros(len(p), bool) if h is not None else np.ones(len(p), bool) for _, _, p, h in given]
     headings = [h if h is not None else rng.uniform(-np.pi, np.pi, len(p)) for _, _, p, h in given]
     free = np.concatenate(drawn) if drawn else np.zeros(0, bool)
     if not free.any():
         return headings
+    position = np.concatenate([p for _, _, p, _ in given])
+    species = np.array([g.species for _, g, p, _ in given for _ in range(len(p))])
+    near_world = np.zeros(len(position), bool)  # a drawn heading's tail beat too near the world (given: checked)
+
+    def beat_near(ids):  # the tail beats of fish ids, at their headings now (those not redrawn keep theirs)
+        flat = np.concatenate(headings)
+        for name in np.unique(species[ids]):  # once per species
+            sel = ids[species[ids] == name]
+            near_world[sel] = (beat_clearance(world, position[sel], flat[sel], name) < 0).any(axis=1)
+
+    beat_near(np.flatnonzero(free))
     for _ in range(rounds):
         bodies = _bodies([(i, g, p, h) for (i, g, p, _), h in zip(given, headings, strict=True)])
         where = bodies[-1]
         out = _overlaps(world, bodies, tolerance)
         bad = out >= 0  # both fish of an overlapping pair
         bad[out[out >= 0]] = True
-        bad |= np.concatenate([(beat_clearance(world, p, h, g.species) < 0).any(axis=1)  # once per group
-                               for (_, g, p, _), h in zip(given, headings, strict=True)])
-        redo = np.flatnonzero(bad & free)
+        redo = np.flatnonzero((bad | near_world) & free)
         if len(redo) == 0:
             return headings
         flat = np.concatenate(headings)
         flat[redo] = rng.uniform(-np.pi, np.pi, len(redo))
         headings = np.split(flat, np.cumsum([len(p) for _, _, p, _ in given])[:-1])
+        beat_near(redo)
     raise FishmotionError(f"scenario {origin}: {where[redo[0]]}: no heading of {rounds} drawn keeps its body clear "
                           "of the water's edges, the obstacles and the other given fish; give headings_deg or move it")
 
