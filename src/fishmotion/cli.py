@@ -184,7 +184,7 @@ def demo(scenario_arg, out, scenario, fish, seconds, fps, size, camera, seed, st
     from .exporters import not_an_input
     from .render.demo import cost_profile, run_demo
     from .simulation import frame_count
-    from .tank import summary
+    from .tank import violations_line
 
     if scenario_arg is not None and scenario is not None and scenario_arg != scenario:
         raise FishmotionError(f"two scenarios given: {scenario_arg!r} and --scenario {scenario!r}")
@@ -203,7 +203,7 @@ def demo(scenario_arg, out, scenario, fish, seconds, fps, size, camera, seed, st
                    f"({wall / max(sim.state.time, 1e-9):.2f} s per simulated second)", err=True)
     if still:
         click.echo(f"wrote {still}", err=True)
-    click.echo(summary(sim).splitlines()[1], err=True)  # the guarantees: "violations 0: wall 0, …"
+    click.echo(violations_line(sim.guard), err=True)
     click.echo("cost profile (as the paper's Table 3, share of the work):", err=True)
     for name, spent, percent in cost_profile(sim.timings, getattr(writer, "timings", None), wall):
         click.echo(f"  {name:28} {spent:7.2f} s {percent:5.1f} %", err=True)
@@ -231,8 +231,6 @@ def live(scenario, fish, size, seed, frames, screenshot):
 def _picture(out, size, camera) -> dict:
     """The writer options of --size and --camera (a video takes both, a sheet of snapshots its size); refused for
     any other output."""
-    from pathlib import Path
-
     from .exporters import PICTURE_SUFFIXES, VIDEO_SUFFIXES, exporter_class
     from .render.camera import parse_camera
 
@@ -289,7 +287,6 @@ def tank(scenario, out, fish, seconds, fps, seed, size, camera):
     Prints a summary to stderr: violations of the guarantees, motions chosen, smallest clearances, steps/s.
     """
     import time
-    from pathlib import Path
 
     from .exporters import VIDEO_SUFFIXES, check_disk_room, exporter_for, not_an_input
     from .simulation import frame_count

@@ -106,15 +106,16 @@ def check_disk_room(sink, out, n_fish, n_frames) -> None:
         ways.insert(0, f"fewer fish{flag_hint('fish')}")
     suffix = Path(out).suffix.lower()
     animated = getattr(sink, "animated_bytes", None)
-    if animated is not None and animated(n_fish, n_frames)[0] > animated(n_fish, n_frames)[1]:
-        size, most = animated(n_fish, n_frames)
+    size, most = animated(n_fish, n_frames) if animated is not None else (0, 0)
+    if size > most:
         raise FishmotionError(
             f"cannot write {str(out)!r}: {n_fish} fish × {n_frames} frames, swimming, take at least "
             f"{size / 1e9:.3g} GB, past the {most:,} bytes a {suffix} file can hold; use {', '.join(ways)} or "
             ".parquet")
     in_memory, available = getattr(sink, "least_memory", None), available_memory()
-    if in_memory is not None and available is not None and in_memory(n_fish, n_frames) > available:
-        need_text, free_text = _sizes(in_memory(n_fish, n_frames), available)
+    held = in_memory(n_fish, n_frames) if in_memory is not None else 0
+    if available is not None and held > available:
+        need_text, free_text = _sizes(held, available)
         raise FishmotionError(
             f"cannot write {str(out)!r}: a {suffix} file is assembled in memory at the end of the run, and "
             f"{n_fish} fish × {n_frames} frames take at least {need_text} of it, where {free_text} is available; "

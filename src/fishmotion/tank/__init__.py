@@ -32,7 +32,7 @@ from .scenario import Scenario, load_scenario, scenario_names  # noqa: E402
 from .world import Obstacle, Seabed, World  # noqa: E402
 
 __all__ = ["Obstacle", "Scenario", "Seabed", "World", "load_scenario", "scenario_names", "summary",
-           "tank_simulation"]
+           "tank_simulation", "violations_line"]
 
 
 def tank_simulation(scenario: Scenario | str | os.PathLike) -> Simulation:
@@ -77,7 +77,7 @@ def summary(sim: Simulation, wall_s: float | None = None) -> str:
     turns = sum(v for k, v in b.chosen.items() if k in TURNS)
     lines = [
         f"fish {sim.state.n}, steps {sim.steps}, simulated {sim.state.time:.2f} s, {rate:.0f} steps/s",
-        f"violations {g.total}: " + ", ".join(f"{k} {v}" for k, v in g.violations.items()),
+        violations_line(g),
         "motions chosen: " + (", ".join(f"{k} {v}" for k, v in sorted((+b.chosen).items())) or "none")
         + f"; no free candidate {_times(b.stuck)}; held still {_times(held)}"
         + (" (" + ", ".join(f"{k} {v}" for k, v in sorted(held_for.items())) + ")" if held_for else ""),
@@ -93,6 +93,11 @@ def summary(sim: Simulation, wall_s: float | None = None) -> str:
     if g.first:
         lines.append("first violations (time s, fish, kind): " + ", ".join(map(str, g.first)))
     return "\n".join(lines)
+
+
+def violations_line(guard: Guard) -> str:
+    """The summary's line on the guarantees: "violations 0: wall 0, surface 0, …" (the demo prints it too)."""
+    return f"violations {guard.total}: " + ", ".join(f"{k} {v}" for k, v in guard.violations.items())
 
 
 def _times(n: int) -> str:

@@ -224,7 +224,7 @@ def _draw_headings(world, rng, given, tolerance, origin, rounds=HEADING_ROUNDS):
     if not free.any():
         return headings
     position = np.concatenate([p for _, _, p, _ in given])
-    species = np.array([g.species for _, g, p, _ in given for _ in range(len(p))])
+    species = np.repeat([g.species for _, g, _, _ in given], [len(p) for _, _, p, _ in given])  # by group
     near_world = np.zeros(len(position), bool)  # a drawn heading's tail beat too near the world (given: checked)
 
     def beat_near(ids):  # the tail beats of fish ids, at their headings now (those not redrawn keep theirs)
