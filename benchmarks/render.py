@@ -219,7 +219,7 @@ def main() -> None:
 
     seconds = 4.0 if args.quick else 20.0
     with tempfile.TemporaryDirectory() as tmp:
-        sim, writer, wall = run_demo(Path(tmp) / "demo.mp4", seconds=seconds)
+        sim, writer, wall, _ = run_demo(Path(tmp) / "demo.mp4", seconds=seconds)
     print(f"\ndemo end to end: {seconds:g} s of 1280x720 video at 30 fps, 100 fish in paper-fig13: "
           f"made in {wall:.1f} s = {wall / seconds:.2f}x its running time (target ≤ 2x)")
     for name, spent, percent in cost_profile(sim.timings, writer.timings, wall):

@@ -283,7 +283,7 @@ def test_small_things_a_user_review_found(tmp_path, capsys):
     one_line(["tank", "paper-50", "--fish", "100000", "--out", out], "scenario paper-50: ")
     sim = tank_simulation(load_scenario("paper-50", fish=1, seconds=0.1))
     sim.run(0.1, 30)
-    assert "mm, one fish: no gap between bodies" in summary(sim) and "no two bodies within" not in summary(sim)
+    assert ", one fish: no gap between bodies" in summary(sim) and "no two bodies within" not in summary(sim)
 
 
 def test_a_clip_that_ends_before_its_motion_says_so(tmp_path, capsys):

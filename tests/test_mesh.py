@@ -57,7 +57,7 @@ def test_bent_skin_follows_the_spine(name):
     gesture[0, 5] = 0.3
     yaw = segment_yaw(table, np.zeros(1, int), phase, intensity, gesture)[0]
     points = pose_points(table, np.zeros(1, int), np.zeros((1, 3)), np.eye(3)[None], phase, intensity, gesture)[0]
-    out = skin(mesh, sp, yaw, gesture[0])
+    out = skin(mesh, sp, yaw, gesture[0]) + points[0]  # rooted at the head tip, which swings (Eq. 1)
     tip = np.argmin(mesh.positions[:, 0])  # a caudal lobe tip, level with the tail tip but above or below it
     lobe = np.array([0.0, mesh.positions[tip, 1], 0.0])
     np.testing.assert_allclose(out[tip], points[-1] + lobe, atol=1e-6)

@@ -13,6 +13,7 @@ from fishmotion import (
     simulate_motion,
     start_motion,
 )
+from fishmotion.api import motion_setup
 from fishmotion.play import current_gesture
 from fishmotion.skeleton import joint_frames, pose_now, pose_points
 from fishmotion.species import N_POINTS, SpeciesTable
@@ -41,16 +42,33 @@ def test_tail_beats_at_v_over_lambda(species_name):
     assert 1 / period == pytest.approx(sp.wave_speed_mps / sp.wavelength_m, rel=0.01)
 
 
-def test_tail_sweeps_a_fifth_of_body_length(trout):
-    """Trout tail-tip amplitude ≈ 0.2 L peak to peak (Bainbridge 1958); within 5 %."""
+def test_tail_sweeps_about_a_fifth_of_body_length(trout):
+    """Trout tail-tip amplitude about 0.2 L peak to peak (Bainbridge 1958). The paper's A(x) on an inextensible
+    spine gives 0.23 L: within 20 %."""
     rec = simulate_motion("cruise", seconds=4, fps=200)
     tail = lateral(rec)[:, -1]
-    assert np.ptp(tail) / trout.length_m == pytest.approx(0.2, rel=0.05)
+    assert np.ptp(tail) / trout.length_m == pytest.approx(0.2, rel=0.2)
+
+
+def test_the_body_wave_has_the_envelope_of_fig_3(species_name):
+    """Each point's sideways swing about the path, fitted at the tail-beat frequency, is Eq. 1's A(x) (Fig. 3): the
+    head tip swings A(0), the neck least, within 3 % over the front half. Behind it the inextensible spine turns
+    each segment by the wave's slope, which reaches less far sideways than the slope's own rise, so the tail
+    swings less than A(x) (for the trout 78 % of it at the tail tip), never more."""
+    from fishmotion.figures import swum_envelope  # what `fishmotion figure envelope` draws beside A(x)
+
+    sp = get_species(species_name)
+    swing, a = swum_envelope(species_name), np.asarray(sp.amplitude)  # (17,) / L
+    front = sp.points_m <= 0.5 * sp.length_m
+    np.testing.assert_allclose(swing[front], a[front], rtol=0.03)
+    assert swing[0] == pytest.approx(a[0], rel=0.01)
+    assert np.argmin(swing[:7]) == np.argmin(a[:7])  # the neck
+    assert np.all(swing <= 1.01 * a) and swing[-1] > 0.7 * a[-1]
 
 
 def test_neck_swings_least_and_tail_most(trout):
     rec = simulate_motion("cruise", seconds=4, fps=200)
-    # relative to the body's mean line: the head tip rides the path, the body swings about it
+    # segment directions, free of the body's sideways swing about the path
     sway = np.ptp(rec.stack("yaw")[:, 0], axis=0)  # swing of each segment's direction
     assert np.argmax(sway) == len(sway) - 1  # the caudal fin swings most
     assert np.argmin(sway[:6]) in (1, 2)  # the segments at the neck least (Fig. 3)
@@ -75,19 +93,26 @@ def test_wave_travels_from_head_to_tail(species_name):
 def test_joint_frames_match_points(trout_table):
     rec = simulate_motion("c-turn", seconds=2, fps=30)
     f = rec.frames[20]
-    trans, rots = joint_frames(trout_table, rec.info.species, f.position, f.rotation, f.yaw, f.gesture)
+    trans, rots = joint_frames(trout_table, rec.info.species, f.points[:, 0], f.rotation, f.yaw, f.gesture)
     np.testing.assert_allclose(trans[:, :16], f.points[:, :16], atol=1e-9)
     np.testing.assert_allclose(rots @ np.swapaxes(rots, -1, -2), np.broadcast_to(np.eye(3), rots.shape), atol=1e-9)
     np.testing.assert_allclose(np.linalg.det(rots), 1.0, atol=1e-9)
 
 
 def test_numba_pose_matches_numpy_reference(trout_table):
-    """The hot kernel equals a plain composition of the segment directions from `segment_yaw`."""
-    rec = simulate_motion("c-turn", seconds=2, fps=30)
-    for f in rec.frames[::7]:
+    """The hot kernel equals a plain composition of the segment directions from `segment_yaw`, from the head tip
+    where Eq. 1 puts it: Z_b(0, t) = A(0)·sin(−ω t)·I to the fish's left of the body frame's origin."""
+    sim = motion_setup("c-turn")
+    a0 = trout_table.amplitude_m[0, 0]
+    for _ in range(6):
+        sim.run(0.3, 30)
+        st, f = sim.state, sim.frame()
         seg = trout_table.segment_m[0]
+        # along forward, up and the fish's right (−Z_b), the rotation's columns: Z_b(0, t) to the left is
+        # A(0)·sin(ω t)·I to the right
+        head = np.array([0.0, 0.0, a0 * np.sin(st.phase[0]) * st.intensity[0]])
         body = np.stack([-np.cumsum(seg * np.cos(f.yaw[0])), np.zeros(16), np.cumsum(seg * np.sin(f.yaw[0]))], -1)
-        ref = f.position[0] + np.vstack([np.zeros(3), body]) @ f.rotation[0].T
+        ref = f.position[0] + (np.vstack([np.zeros(3), body]) + head) @ f.rotation[0].T
         np.testing.assert_allclose(f.points[0], ref, atol=1e-9)
 
 

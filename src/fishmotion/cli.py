@@ -170,8 +170,10 @@ def figure(name, out, species):
               help="Video (.mp4, .gif) or snapshot sheet (.png).")
 @click.option("--scenario", default=None, help="The same as SCENARIO.  [default: paper-fig13]")
 @click.option("--fish", default=None, type=int, help="Number of fish (default: the scenario's; paper-fig13: 100).")
-@click.option("--seconds", default=20.0, show_default=True, type=float, help="Length of the video.")
-@click.option("--fps", default=30.0, show_default=True, type=float, help="Frames per second.")
+@click.option("--seconds", default=None, type=float,
+              help="Length of the video (default: the scenario's run.seconds; paper-fig13: 20).")
+@click.option("--fps", default=None, type=float,
+              help="Frames per second (default: the scenario's run.fps; paper-fig13: 30).")
 @click.option("--size", default="1280x720", show_default=True, help="Picture size, WIDTHxHEIGHT pixels.")
 @click.option("--camera", default="front", show_default=True, help="front, top, follow[:K] or orbit.")
 @click.option("--seed", default=None, type=int, help="Random seed (default: the scenario's).")
@@ -193,9 +195,10 @@ def demo(scenario_arg, out, scenario, fish, seconds, fps, size, camera, seed, st
     not_an_input(still, scenario)
     with _notes():
         with progress_bar("demo") as progress, _writing(out):
-            sim, writer, wall = run_demo(out, scenario=scenario, fish=fish, seconds=seconds, fps=fps,
-                                         size=_parse_size(size), camera=camera, seed=seed, still=still,
-                                         progress=progress)
+            sim, writer, wall, sc = run_demo(out, scenario=scenario, fish=fish, seconds=seconds, fps=fps,
+                                             size=_parse_size(size), camera=camera, seed=seed, still=still,
+                                             progress=progress)
+        fps = sc.fps
         n_frames = frame_count(sim.state.time, fps)
         # on stderr, as tank and motion report (stdout stays free for a pipe)
         click.echo(f"wrote {out}: {sim.state.n} fish ({Path(scenario).name.removesuffix('.toml')}), "
@@ -238,8 +241,9 @@ def _picture(out, size, camera) -> dict:
     suffix = Path(out).suffix.lower()
     if (size is not None or camera is not None) and suffix not in PICTURE_SUFFIXES:
         given = "--size" if camera is None else "--camera" if size is None else "--size and --camera"
-        raise FishmotionError(f"{given}: for a video or a sheet of snapshots ({', '.join(PICTURE_SUFFIXES)}), not "
-                              f"{suffix or 'a file without a suffix'}")
+        takes = (f"a video or a sheet of snapshots ({', '.join(PICTURE_SUFFIXES)})" if camera is None else
+                 f"a video ({', '.join(VIDEO_SUFFIXES)})")  # a sheet has its own views
+        raise FishmotionError(f"{given}: for {takes}, not {suffix or 'a file without a suffix'}")
     options = {}
     if size is not None:
         options["size"] = _parse_size(size)

@@ -13,13 +13,29 @@ from .species import get_species
 FIGURES = ("envelope", "controllable-wave", "speed", "trajectories")
 
 
+def swum_envelope(species: str) -> np.ndarray:
+    """(17,) each midline point's sideways swing about the path of a cruising fish, / L: the amplitude of a sine at
+    the tail-beat frequency fitted to 4 s of the simulated body (A(x) on the inextensible spine)."""
+    from .api import simulate_motion
+
+    s = get_species(species)
+    rec = simulate_motion("cruise", seconds=4.0, fps=200.0, species=species)
+    t, side = rec.times, -rec.stack("points")[:, 0, :, 2]  # heading +X: the fish's left is −Z
+    w = 2 * np.pi * s.wave_speed_mps / s.wavelength_m
+    fit = np.linalg.lstsq(np.c_[np.sin(w * t), np.cos(w * t), np.ones_like(t)], side, rcond=None)[0]
+    return np.hypot(fit[0], fit[1]) / s.length_m
+
+
 def _figure_envelope(fig, species):
     s = get_species(species)
     x = np.asarray(s.points_x)
     a = np.asarray(s.amplitude)
     top, bottom = fig.subplots(2, 1, sharex=True)
-    top.plot(x, a, "o-", color="tab:blue")
+    top.plot(x, a, "o-", color="tab:blue", label="A(x), the species' data")
+    top.plot(x, swum_envelope(species), "s:", color="tab:orange", ms=4,
+             label="as swum: each point's swing about the path (the spine turns segments, it does not stretch)")
     top.set_ylabel("A(x) / L")
+    top.legend(fontsize=7, loc="upper left")
     top.set_title(f"Body wave amplitude at the joints ({s.common_name}), Eq. 1 / Fig. 3")
     k = 2 * np.pi * s.length_m / s.wavelength_m
     for i, phase in enumerate(np.linspace(0, 2 * np.pi, 6, endpoint=False)):
@@ -28,7 +44,7 @@ def _figure_envelope(fig, species):
     bottom.plot(x, -a, "k--", lw=0.8)
     bottom.set_xlabel("distance from the head tip, x / L")
     bottom.set_ylabel("Z_b / L")
-    bottom.set_title("Body wave Z_b(x, t) = A(x) sin(2π/λ (x − v t)) at six instants of one beat")
+    bottom.set_title("Body wave Z_b(x, t) = A(x) sin(2π/λ (x − v t)) at six instants of one beat (the formula)")
 
 
 def _figure_controllable(fig, species):
@@ -38,14 +54,14 @@ def _figure_controllable(fig, species):
     rec = simulate_motion("glide", seconds=4.0, fps=200.0, species=species)
     t = rec.times
     intensity = rec.stack("intensity")[:, 0]
-    # the tail tip's sideways position relative to the head tip, toward the fish's left, as simulated
+    # the tail tip's sideways position about the path (the body frame's origin), toward the fish's left, as simulated
     pts = rec.stack("points")[:, 0]
     left = -rec.stack("rotation")[:, 0, :, 2]
-    tail = np.einsum("ti,ti->t", pts[:, -1] - pts[:, 0], left) / s.length_m
+    tail = np.einsum("ti,ti->t", pts[:, -1] - rec.stack("position")[:, 0], left) / s.length_m
     ax = fig.subplots(3, 1, sharex=True)
     normal = simulate_motion("cruise", seconds=4.0, fps=200.0, species=species)
     npts = normal.stack("points")[:, 0]
-    ax[0].plot(t, -(npts[:, -1, 2] - npts[:, 0, 2]) / s.length_m, color="tab:blue")
+    ax[0].plot(t, -(npts[:, -1, 2] - normal.stack("position")[:, 0, 2]) / s.length_m, color="tab:blue")
     ax[0].set_title("normal body wave: tail tip sideways, / L (Eq. 1, cruising)")
     ax[1].plot(t, intensity, color="tab:orange")
     ax[1].set_title("square wave I(t) of a burst-and-glide fish")
@@ -78,12 +94,15 @@ def _figure_trajectories(fig, species):
     s = get_species(species)
     table = SpeciesTable.of((s,))
     ax = fig.subplots(1, 3)
-    for a, (motion, kw, title) in zip(ax, (("c-turn", {"angle_deg": np.array([150.0])}, "(a) C-shape turn"),
-                                           ("l-turn", {}, "(b) L-shape turn"),
-                                           ("s-turn", {}, "(c) S-shape turn"))):
-        p = plan_paths(table, np.zeros(1, int), np.zeros((1, 3)), heading_rotation(np.zeros(1)), motion,
-                       np.ones(1), **kw)
+    start = (table, np.zeros(1, int), np.zeros((1, 3)), heading_rotation(np.zeros(1)))
+    for a, (motion, kw, title) in zip(ax, (("c-turn", {"angle_deg": np.array([150.0])}, "(a) C-shape turn, 150°"),
+                                           ("l-turn", {}, "(b) L-shape turn, 90°: smooth, and sharp (P1 = P2)"),
+                                           ("s-turn", {}, "(c) S-shape turn, offset 1 L"))):
+        p = plan_paths(*start, motion, np.ones(1), **kw)
         curve = bezier(p, np.linspace(0, 1, 200))[0]
+        if motion == "l-turn":  # the paper's Fig. 7b is the sharp one
+            sharp = bezier(plan_paths(*start, motion, np.ones(1), sharp=True), np.linspace(0, 1, 200))[0]
+            a.plot(sharp[:, 0], -sharp[:, 2], ":", color="tab:orange", lw=2)
         # seen from above: x forward to the right of the page, the fish's left (−z) up the page
         a.plot(p[0, :, 0], -p[0, :, 2], "o--", color="grey")
         for i, q in enumerate(p[0]):

@@ -57,7 +57,7 @@ class Stage:
     end: str
     value: float
     next: str | None  # None: the next stage in the list; "" after the last one: the motion ends
-    path: bool  # the head tip follows the motion's Bezier path during this stage
+    path: bool  # the fish (its body frame's origin) follows the motion's Bezier path in this stage
     lead_in: bool  # a stage that only shows the fish before the motion (skipped by `start_motion(skip_lead_in=True)`)
     still: bool = False  # the fish holds still: it does not move, and its wave, their level and its speed stay
     # with fin_brake: the fins drive the fish to this fraction of its cruising speed backward instead of to rest (not
@@ -72,7 +72,7 @@ class Motion:
     description: str
     gestures: dict[str, tuple[float, ...]]  # name -> (17,) degrees
     stages: tuple[Stage, ...]
-    reference_angle_deg: float | None  # gestures scale with angle / reference (C-turns)
+    reference_angle_deg: float | None  # centreline gestures scale with angle / reference (C- and L-turns)
     sided: bool  # gestures mirror for a right turn
     path: str | None  # which path builder shapes this motion's trajectory
 

@@ -27,7 +27,7 @@ class Controls:
     intensity: np.ndarray  # target level of the square wave I(t)
     drag: np.ndarray  # b of Eq. 3, per body length
     fin_brake: np.ndarray  # L/s^2 of active pectoral braking (0 when off)
-    on_path: np.ndarray  # bool: the head tip follows the motion's path
+    on_path: np.ndarray  # bool: the body frame's origin follows the motion's path
     wave: np.ndarray | None = None  # 1.0, or 0.0 where the fish holds still (no motion; phase, level, speed stay)
     fin_to: np.ndarray | None = None  # m/s the fin braking drives toward: 0 (rest), or below 0 (backing off)
 

@@ -17,8 +17,8 @@ A fish leaving a held pose (``relaxing``, set by `fishmotion.play.enter`) first 
 its phase and its stage's clock stay and its level falls to 0 at the edge rate, with no thrust; then it beats from
 nothing.
 
-Position: on a path the head tip advances by arc length u·Δt along the cubic Bezier (Eq. 5–6) and X_b is laid
-along its tangent (Eq. 7); off a path the fish coasts along X_b. Two numba kernels: one for every fish (short
+Position: on a path the body frame's origin advances by arc length u·Δt along the cubic Bezier (Eq. 5–6) and X_b
+is laid along its tangent (Eq. 7); off a path the fish coasts along X_b. Two numba kernels: one for every fish (short
 branch-free loops that vectorise, on one thread), one for the fish on a path (parallel from PARALLEL_MIN_FISH).
 """
 
@@ -192,7 +192,7 @@ def _advance_kernel(dt, one_species, species, position, rotation, speed, phase, 
 
 
 def _path_kernel(dt, position, rotation, heading, speed, path, path_arc, path_s, path_lo, on_path, follow):
-    """The fish on a path (few, and branchy): the head tip advances by arc length along its Bezier."""
+    """The fish on a path (few, and branchy): the body frame's origin advances by arc length along its Bezier."""
     for f in numba.prange(position.shape[0]):
         if follow[f]:
             path_s[f] += speed[f] * dt

@@ -43,7 +43,8 @@ class RecordingInfo:
 class Frame:
     """All fish at one instant. Shapes per fish (N); SI units; world frame (Y up).
 
-    index, time (s); position (N, 3) m, the head tip; rotation (N, 3, 3), the body frame's forward, up and right
+    index, time (s); position (N, 3) m, the body frame's origin (on the path: the head tip of the straight body,
+    about which the head tip swings with Eq. 1); rotation (N, 3, 3), the body frame's forward, up and right
     columns; points (N, 17, 3) m, head tip, 15 centerline joints, tail tip; yaw (N, 16) rad, segment directions in
     the body frame (left positive); gesture (N, 17) rad, the gesture's joint angles (15 centerline, left and right
     fin); speed (N,) m/s; heading_deg, pitch_deg (N,) degrees (unwrapped, left turn positive; nose up positive);
@@ -52,7 +53,7 @@ class Frame:
 
     index: int
     time: float  # s
-    position: np.ndarray  # (N, 3) head tip
+    position: np.ndarray  # (N, 3) body frame's origin, on the path (the head tip swings about it)
     rotation: np.ndarray  # (N, 3, 3) body frame: forward, up, right columns
     points: np.ndarray  # (N, 17, 3) head tip, 15 centerline joints, tail tip
     yaw: np.ndarray  # (N, 16) segment directions in the body frame, rad, left positive

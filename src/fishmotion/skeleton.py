@@ -153,7 +153,8 @@ def _yaw_chunk(lo, hi, species, phase, intensity, gesture, kx, sin_kx, cos_kx, a
 
 
 @numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
-def _pose_chunk(lo, hi, position, rotation, phase, intensity, gesture, g0, bent, species, dsin, dcos, seg, points):
+def _pose_chunk(lo, hi, position, rotation, phase, intensity, gesture, g0, bent, species, dsin, dcos, seg, head,
+                points):
     """Points of fish lo … hi − 1; gesture[f − g0] the joint angles of fish f, read only where bent[f − lo]."""
     sphi = np.empty(hi - lo)
     cphi = np.empty(hi - lo)
@@ -205,9 +206,10 @@ def _pose_chunk(lo, hi, position, rotation, phase, intensity, gesture, g0, bent,
         px, py, pz = position[f, 0], position[f, 1], position[f, 2]
         fx, fy, fz = rotation[f, 0, 0], rotation[f, 1, 0], rotation[f, 2, 0]
         rx, ry, rz = rotation[f, 0, 2], rotation[f, 1, 2], rotation[f, 2, 2]
-        points[f, 0, 0], points[f, 0, 1], points[f, 0, 2] = px, py, pz
         b_fwd = 0.0  # body-frame point: along X_b, and along −Z_b (the fish's right)
-        b_right = 0.0
+        # the head tip swings with Eq. 1 too: Z_b(0, t) = A(0)·sin(−ω t)·I, to the left (so b_right = −Z_b(0, t))
+        b_right = head[s] * sp
+        points[f, 0, 0], points[f, 0, 1], points[f, 0, 2] = px + rx * b_right, py + ry * b_right, pz + rz * b_right
         for p in range(1, N_POINTS):
             b_fwd -= along[p - 1]
             b_right += right[p - 1]
@@ -216,7 +218,7 @@ def _pose_chunk(lo, hi, position, rotation, phase, intensity, gesture, g0, bent,
             points[f, p, 2] = pz + fz * b_fwd + rz * b_right
 
 
-def _pose_kernel(position, rotation, phase, intensity, gesture, species, dsin, dcos, seg, points):
+def _pose_kernel(position, rotation, phase, intensity, gesture, species, dsin, dcos, seg, head, points):
     n = position.shape[0]
     for c in numba.prange((n + _CHUNK - 1) // _CHUNK):
         lo = c * _CHUNK
@@ -227,7 +229,7 @@ def _pose_kernel(position, rotation, phase, intensity, gesture, species, dsin, d
             for j in range(N_CENTERLINE_JOINTS):
                 b |= gesture[f, j] != 0.0
             bent[f - lo] = b
-        _pose_chunk(lo, hi, position, rotation, phase, intensity, gesture, 0, bent, species, dsin, dcos, seg,
+        _pose_chunk(lo, hi, position, rotation, phase, intensity, gesture, 0, bent, species, dsin, dcos, seg, head,
                     points)
 
 
@@ -239,8 +241,8 @@ def _yaw_kernel(species, phase, intensity, gesture, kx, sin_kx, cos_kx, amp, seg
         _yaw_chunk(lo, hi, species, phase, intensity, gesture, kx, sin_kx, cos_kx, amp, seg, yaw)
 
 
-def _pose_program_kernel(position, rotation, phase, intensity, species, dsin, dcos, seg, motion, stage, key, blend,
-                         on_path, gain, start, stage_time, path_s, path_arc, stage_path, points):
+def _pose_program_kernel(position, rotation, phase, intensity, species, dsin, dcos, seg, head, motion, stage, key,
+                         blend, on_path, gain, start, stage_time, path_s, path_arc, stage_path, points):
     n = position.shape[0]
     # no gesture (most fish, cruising): a straight key frame, and either a straight pose at stage entry or a blend
     # that is over (start + (0 − start)·1 is exactly 0), so the entry pose need not be read at all
@@ -269,7 +271,7 @@ def _pose_program_kernel(position, rotation, phase, intensity, species, dsin, dc
             if bent[f - lo]:
                 gesture_kernel(motion, stage, key, blend, on_path, gain, start, stage_time, path_s, path_arc,
                                stage_path, gesture[f - lo:f - lo + 1], f)
-        _pose_chunk(lo, hi, position, rotation, phase, intensity, gesture, lo, bent, species, dsin, dcos, seg,
+        _pose_chunk(lo, hi, position, rotation, phase, intensity, gesture, lo, bent, species, dsin, dcos, seg, head,
                     points)
 
 
@@ -281,7 +283,8 @@ _yaw_serial, _yaw_parallel = serial_and_parallel(_yaw_kernel, error_model="numpy
 def pose_points(table: SpeciesTable, species, position, rotation, phase, intensity, gesture, out=None):
     """World positions of the 17 centerline points of every fish.
 
-    species (N,) int; position (N, 3) m, the head tip; rotation (N, 3, 3); phase (N,) rad, ω t of Eq. 1;
+    species (N,) int; position (N, 3) m, the body frame's origin (the head tip swings A(0)·I·sin(ω t) to its right);
+    rotation (N, 3, 3); phase (N,) rad, ω t of Eq. 1;
     intensity (N,) I(t) of Eq. 2; gesture (N, 17) joint angles, radians (only the 15 centerline ones bend).
     Returns (N, 17, 3) metres, world frame.
     """
@@ -312,7 +315,8 @@ def _wave_tables(table: SpeciesTable):
     if cached is None:
         ks = table.wavenumber[:, None] * table.points_m
         amp = table.amplitude_m
-        cached = (np.diff(amp * np.sin(ks), axis=1), np.diff(amp * np.cos(ks), axis=1), table.segment_m)
+        cached = (np.diff(amp * np.sin(ks), axis=1), np.diff(amp * np.cos(ks), axis=1), table.segment_m,
+                  np.ascontiguousarray(amp[:, 0]))
         object.__setattr__(table, "_pose_tables", cached)
     return cached
 

@@ -16,7 +16,8 @@ ARC_SAMPLES = 65  # samples of a path's arc length (s at uniform Bezier t), for 
 class FishState:
     """Shapes are per fish; units SI; frames as in `fishmotion.skeleton`.
 
-    position (N, 3) m, the head tip; rotation (N, 3, 3) body frame (forward, up, right columns);
+    position (N, 3) m, the body frame's origin (the straight body's head tip: the posed head tip swings A(0) about
+    it, Eq. 1); rotation (N, 3, 3) body frame (forward, up, right columns);
     speed (N,) m/s along X_b; phase (N,) rad, ω t of Eq. 1; intensity (N,) the square wave I(t) of Eq. 2 as
     applied; heading (N,) rad about +Y_w, left positive, unwrapped; motion, stage (N,) int ids into the
     motion library; stage_time (N,) s since the stage began; stage_phase (N,) rad, phase at stage entry;

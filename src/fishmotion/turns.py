@@ -1,7 +1,7 @@
 """Trajectories of turns, climbs and dives: cubic Bezier paths (Eq. 5–7) shaped as in Fig. 7, for many fish.
 
-Control points are built in each fish's body frame at the start of the motion (P0 at the head tip, X_b forward)
-from the motion's parameters and the species' flexibility, then mapped to the world:
+Control points are built in each fish's body frame at the start of the motion (P0 at the body frame's origin, X_b
+forward) from the motion's parameters and the species' flexibility, then mapped to the world:
 
 - C-turn (Fig. 7a): short first edge, long third edge; the heading changes by the angle between the first and the
   third edge; the middle edge, laid at half the turning angle, sets the curvature (a chord 2R·sin(θ/2) of the
@@ -10,8 +10,8 @@ from the motion's parameters and the species' flexibility, then mapped to the wo
 - S-turn (Fig. 7c): an N-shaped polygon whose first and last edges point the old way: the fish ends offset
   sideways with its heading unchanged. Ascend and descend (Fig. 9) are the same shape in the vertical plane.
 
-The head tip follows the curve by arc length (see `fishmotion.propel`); `arc_table` gives the arc length at
-uniform Bezier parameter for that inversion.
+The body frame's origin (the head tip of the straight body) follows the curve by arc length (see
+`fishmotion.propel`); `arc_table` gives the arc length at uniform Bezier parameter for that inversion.
 """
 
 from __future__ import annotations

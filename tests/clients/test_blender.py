@@ -106,3 +106,19 @@ def test_the_gltf_guides_blender_snippet_prints_what_it_says(tmp_path, monkeypat
     assert run.returncode == 0, run.stderr[-3000:]
     said = re.search(r"^print\(.*#\s*(.+)$", snippet, flags=re.M).group(1).strip()  # what its comment says
     assert said == "18 bones, frames 0.0 to 90.0" and said in run.stdout.splitlines()
+
+
+def test_a_tank_comes_in_as_an_armature_per_fish(tmp_path):
+    """Three fish of a tank: three armatures fish000 … fish002 of 18 bones each, each with its own fish's bones
+    (with the skeletons at the scene root Blender made one armature of them all, named after the last fish)."""
+    if not BLENDER_PYTHON.exists():
+        missing_tool(f"no bpy at {BLENDER_PYTHON}")
+    glb, report = tmp_path / "tank.glb", tmp_path / "report.json"
+    assert main(["tank", "paper-50", "--fish", "3", "--seconds", "0.5", "--out", str(glb)]) == 0
+    run = subprocess.run([str(BLENDER_PYTHON), str(Path(__file__).with_name("blender_import.py")), str(glb), "30",
+                          str(report)], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-3000:]
+    arms = json.loads(report.read_text())["armatures"]
+    assert sorted(a["name"] for a in arms) == ["fish000", "fish001", "fish002"]
+    for a in arms:
+        assert len(a["bones"]) == 18 and all(b.startswith(a["name"] + "_") for b in a["bones"])

@@ -168,11 +168,11 @@ def test_many_fish_of_two_species_share_meshes(tmp_path):
     assert len(g.meshes) == 2 and len(g.skins) == 4
     skinned = [n for n in g.nodes if n.skin is not None]
     assert [n.mesh for n in skinned] == [0, 1, 0, 1]
-    # each fish's root follows its own head tip
+    # each fish's root follows its own head tip (as posed: it swings about the path, Eq. 1)
     ch = channels(g)
     for f in range(4):
         np.testing.assert_allclose(acc(ch[(f"fish{f:03d}_root", "translation")].output),
-                                   rec.stack("position")[:, f], atol=1e-6)
+                                   rec.stack("points")[:, f, 0], atol=1e-6)
 
 
 def test_tank_and_obstacles_pass_the_validator(tmp_path):

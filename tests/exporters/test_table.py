@@ -2,6 +2,7 @@
 written on the writer's thread from the writer's own copy, a failed write that leaves no file, and a table that
 cannot fit on its disk refused by a true lower bound on its size."""
 
+import os
 import types
 
 import numpy as np
@@ -239,6 +240,15 @@ def test_a_single_motion_csv_is_refused_just_below_its_bound_and_written_just_ab
     assert out.stat().st_size >= least
 
 
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="a /proc file system")
+def test_a_table_into_proc_is_refused_for_what_the_write_meets_not_for_disk_space(capsys):
+    """/proc has no blocks at all (its disk reads 0 bytes free): the table was refused as too big for its disk,
+    where what stops it is that no file can be made there."""
+    assert main(["motion", "cruise", "--out", "/proc/fishmotion-test.csv"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "disk" not in err[0] and "No such file or directory" in err[0], err
+
+
 @pytest.mark.parametrize(("need", "free", "said"), [
     (151_000, 145_333, ("151 KB", "145 KB")),
     (14_700_000_000, 10**9, ("14.7 GB", "1.00 GB")),
@@ -320,3 +330,12 @@ def test_a_tank_of_two_species_names_each_fish_species_last_alike_in_csv_and_par
     assert parquet.column("species").to_pylist() == expected[fish].tolist()
     column = pq.ParquetFile(tmp_path / "t.parquet").metadata.row_group(0).column(12)
     assert column.path_in_schema == "species" and column.has_dictionary_page
+
+
+@pytest.mark.parametrize("name", ["f" * 246 + ".csv", "é" * 123 + ".csv"], ids=["250 characters", "250 bytes"])
+def test_a_long_legal_name_is_written(tmp_path, capsys, name):
+    """A name its folder takes is written, though the temporary file beside it adds ~17 characters to the name
+    (it failed as "File name too long" from 236 characters on); nothing else is left."""
+    out = tmp_path / name
+    assert main(["motion", "cruise", "--seconds", "0.3", "--out", str(out)]) == 0, capsys.readouterr().err
+    assert [p.name for p in tmp_path.iterdir()] == [name]

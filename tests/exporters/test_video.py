@@ -90,16 +90,20 @@ def test_png_sheet_of_a_motion(tmp_path):
     assert px.std() > 5  # a picture, not a flat fill
 
 
-def test_png_sheet_of_a_tank_run(tmp_path):
+@pytest.mark.parametrize("size", [(480, 180), (1000, 500), (101, 51), (16, 16)])
+def test_png_sheet_of_a_tank_run(tmp_path, size):
+    """At the size asked (the panels even in size, centred: 1000x500 came out 996x500, 16x16 as 12x16)."""
     out = tmp_path / "tank.png"
-    sink = exporter_for(out, size=(480, 180))
+    sink = exporter_for(out, size=size)
     rec = school_recording(small_tank())
     sink.open(rec.info)
     for frame in rec.frames:
         sink.write(frame)
     sink.close()
     im = Image.open(out)
-    assert im.size == (480, 180)
+    assert im.size == size
+    if size != (480, 180):
+        return
     px = np.asarray(im.convert("RGB")).astype(int)
     panels = [px[r * 90:(r + 1) * 90, c * 160:(c + 1) * 160] for r in range(2) for c in range(3)]
     assert np.abs(panels[0] - panels[5]).mean() > 1  # the top view differs from the front views

@@ -45,6 +45,20 @@ def test_demo_takes_its_scenario_as_tank_and_live_do(tmp_path, capsys):
     assert "two scenarios given: 'paper-50' and --scenario 'paper-fig13'" in capsys.readouterr().err
 
 
+def test_demo_of_a_file_runs_as_long_as_its_run_says(tmp_path, capsys):
+    """A scenario's [run] seconds and fps are the demo's too, as they are the tank's (the demo made 20 s at 30 fps
+    of a file that asked for 0.4 s at 10); --seconds and --fps still win."""
+    scenario = tmp_path / "short.toml"
+    scenario.write_text("[tank]\nsize = [2.0, 1.0, 1.0]\n[[fish]]\ncount = 3\n[run]\nseconds = 0.4\nfps = 10.0\n")
+    out = tmp_path / "short.mp4"
+    for args, frames in (([], 5), (["--seconds", "0.2", "--fps", "20"], 5)):
+        assert main(["demo", str(scenario), "--size", "160x90", "--out", str(out), *args]) == 0
+        assert "3 fish (short)" in capsys.readouterr().err
+        with av.open(str(out)) as c:
+            stream = c.streams.video[0]
+            assert (len(list(c.decode(video=0))), float(stream.average_rate)) == (frames, 10.0 if not args else 20.0)
+
+
 def test_motion_and_tank_videos_take_a_size_and_a_camera(tmp_path, capsys):
     """--size and --camera, as demo takes them, for `motion` and `tank` pictures; refused for other outputs."""
     out = tmp_path / "c.mp4"
@@ -60,7 +74,7 @@ def test_motion_and_tank_videos_take_a_size_and_a_camera(tmp_path, capsys):
     for args, message in ((["motion", "glide", "--size", "320x180", "--out", str(tmp_path / "g.csv")],
                            "--size: for a video or a sheet of snapshots (.mp4, .gif, .png), not .csv"),
                           (["tank", "--camera", "top", "--out", str(tmp_path / "t.parquet")],
-                           "--camera: for a video or a sheet of snapshots (.mp4, .gif, .png), not .parquet"),
+                           "--camera: for a video (.mp4, .gif), not .parquet"),  # a sheet refuses it too
                           (["motion", "glide", "--camera", "top", "--out", str(tmp_path / "g.png")],
                            "--camera: a sheet of snapshots (.png) has its own views"),
                           (["tank", "--camera", "sideways", "--out", str(tmp_path / "t.mp4")],
@@ -86,3 +100,10 @@ def test_live_window_under_xvfb_shows_the_tank(tmp_path):
     assert px.std() > 5  # the tank, not a blank window
     # the overlay (white text, top left) is drawn over the picture
     assert (px[:24, :160].min(axis=-1) > 200).sum() > 20
+
+
+def test_a_sheet_of_a_short_run_says_how_many_snapshots_it_shows(tmp_path, capsys):
+    """A run of two frames shows each once: "2 snapshots of the run's 2 frames", not 5."""
+    out = tmp_path / "short.png"
+    assert main(["motion", "cruise", "--seconds", "0.01", "--size", "320x180", "--out", str(out)]) == 0
+    assert "2 snapshots of the run's 2 frames at 30 fps" in capsys.readouterr().err

@@ -105,6 +105,26 @@ def test_unknown_camera_is_one_clear_error(school):
         camera_rig("follow:9", school.info)
 
 
+def test_orbit_without_a_tank_goes_round_the_fish():
+    """For a motion (no tank) orbit was the front view; it goes round the fish once every TURNTABLE_S, at the
+    front view's distance, looking at them."""
+    import dataclasses
+
+    from fishmotion import simulate_motion
+    from fishmotion.render.camera import TURNTABLE_S
+
+    rec = simulate_motion("cruise", seconds=0.1, fps=10)
+    frame = rec.frames[0]
+    front, orbit = camera_rig("front", rec.info), camera_rig("orbit", rec.info)
+    a, b = front(frame), orbit(frame)
+    assert np.allclose(a.eye, b.eye) and np.allclose(a.target, b.target)  # at t = 0 they agree
+    quarter = orbit(dataclasses.replace(frame, time=frame.time + TURNTABLE_S / 4))
+    off_front, off_quarter = np.subtract(a.eye, a.target), np.subtract(quarter.eye, quarter.target)
+    assert np.linalg.norm(off_quarter) == pytest.approx(np.linalg.norm(off_front), rel=1e-3)
+    u, v = off_front[[0, 2]], off_quarter[[0, 2]]  # seen from above
+    assert abs(u @ v) / (np.linalg.norm(u) * np.linalg.norm(v)) < 0.05  # a quarter turn round the vertical
+
+
 def test_follow_camera_keeps_its_fish_in_the_middle(school):
     r = Renderer(school.info, W, H, camera="follow:2", samples=0)
     try:
@@ -189,7 +209,9 @@ def test_culled_full_mesh_matches_two_sided_drawing(school):
         both = r.render(frame).astype(int)
     finally:
         r.release()
-    assert np.abs(culled - both).max() <= 2  # back faces of a closed, outward body are never seen
+    # back faces of a closed, outward body are never seen, but through a sliver at a silhouette a pixel or two
+    # (one pixel of 57,600 in the last frame here, once the head swung with Eq. 1)
+    assert (np.abs(culled - both).max(axis=-1) > 2).sum() <= 3
 
 
 def test_caustics_move_under_a_still_camera(school):

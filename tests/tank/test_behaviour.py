@@ -301,6 +301,9 @@ def test_a_fish_held_bent_against_a_wall_swims_off(tank_run):
         st.gesture_from[0] = np.radians([0.5345] * 2 + [1.069] * 2 + [1.6034] * 6 + [1.069] * 3 + [0.5345] * 2
                                         + [28.505] * 2)
         st.on_path[0] = False
+        # the body where it lay: its head tip swings A(0)·sin(ω t)·I to the right of the body frame's origin
+        swing = sim.table.amplitude_m[0, 0] * np.sin(st.phase[0]) * st.intensity[0]
+        st.position[0] -= st.rotation[0, :, 2] * swing
 
     sim, track = tank_run("""
 [[fish]]
@@ -311,4 +314,70 @@ positions = [[0.05632, 0.24369, 1.06229]]
     # 161 times in these 8 s and its tail crept to 0.6 mm from the wall
     assert np.linalg.norm(head[-1] - head[0]) > 2 * sim.table.length_m[0]
     assert sim.brain.rail.held < 100
+    _no_violations(sim)
+
+
+
+def _starts_and_restarts(sim, seconds):
+    """Run sim for seconds in steps of 5 ms; (turns started, candidates begun again) as each decision pass left
+    the state: a path begun (new control points, or the stage's clock back to 0) of the motion, side and size the
+    fish was on (its chord, first to last control point, as long: a candidate's path is the same from any pose) is
+    a restart."""
+    st, turns = sim.state, [sim.library.id(name) for name in ("c-turn", "l-turn", "s-turn")]
+    counts = [0, 0]
+    decide = sim.brain._decide
+
+    def counted(*args):
+        path, on, motion, side, clock = (st.path.copy(), st.on_path.copy(), st.motion.copy(),
+                                         np.sign(st.gesture_gain), st.stage_time.copy())
+        decide(*args)
+        begun = st.on_path & (~on | (st.stage_time == 0.0) & (clock != 0.0) | np.any(st.path != path, axis=(1, 2)))
+        same = np.isclose(np.linalg.norm(st.path[:, 3] - st.path[:, 0], axis=1),
+                          np.linalg.norm(path[:, 3] - path[:, 0], axis=1), rtol=0, atol=1e-9)
+        again = begun & on & (st.motion == motion) & (np.sign(st.gesture_gain) == side) & same
+        counts[0] += int((begun & ~again & np.isin(st.motion, turns)).sum())
+        counts[1] += int(again.sum())
+
+    sim.brain._decide = counted
+    for _ in range(int(round(seconds * 200))):
+        sim.step(1 / 200)
+    return tuple(counts)
+
+
+def test_a_motion_begun_again_is_counted_as_replanned_not_as_chosen(tmp_path):
+    """Two trout side by side 60 mm apart, each in the other's way and nothing else near, often find no candidate
+    free. Each then took again the candidate it was on at every decision pass, creeping through its first stage
+    (112 turns in 8 s, 7.0 a fish-second, 80 of them C-turns; 44 were such restarts). It now keeps the one it is
+    on. A candidate begun again where it is free (the one the fish is on, from where it is) is counted as
+    replanned: counted from the state pass by pass, starts and restarts agree with the brain's counts, in that
+    pair and in 30 fish of paper-fig13, where some replan."""
+    from fishmotion.tank import load_scenario, tank_simulation
+
+    path = tmp_path / "pair.toml"
+    path.write_text("[tank]\nsize = [2.0, 1.0, 1.0]\n[[fish]]\npositions = [[1.0, 0.5, 0.5], [1.0, 0.5, 0.56]]\n"
+                    "headings_deg = [0, 0]\n")
+    for scenario, fish, seconds in ((path, None, 8.0), ("paper-fig13", 30, 3.0)):
+        sim = tank_simulation(load_scenario(scenario, fish=fish, seconds=seconds))
+        started, restarted = _starts_and_restarts(sim, seconds)
+        chosen = sum(sim.brain.chosen[k] for k in ("c-turn", "l-turn", "s-turn"))
+        assert (chosen, sim.brain.replanned) == (started, restarted), scenario
+        assert chosen / (sim.state.n * seconds) < 4.0  # turns a fish-second (7.0 in the pair before)
+        _no_violations(sim)
+    assert restarted > 0  # paper-fig13's fish replan now and then
+
+
+def test_a_fish_with_its_tail_against_the_wall_behind_it_swims_off(tmp_path):
+    """An eel given with its tail tip 9 mm from the wall behind it and 1.7 m of open water ahead: the world too near
+    only where its body lies now does not block the way ahead (it braked at once, and covered 0.38 m in 5 s)."""
+    from fishmotion.tank import load_scenario, tank_simulation
+
+    path = tmp_path / "eel.toml"
+    path.write_text('[tank]\nsize = [2.0, 0.8, 1.2]\n[[fish]]\nspecies = "european-eel"\n'
+                    "positions = [[1.7, 0.3, 0.6]]\nheadings_deg = [180]\n")
+    sim = tank_simulation(load_scenario(path, seconds=3))
+    start = sim.state.position[0].copy()
+    sim.run(3, 30)
+    assert sim.brain.chosen["brake"] == 0 and sim.brain.stuck == 0, dict(sim.brain.chosen)
+    # the old run's 0.38 m in 5 s was a quarter of this: most of the way at cruising speed
+    assert np.linalg.norm(sim.state.position[0] - start) > 0.8 * 3 * sim.table.cruise_speed_mps[0]
     _no_violations(sim)

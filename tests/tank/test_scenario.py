@@ -130,33 +130,43 @@ BAD = {
     "two entries at one place": (GOOD + '[[fish]]\npositions = [[1.5, 0.6, 0.75]]\n[[fish]]\nspecies = "goldfish"\n'
                                  "positions = [[2.5, 0.6, 0.75], [1.5, 0.6, 0.75]]\n",
                                  "fish[1].positions[0]: its head is 0 mm from that of fish[2].positions[1]: with "
-                                 "headings drawn (no headings_deg) heads must be 36.5 mm apart (the widest radii of "
+                                 "headings drawn (no headings_deg) heads must be 35 mm apart (the widest radii of "
                                  "both bodies, each widened by its tail beat's swing, less "
                                  "guarantees.overlap_tolerance_m); move them apart"),
     "tail beat through a wall": (GOOD.replace("count = 5", "positions = [[1.5, 0.6, 1.499]]\nheadings_deg = [0.0]"),
                                  "fish[0].positions[0]: at the heading given its tail beat would carry midline point "
-                                 "16 11.8 mm too near the water's edges or an obstacle (keeping 2.6 mm for a step); "
+                                 "16 14 mm too near the water's edges or an obstacle (keeping 2.6 mm for a step); "
                                  "move it or turn it"),
     "body out of the water": (GOOD.replace("count = 5", "positions = [[0.05, 0.6, 0.75]]\nheadings_deg = [0.0]"),
                               "fish[0].positions[0]: the body reaches out of the water or into an obstacle"),
     "heads 1 cm apart": (GOOD.replace("count = 5", "positions = [[1.5, 0.6, 0.75], [1.5, 0.6, 0.76]]"),
                          "fish[0].positions[0]: its head is 10 mm from that of fish[0].positions[1]: with headings "
-                         "drawn (no headings_deg) heads must be 36.9 mm apart"),
+                         "drawn (no headings_deg) heads must be 37.9 mm apart"),
     "side by side": (TWO.format(z=0.77, h=0.0),
-                     "fish[0].positions[0]: its body and that of fish[0].positions[1] would overlap by up to 18.9 mm "
-                     "as their tails beat (straight at the headings given, each point widened by its swing), more "
-                     "than guarantees.overlap_tolerance_m (2 mm); move them apart"),
+                     "fish[0].positions[0]: its body and that of fish[0].positions[1] would overlap by up to 17.2 mm "
+                     "as their tails beat (at the headings given, each midline point anywhere its beat and a step "
+                     "take it), more than guarantees.overlap_tolerance_m (2 mm); move them apart"),
+    # one above the other: the beat is sideways, so they may lie nearer than side by side (26.7 mm, not 37.9)
+    "one above the other": (TWO.format(z=0.75, h=0.0).replace("[1.5, 0.6, 0.75]]", "[1.5, 0.62, 0.75]]"),
+                            "fish[0].positions[0]: its body and that of fish[0].positions[1] would overlap by up to "
+                            "8.68 mm"),
     "crossing": (TWO.format(z=0.7, h=90.0).replace("[1.5, 0.6, 0.7]", "[1.45, 0.6, 0.7]"),
-                 "fish[0].positions[0]: its body and that of fish[0].positions[1] would overlap by up to 35.4 mm"),
+                 "fish[0].positions[0]: its body and that of fish[0].positions[1] would overlap by up to 26.6 mm"),
     "side by side, --fish": (TWO.format(z=0.77, h=0.0),
                              "fish[0].positions[0]: its body and that of fish[0].positions[1] would overlap by up to "
-                             "18.9 mm",
+                             "17.2 mm",
                              "--fish", "5"),
     "two entries at one place, --fish": (GOOD + "[[fish]]\npositions = [[1.5, 0.6, 0.75]]\n[[fish]]\n"
                                          "positions = [[1.5, 0.6, 0.75]]\n",
                                          "fish[1].positions[0]: its head is 0 mm from that of fish[2].positions[0]",
                                          "--fish", "5"),
     "unknown key": (GOOD.replace("seed = 1", "seed = 1\ncolour = 'red'"), "colour: unknown key"),
+    # two mistakes of TOML layout a beginner makes, with what was likely meant
+    "one [fish] table": (GOOD.replace("[[fish]]", "[fish]"), "fish: input should be a valid array (write [[fish]], "
+                         "two brackets, above each entry: [fish] makes one table, not a list)"),
+    "seed under a table": (GOOD.replace("seed = 1\n", "").replace("size = [3.0, 1.2, 1.5]",
+                                                                  "size = [3.0, 1.2, 1.5]\nseed = 1"),
+                           "tank.seed: unknown key (seed belongs at the top of the file, before the first [table])"),
     # a length's square overflowed to a traceback (1e155 m), a width's underflowed to NaN heights (1e-300 m)
     "mound too wide": (GOOD + '[seabed]\nmounds = [{center=[1.0, 0.6], radius=1e155, height=0.1}]\n',
                        "seabed.mounds[0].radius: must be at most 10000"),
@@ -169,6 +179,17 @@ BAD = {
                               "description[0][0][0][0]: nested deeper than any entry takes"),
     "a date": (GOOD.replace("seed = 1", "seed = 1\ndescription = 1979-05-27T07:32:00Z"),
                "description: a date or time is no value a scenario takes"),
+    # what is wrong with an unknown key is that it is unknown, whatever it holds
+    "a date under an unknown key": (GOOD.replace("seed = 1", "seed = 1\nwhen = 1979-05-27"), "when: unknown key"),
+    "a deep unknown key": (GOOD.replace("seed = 1", "seed = 1\ndeep = [[[[[[[1]]]]]]]"), "deep: unknown key"),
+    "a date for a table": (GOOD.replace("seed = 1", "seed = 1\nseabed = 07:32:00"),
+                           "seabed: a date or time is no value a scenario takes"),
+    "a date in a vector": (GOOD.replace("size = [3.0, 1.2, 1.5]", "size = [3.0, 1979-05-27, 1.5]"),
+                           "tank.size: a date or time is no value a scenario takes"),
+    # a mound off the floor left the bed flat without a word
+    "mound off the floor": (GOOD + '[seabed]\nmounds = [{center=[4.0, 0.6], radius=0.3, height=0.2}]\n',
+                            "seabed.mounds[0].center: [4, 0.6] lies 1 m off the floor (x from 0 to 3 m, z from 0 to "
+                            "1.5 m), more than twice the mound's radius: it would not show in the tank"),
     "a key with brackets": (GOOD.replace("size = [3.0, 1.2, 1.5]", 'size = [3.0, 1.2, 1.5]\n"size(2)" = 1'),
                             "tank.size(2): unknown key"),
     "a key with a newline": (GOOD.replace("size = [3.0, 1.2, 1.5]", 'size = [3.0, 1.2, 1.5]\n"a\\nb" = 1'),
@@ -183,6 +204,13 @@ BAD = {
     "negative tank": (GOOD.replace("size = [3.0, 1.2, 1.5]", "size = [3.0, 0.0, 1.5]"),
                       "tank.size: must be positive"),
     "unknown shape": (GOOD.replace('shape = "box"', 'shape = "cone"'), "obstacles[0].shape"),
+    # a radius in cm taken as metres: "no room for 5 rainbow-trout", naming the fish
+    "clearance in mm": (GOOD + "[behaviour]\nclearance_m = 15\n",
+                        "behaviour.clearance_m: 15 m is no less than half the tank's narrowest side (0.6 m)"),
+    "heading past a turn": (GOOD.replace("count = 5", "positions = [[1.5, 0.6, 0.75]]\nheadings_deg = [1e300]"),
+                            "fish[0].headings_deg[0]: must be at most 360"),
+    "obstacle fills the tank": (GOOD.replace('shape = "box"', 'shape = "sphere"').replace(
+        "size = [0.3, 0.6, 0.3]", "radius = 20"), "obstacles[0]: fills the tank (3 × 1.2 × 1.5 m): no water is left"),
     "sphere without radius": (GOOD.replace('shape = "box"', 'shape = "sphere"'), "obstacles[0].radius: required"),
     "unknown species": (GOOD.replace('"rainbow-trout"', '"shark"'), "fish[0].species: unknown species"),
     "no tank": (GOOD.replace("[tank]\nsize = [3.0, 1.2, 1.5]", ""), "tank: required"),
@@ -190,6 +218,10 @@ BAD = {
                              "fish[0].positions[1]: inside obstacles[0]"),
     "fish outside the water": (GOOD.replace("count = 5", "positions = [[0.5, 1.5, 0.7]]"),
                                "fish[0].positions[0]: outside the water"),
+    # a head in a mound was "outside the water"
+    "fish under the sea bed": (GOOD.replace("count = 5", "positions = [[2.0, 0.1, 0.7]]")
+                               + "[seabed]\nmounds = [{center = [2.0, 0.7], radius = 0.4, height = 0.3}]\n",
+                               "fish[0].positions[0]: under the sea bed (its head 0.1 m up, the bed 0.3 m there)"),
     "not toml": ("seed = = 1", "not valid TOML"),
     # more than could ever be kept apart in the water: at once, with the bound (place.py `_check_room`)
     "far too many fish": (GOOD.replace("count = 5", "count = 100000"),
@@ -266,20 +298,24 @@ def test_bad_scenario_exits_2_with_one_line(case, tmp_path, capsys):
 
 @pytest.mark.parametrize("case", ["lowest altitude within reach", "altitude of one height", "flat sea bed",
                                   "sea bed of mounds", "grid sea bed", "side by side, tail beats clear",
-                                  "in line head to tail", "heads drawn just apart", "eels in a tank just long enough"])
+                                  "one above the other, tail beats clear", "in line head to tail",
+                                  "heads drawn just apart", "eels in a tank just long enough"])
 def test_a_scenario_near_an_edge_loads(case, tmp_path):
     """Just inside each rule above: the file loads. Trout reach 1.2 − 0.21 = 0.99 m above a level bed; side by
-    side, 36.9 mm is where their bodies, widened by their tail beats' swing (`swing_m`), would overlap deeper than
-    the tolerance (and heads with drawn headings are refused nearer than that); head to tail, 15.9 mm from one's
-    tail tip to the other's head; an eel needs 0.16 + 0.3 + 1.5 + 0.16 = 2.12 m along the tank."""
+    side, 37.9 mm is where their bodies as their tails beat (`swing_m`, `beat_sweep`) would overlap deeper than
+    the tolerance (and heads with drawn headings are refused nearer than that); one above the other, 26.7 mm (the
+    beat is sideways); head to tail, 0.24 mm from one's tail tip to the other's head (a bent tail's tip lies
+    forward of the straight one's); an eel needs 0.16 + 0.3 + 1.5 + 0.16 = 2.12 m along the tank."""
     text = {"lowest altitude within reach": GOOD + "[behaviour]\naltitude_m = [0.98, 5.0]\n",
             "altitude of one height": GOOD + "[behaviour]\naltitude_m = [0.3, 0.3]\n",
             "flat sea bed": GOOD + "[seabed]\n" + BEDS["flat"],
             "sea bed of mounds": GOOD + "[seabed]\n" + BEDS["mounds"],
             "grid sea bed": GOOD + "[seabed]\n" + BEDS["grid"],
-            "side by side, tail beats clear": TWO.format(z=0.7870, h=0.0),
-            "in line head to tail": TWO.format(z=0.75, h=0.0).replace("[1.5, 0.6, 0.75]]", "[1.379, 0.6, 0.75]]"),
-            "heads drawn just apart": GOOD.replace("count = 5", "positions = [[1.5, 0.6, 0.75], [1.5, 0.6, 0.7870]]"),
+            "side by side, tail beats clear": TWO.format(z=0.7884, h=0.0),
+            "one above the other, tail beats clear": TWO.format(z=0.75, h=0.0).replace("[1.5, 0.6, 0.75]]",
+                                                                                       "[1.5, 0.6270, 0.75]]"),
+            "in line head to tail": TWO.format(z=0.75, h=0.0).replace("[1.5, 0.6, 0.75]]", "[1.3945, 0.6, 0.75]]"),
+            "heads drawn just apart": GOOD.replace("count = 5", "positions = [[1.5, 0.6, 0.75], [1.5, 0.6, 0.7884]]"),
             "eels in a tank just long enough": EELS}[case]
     path = tmp_path / "edge.toml"
     path.write_text(text)
@@ -288,17 +324,20 @@ def test_a_scenario_near_an_edge_loads(case, tmp_path):
         assert sc.n_fish == (5 if "altitude" in case or "bed" in case else 2)
 
 
-@pytest.mark.parametrize("case", ["wall", "bed", "side by side"])
+@pytest.mark.parametrize("case", ["wall", "bed", "side by side", "one above the other", "nose to tail"])
 def test_given_fish_just_clear_of_their_tail_beats_keep_the_guarantees(case, tmp_path):
-    """Given 0.5 mm farther than the least the check takes (a wall 12.8 mm from a trout's straight midline, the sea
-    bed 2.7 mm below it, two trout side by side 36.9 mm apart), 3 s of swimming make no violation. Before the tail
-    beat was checked, a trout 1 mm from a wall made 8–10 and two 21.5 mm apart overlapped at every step."""
+    """Given 0.5 mm farther than the least the check takes (a wall 15.0 mm from a trout's straight midline, the sea
+    bed 2.7 mm below it, two trout side by side 37.9 mm apart, one above the other 26.7 mm, one's nose 0.24 mm
+    behind the other's tail tip), 3 s of swimming make no violation. Before the tail beat was checked, a trout
+    1 mm from a wall made 8–10 and two 21.5 mm apart overlapped at every step."""
     from fishmotion.tank import tank_simulation
 
-    positions = {"wall": "[[1.5, 0.6, 1.48667]]", "bed": "[[1.5, 0.00315, 0.3]]",
-                 "side by side": "[[1.5, 0.6, 0.75], [1.5, 0.6, 0.7874]]"}[case]
+    positions = {"wall": "[[1.5, 0.6, 1.48447]]", "bed": "[[1.5, 0.00315, 0.3]]",
+                 "side by side": "[[1.5, 0.6, 0.75], [1.5, 0.6, 0.78838]]",
+                 "one above the other": "[[1.5, 0.6, 0.75], [1.5, 0.6272, 0.75]]",
+                 "nose to tail": "[[1.5, 0.6, 0.75], [1.60574, 0.6, 0.75]]"}[case]
     path = tmp_path / "near.toml"
-    headings = [0.0] * positions.count("[1.5")
+    headings = [0.0] * (positions.count("[") - 1)
     path.write_text(GOOD.replace("count = 5", f"positions = {positions}\nheadings_deg = {headings}"))
     sim = tank_simulation(load_scenario(path, seconds=3))
     sim.run(3, 30)
@@ -308,30 +347,32 @@ def test_given_fish_just_clear_of_their_tail_beats_keep_the_guarantees(case, tmp
 def test_headings_not_given_are_drawn_clear_of_the_world_and_each_other(tmp_path):
     """Three trout given side by side 40 mm apart, a fourth 20 mm from a wall, none with a heading: for every seed
     they load, each body posed over its tail beat (`tail_beat`, turned to its heading) keeps a step (`step_m`)
-    from the world and, its radii widened by its swing (`swing_m`), comes no deeper than the tolerance into
-    another (by brute force over every pair of midline points; drawn again where one did not), each seed with
-    headings of its own."""
+    from the world and from every other so posed, at every phase of each (a quarter of the phases, by brute
+    force over every pair of midline points, no deeper than the tolerance; drawn again where one did not), each
+    seed with headings of its own."""
     from fishmotion.species import get_species
     from fishmotion.state import heading_rotation
-    from fishmotion.tank.place import step_m, swing_m, tail_beat
+    from fishmotion.tank.place import step_m, tail_beat
 
     path = tmp_path / "close.toml"
     path.write_text(GOOD.replace("count = 5", "positions = [[1.5, 0.6, 0.70], [1.5, 0.6, 0.74], [1.5, 0.6, 0.78], "
                                               "[0.02, 0.6, 0.4]]"))
-    trout, swing = get_species("rainbow-trout"), swing_m("rainbow-trout")
-    arc, radius = trout.points_m, np.maximum(trout.half_width, trout.half_height) * trout.length_m + swing
+    trout, step = get_species("rainbow-trout"), step_m("rainbow-trout")
+    radius = np.maximum(trout.half_width, trout.half_height) * trout.length_m
     headings = set()
     for seed in range(8):
         sc = load_scenario(path, seed=seed)
-        forward = np.stack([np.cos(sc.heading), np.zeros(4), -np.sin(sc.heading)], axis=1)
-        body = sc.position[:, None, :] - forward[:, None, :] * arc[None, :, None]  # (4, 17, 3)
+        beating = np.stack([sc.position[k] + tail_beat("rainbow-trout") @ heading_rotation(sc.heading[k:k + 1])[0].T
+                            for k in range(4)])  # (4 fish, 256 phases, 17, 3)
         for k in range(4):
-            beating = sc.position[k] + tail_beat("rainbow-trout") @ heading_rotation(sc.heading[k:k + 1])[0].T
-            assert sc.world.clearance(beating.reshape(-1, 3)).min() >= step_m("rainbow-trout"), (seed, k)
-        d = np.linalg.norm(body[:, None, :, None] - body[None, :, None, :], axis=-1)  # (4, 4, 17, 17)
-        gap = d - radius[None, None, :, None] - radius[None, None, None, :]
-        gap[np.arange(4), np.arange(4)] = np.inf
-        assert gap.min() >= -sc.model.guarantees.overlap_tolerance_m, seed
+            assert sc.world.clearance(beating[k].reshape(-1, 3)).min() >= step, (seed, k)
+        some = beating[:, ::4]
+        for k in range(4):
+            for j in range(k + 1, 4):
+                for p in range(17):  # point p of fish k, every phase, against every point of fish j, every phase
+                    d = np.linalg.norm(some[k][:, None, p, None] - some[j][None, :, :], axis=-1)  # (64, 64, 17)
+                    gap = d.min(axis=(0, 1)) - radius[p] - radius - 2 * step
+                    assert gap.min() >= -sc.model.guarantees.overlap_tolerance_m, (seed, k, j, p)
         headings.add(tuple(np.round(sc.heading, 6)))
     assert len(headings) == 8
 
@@ -417,6 +458,21 @@ def test_same_seed_gives_identical_tables(tmp_path, capsys):
     assert "violations 0" in capsys.readouterr().err
 
 
+def test_a_tank_mostly_taken_by_obstacles_still_loads(tmp_path):
+    """Only an obstacle that holds the whole tank is refused as filling it: a box leaving a shell of water 15 cm
+    wide, or 64 thin pillars on a grid, load (a check of 512 points inside obstacles refused both)."""
+    shell = tmp_path / "shell.toml"
+    shell.write_text(GOOD.replace("center = [1.0, 0.3, 0.7]\nsize = [0.3, 0.6, 0.3]",
+                                  "center = [1.5, 0.6, 0.75]\nsize = [2.7, 1.1, 1.35]")
+                     .replace("count = 5", "positions = [[0.075, 0.6, 0.3]]\nheadings_deg = [-90]"))
+    assert load_scenario(shell).n_fish == 1
+    pillars = tmp_path / "pillars.toml"
+    pillars.write_text("[tank]\nsize = [2.0, 1.0, 2.0]\n[[fish]]\ncount = 5\n" + "".join(
+        f'[[obstacles]]\nshape = "cylinder"\ncenter = [{x}, 0.5, {z}]\nradius = 0.01\nheight = 1.0\n'
+        for x in np.arange(0.125, 2.0, 0.25) for z in np.arange(0.125, 2.0, 0.25)))
+    assert load_scenario(pillars).n_fish == 5
+
+
 def test_summary_of_a_tank_before_its_first_step():
     """A tank not yet stepped (or run for less than a step) has a summary too: nothing measured, nothing held."""
     from fishmotion.tank import summary, tank_simulation
@@ -441,6 +497,25 @@ def test_summary_gives_rates_a_fish_second():
     assert fish_s == pytest.approx(40.0)
     assert line == (f"a fish-second: {turns / fish_s:.2f} turns (C, L, S), {sim.brain.stuck / fish_s:.2f} decisions "
                     f"with no free candidate, {sim.brain.rail.held / fish_s:.3f} holds")
+
+
+def test_summary_says_a_clearance_no_body_came_near_enough_to_measure_is_a_bound(tmp_path):
+    """A trout alone in the middle of a 20 m tank: no body comes near enough the world for its points to be
+    measured, and the bound the heads give (895 mm, where the table's points lie 2.9 m from the world) is not
+    printed as the smallest clearance."""
+    from fishmotion.tank import summary, tank_simulation
+
+    path = tmp_path / "big.toml"
+    path.write_text("[tank]\nsize = [20.0, 20.0, 20.0]\n[[fish]]\npositions = [[10.0, 3.0, 10.0]]\n"
+                    "headings_deg = [0]\n")
+    sim = tank_simulation(load_scenario(path, seconds=1))
+    sim.run(0.2, 30.0, [])
+    text = summary(sim)
+    assert sim.guard.clearance_bound and "smallest clearance to the world" not in text, text
+    assert f"no fish within {sim.guard.smallest_clearance * 1000:.0f} mm of the world" in text
+    near = tank_simulation(load_scenario("paper-fig13", fish=20, seconds=1))
+    near.run(0.2, 30.0, [])
+    assert not near.guard.clearance_bound and "smallest clearance to the world" in summary(near)
 
 
 def test_given_fish_without_headings_are_checked_by_their_heads_only_under_fish(tmp_path):

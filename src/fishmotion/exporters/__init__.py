@@ -123,8 +123,10 @@ def check_disk_room(sink, out, n_fish, n_frames) -> None:
     least = getattr(sink, "least_bytes", None)
     if least is None:
         return
-    need, free = least(n_fish, n_frames), shutil.disk_usage(Path(os.path.realpath(out)).parent).free
-    if need > free:
+    disk = shutil.disk_usage(Path(os.path.realpath(out)).parent)
+    need, free = least(n_fish, n_frames), disk.free
+    # (a disk of no blocks at all, /proc or /sys, holds no files: the write itself says why, not the disk's room)
+    if need > free and disk.total > 0:
         need_text, free_text = _sizes(need, free)
         # for one fish Parquet is the bigger (155–163 bytes a row, CSV 96–134); from 2 fish on, the smaller
         if n_fish > 1 and suffix == ".csv":
@@ -165,6 +167,19 @@ def open_once(writer, path) -> None:
     writer._opened = True
 
 
+def _name_within(path: Path, more: int) -> str:
+    """path's name, cut short enough that `more` characters and a dot added to it still make a name its folder
+    takes (a legal name of 240 characters failed as "File name too long" through its temporary file's)."""
+    try:
+        most = os.pathconf(path.parent, "PC_NAME_MAX")
+    except (OSError, ValueError):
+        most = 255
+    name = path.name
+    while name and len(os.fsencode(name)) + more + 1 > most:
+        name = name[:-1]
+    return name
+
+
 class AtomicFile:
     """A temporary file beside ``path`` (made on first use of ``tmp``), renamed onto it by ``commit`` or removed by
     ``discard``; a symbolic link's target is written. Bad targets (a missing folder, a directory) are refused at
@@ -184,8 +199,9 @@ class AtomicFile:
     @property
     def tmp(self) -> Path:
         if self._tmp is None:
+            suffix = ".part" + self.path.suffix
             try:
-                fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".part" + self.path.suffix,
+                fd, tmp = tempfile.mkstemp(prefix=f".{_name_within(self.path, len(suffix) + 10)}.", suffix=suffix,
                                            dir=self.path.parent)
             except OSError as exc:  # a read-only folder: name the file asked for, not the temporary one
                 raise write_error(self.path, exc) from None

@@ -2,9 +2,10 @@
 
 Layout (glTF 2.0 spec, https://registry.khronos.org/glTF/specs/2.0/glTF-2.0.html):
 - one mesh per species (`fishmotion.mesh.fish_mesh`), shared by every fish of that species;
-- per fish, 18 joint nodes (root at the head tip, 15 spine joints, two pectoral fins) and one skin whose inverse bind
-  matrices are shared per species; the skinned mesh node sits at the scene root with no transform, as the spec
-  asks (parent transforms do not move a skinned mesh);
+- per fish, 18 joint nodes (root at the head tip, 15 spine joints, two pectoral fins) under a node of their own
+  (``fishNNN``, no transform: an armature per fish in Blender) and one skin whose inverse bind matrices are shared
+  per species; the skinned mesh node (``fishNNN_body``) sits at the scene root with no transform, as the spec asks
+  (parent transforms do not move a skinned mesh);
 - one animation at the recording's frame times: the root's translation and rotation, and a rotation about the
   joint's up axis for each other joint. A channel whose value never changes is left out and its value stored on the
   node instead (fins that never spread, a fish at rest). All data float32, indices uint16;
@@ -42,7 +43,7 @@ QUAT_FRAMES = 32  # frames whose joint rotations are made at once
 GLB_MOST_BYTES = 2**32 - 1  # a .glb's header counts its length in 32 bits (glTF 2.0, "Binary glTF Layout")
 # bytes a swimming fish adds to the binary chunk a frame at least: its root's translation (VEC3) and its root's and
 # 15 spine joints' rotations (VEC4), float32 (a cruising fish's fins stay still: no channel); and the JSON a fish
-# takes at least (its 19 nodes and skin; ~6.1 KB measured, with its channels)
+# takes at least (its 20 nodes and skin; ~6.1 KB measured, with its channels)
 SWIMMING_BYTES_PER_FISH_FRAME = 3 * 4 + 16 * 4 * 4
 JSON_LEAST_PER_FISH = 2_000
 
@@ -308,7 +309,7 @@ class GlbWriter:
         local = joint_local_angles(frame.yaw, frame.gesture)  # (N, 18)
         root = frame.rotation @ yaw_matrix(local[:, 0])  # the root is oriented like the head segment
         self.times.append(frame.time)
-        self.positions.append(np.asarray(frame.position, np.float32))
+        self.positions.append(np.asarray(frame.points[:, 0], np.float32))  # the head tip: it swings (Eq. 1)
         self.roots.append(matrix_to_quaternion(root))
         self.angles.append(local.astype(np.float32))
 
@@ -417,8 +418,11 @@ class GlbWriter:
                 channels.append({"sampler": len(samplers) - 1, "target": {"node": base, "path": "translation"}})
             skin = glb.add("skins", {"name": f"fish{f:03d}", "inverseBindMatrices": ibm[s], "skeleton": base,
                                      "joints": list(range(base, base + N_NODES))})
-            mesh_node = glb.add("nodes", {"name": f"fish{f:03d}", "mesh": meshes[s], "skin": skin})
-            scene_nodes += [base, mesh_node]
+            # the skeleton under a node of its own: Blender's importer makes one armature of every skeleton whose
+            # root lies at the scene root (a tank came in as one rig of 1800 bones, "fish099")
+            rig = glb.add("nodes", {"name": f"fish{f:03d}", "children": [base]})
+            mesh_node = glb.add("nodes", {"name": f"fish{f:03d}_body", "mesh": meshes[s], "skin": skin})
+            scene_nodes += [rig, mesh_node]
         if channels:
             glb.add("animations", {"name": info.title or "fishmotion", "samplers": samplers, "channels": channels})
         scene_nodes += _scene_nodes(glb, info.scene)

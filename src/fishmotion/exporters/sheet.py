@@ -37,7 +37,8 @@ class SheetWriter:
     @classmethod
     def written(cls, n_frames: int, fps: float) -> str:
         """What the file holds of a run of n_frames at fps, for the command's last line."""
-        return f"{SNAPSHOTS} snapshots of the run's {n_frames} frames at {fps:g} fps"
+        shown = min(SNAPSHOTS, n_frames)  # a run of fewer frames shows each once
+        return f"{shown} snapshot{'s' if shown > 1 else ''} of the run's {n_frames} frames at {fps:g} fps"
 
     def __init__(self, path: Path, size=None, samples=None):
         from .video import _check_size
@@ -88,7 +89,7 @@ class SheetWriter:
         track = None
         if self.keep_all and self.frames:
             self.frames, between = self._manoeuvre()
-            track = np.stack([f.position for f in between], axis=1)  # (N, frames, 3) head paths
+            track = np.stack([f.position for f in between], axis=1)  # (N, frames, 3) the paths followed
         if not self.frames:
             raise FishmotionError(f"cannot write {str(self.path)!r}: the run made no frames")
         try:
@@ -143,14 +144,15 @@ class SheetWriter:
 
         w, h = self.size or (1920, 720)
         pw, ph = w // 3 - (w // 3) % 2, h // 2 - (h // 2) % 2
-        sheet = Image.new("RGB", (pw * 3, ph * 2))
+        sheet = Image.new("RGB", (w, h))  # the size asked: even panels, centred, a few pixels of margin
+        ox, oy = (w - 3 * pw) // 2, (h - 2 * ph) // 2
         draw = ImageDraw.Draw(sheet)
         front = Renderer(self.info, pw, ph, samples=self.samples, camera="front")
         top = Renderer(self.info, pw, ph, samples=self.samples, camera="top", ctx=front.ctx)
         try:
             panels = [(front, fr, "front") for fr in self.frames] + [(top, self.frames[-1], "top")]
             for k, (renderer, fr, view) in enumerate(panels):
-                x, y = (k % 3) * pw, (k // 3) * ph
+                x, y = ox + (k % 3) * pw, oy + (k // 3) * ph
                 sheet.paste(Image.fromarray(renderer.render(fr).copy()), (x, y))
                 draw.text((x + 10, y + 8), f"t = {fr.time:.2f} s, {view}", fill=(255, 255, 255))
         finally:

@@ -126,6 +126,9 @@ def parse_camera(name: str) -> tuple[str, int]:
     return base, int(arg) if sep else 0
 
 
+TURNTABLE_S = 12.0  # s a turn of the orbit camera round fish without a tank
+
+
 def camera_rig(name: str, info, aspect: float = 16 / 9):
     """A callable ``rig(frame) -> Camera`` for preset ``name`` and the run ``info`` (RecordingInfo)."""
     base, which = parse_camera(name)
@@ -155,8 +158,10 @@ def camera_rig(name: str, info, aspect: float = 16 / 9):
         if base == "top":
             eye = centre + np.array([0.0, dist, 0.0])
             return Camera(tuple(eye), tuple(centre), up=(0.0, 0.0, -1.0), near=length * 0.05, far=dist * 20)
-        # front (and orbit without a tank): the fish's right side, a little from above
-        eye = centre + np.array([0.0, 0.35 * dist, dist])
+        # front: the fish's right side, a little from above; orbit, without a tank to sweep across, goes round
+        # them once every TURNTABLE_S
+        angle = 2 * np.pi * frame.time / TURNTABLE_S if base == "orbit" else 0.0
+        eye = centre + np.array([dist * np.sin(angle), 0.35 * dist, dist * np.cos(angle)])
         return Camera(tuple(eye), tuple(centre), near=length * 0.05, far=dist * 20)
 
     return rig

@@ -17,9 +17,10 @@ from ..exporters import PICTURE_SUFFIXES, exporter_for
 DEMO_SUFFIXES = PICTURE_SUFFIXES  # video or a sheet of snapshots
 
 
-def run_demo(out="fishmotion-demo.mp4", scenario="paper-fig13", fish=None, seconds=20.0, fps=30.0,
+def run_demo(out="fishmotion-demo.mp4", scenario="paper-fig13", fish=None, seconds=None, fps=None,
              size=(1280, 720), camera="front", seed=None, still=None, progress=None):
-    """Simulate ``scenario`` and write it to ``out``; returns (simulation, writer, wall seconds)."""
+    """Simulate ``scenario`` (for its run's seconds and fps where these are None: paper-fig13's 20 s at 30 fps) and
+    write it to ``out``; returns (simulation, writer, wall seconds, the `Scenario`)."""
     from ..tank import load_scenario, tank_simulation
 
     suffix = Path(out).suffix.lower()
@@ -40,7 +41,7 @@ def run_demo(out="fishmotion-demo.mp4", scenario="paper-fig13", fish=None, secon
     writer = exporter_for(out, **options)
     t0 = time.perf_counter()
     sim.run(sc.seconds, sc.fps, [writer], progress=progress, title=f"fishmotion demo: {sc.name}")
-    return sim, writer, time.perf_counter() - t0
+    return sim, writer, time.perf_counter() - t0, sc
 
 
 def cost_profile(timings: dict, writer_timings: dict | None, wall: float) -> list[tuple[str, float, float]]:

@@ -330,7 +330,7 @@ class Renderer:
         species order (default: all N)."""
         rows = np.arange(self.n_fish) if rows is None else np.asarray(rows)
         o = self.order[rows]
-        trans, rots = joint_frames(self.info.table, self.sorted_species[rows], frame.position[o], frame.rotation[o],
+        trans, rots = joint_frames(self.info.table, self.sorted_species[rows], frame.points[o, 0], frame.rotation[o],
                                    frame.yaw[o], frame.gesture[o])
         slot = self.row_slot[rows]
         out = np.empty(trans.shape[:2] + (3, 4), np.float32)

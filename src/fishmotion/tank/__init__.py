@@ -79,12 +79,13 @@ def summary(sim: Simulation, wall_s: float | None = None) -> str:
         f"fish {sim.state.n}, steps {sim.steps}, simulated {sim.state.time:.2f} s, {rate:.0f} steps/s",
         violations_line(g),
         "motions chosen: " + (", ".join(f"{k} {v}" for k, v in sorted((+b.chosen).items())) or "none")
-        + f"; no free candidate {_times(b.stuck)}; held still {_times(held)}"
+        + f"; replanned {_times(b.replanned)}; no free candidate {_times(b.stuck)}; held still {_times(held)}"
         + (" (" + ", ".join(f"{k} {v}" for k, v in sorted(held_for.items())) + ")" if held_for else ""),
         (f"a fish-second: {turns / fish_s:.2f} turns (C, L, S), {b.stuck / fish_s:.2f} decisions with no free "
          f"candidate, {held / fish_s:.3f} holds" if fish_s > 0 else "a fish-second: none (no time simulated)"),
         ("smallest clearance to the world: none measured (no step run)" if not g.checked_steps else
-         f"smallest clearance to the world {g.smallest_clearance * 1000:.1f} mm, "
+         (f"no fish within {g.smallest_clearance * 1000:.0f} mm of the world, " if g.clearance_bound else
+          f"smallest clearance to the world {g.smallest_clearance * 1000:.1f} mm, ")
          + (f"between bodies {g.smallest_gap * 1000:.1f} mm" if np.isfinite(g.smallest_gap)
             else "one fish: no gap between bodies" if sim.state.n == 1
             else f"no two bodies within {g.exact_m * 1000:.0f} mm")),

@@ -103,6 +103,7 @@ class Brain:
     chosen: Counter = field(default_factory=Counter)  # motions started, by kind
     stuck: int = 0  # decisions where no candidate was free (the fish braked or stayed)
     waited: int = 0  # fish at rest that waited (their start undone) for a fish at rest in contact to go first
+    replanned: int = 0  # candidates begun again from where the fish is, the one it was on (not counted in chosen)
     rail: Rail = None  # holds a fish still before it comes too near anything (`rail.Rail`)
     timings: Counter = field(default_factory=Counter)  # s spent deciding and in the rail (within "behaviour")
     slot: np.ndarray = None
@@ -129,6 +130,8 @@ class Brain:
         lib = sim.library
         self.ids = {name: lib.id(name) for name in lib.names}
         self.candidates = tuple(c for c in CANDIDATES if c.motion in self.ids)
+        self.candidate_motion = np.array([self.ids[c.motion] for c in self.candidates])
+        self.taken = np.full(n, -1, np.int64)  # the candidate each fish's motion was started as (−1: none)
         brake = lib.motions[self.ids["brake"]]
         self.rest_stage = next(i for i, stage in enumerate(brake.stages) if stage.end == "never")
         self.back_stage = next((i for i, stage in enumerate(brake.stages) if stage.reverse > 0), None)
@@ -190,6 +193,16 @@ class Brain:
         # ahead_f is used only as clear or not, and (as current_f, below) where it is not: exact below need_f
         ahead_w, ahead_f = sweep(self.world, paths, np.where(on, 0.6 * look, 0.0), L, speed, idx, nb, t0,
                                  rank=nb.yield_rank[idx], world_too=~on, need_f=need_f)
+        # the world too near only where the body lies now (a tail against the wall behind it) does not block the
+        # way ahead: the run is swept again from a body length on, once the body has left where it lies (an eel
+        # given 9 mm from the wall behind it braked at once in open water); the rail watches that first length
+        behind = np.flatnonzero(~on & ~resting & (ahead_w < need_w) & (look > L))  # (at rest: its own ways out)
+        if len(behind):
+            ahead_w[behind] = sweep(self.world, straight_paths(st.position[idx[behind]] + st.forward[idx[behind]] *
+                                                               L[behind, None], st.forward[idx[behind]],
+                                                               look[behind] - L[behind]),
+                                    np.zeros(len(behind)), L[behind], speed[behind], idx[behind], nb,
+                                    need_f=np.zeros(len(behind)))[0]
         # a path was swept against the (fixed) world when it was chosen; on it only other fish can get in the way
         clear = ((ahead_w >= need_w) | on) & (ahead_f >= need_f)
         resume = resting & ~on & (ahead_w >= need_w) & (ahead_f >= need_f)  # at rest, the way ahead free: swim on
@@ -302,14 +315,25 @@ class Brain:
         w, f = sweep(self.world, paths, extension, L, speed, ids, nb, need_f=need_f)  # only free or not matters
         return (w >= need_w) & (f >= need_f)
 
-    def _start(self, sim, ids, cand, kw, side=None, paths=None):
+    def _on_already(self, st, ids, choice) -> np.ndarray:
+        """(K,) bool: is fish ids[k] on the path of candidate choice[k] (an index into the candidates), as a
+        decision started it: its motion, side and parameters?"""
+        return st.on_path[ids] & (self.taken[ids] == choice) & (st.motion[ids] == self.candidate_motion[choice])
+
+    def _start(self, sim, ids, cand, kw, side=None, paths=None, choice=None):
         """Start cand's motion for fish ids (K,) with parameters kw (K,) each and side (K,) (default cand's);
-        paths (K, 4, 3): theirs as planned with those parameters, if planned already."""
+        paths (K, 4, 3): theirs as planned with those parameters, if planned already; choice (K,): which of the
+        candidates each is, if one. One it is on already (`_on_already`) is begun again from where the fish is:
+        counted as replanned, not as a motion chosen."""
+        st = sim.state
+        side = np.full(len(ids), cand.side) if side is None else side
+        again = np.zeros(len(ids), bool) if choice is None else self._on_already(st, ids, choice)
         names = {"angle_deg": "angle", "offset_m": "offset", "height_m": "height"}
         params = {names[key]: value for key, value in kw.items()}
-        self._start_motion(sim, ids, self.ids[cand.motion], cand.side if side is None else side, paths=paths,
-                           **params)
-        self.chosen[cand.motion] += len(ids)
+        self._start_motion(sim, ids, self.ids[cand.motion], side, paths=paths, **params)
+        self.taken[ids] = -1 if choice is None else choice
+        self.chosen[cand.motion] += int((~again).sum())
+        self.replanned += int(again.sum())
 
     def _start_motion(self, sim, ids, motion_id, *args, **kw):
         """`start_motion_of`, and the neighbours' boxes of predicted heads made again for those fish: later sweeps
@@ -337,7 +361,7 @@ class Brain:
             rows = np.searchsorted(cs, choice[pick])  # which of this kind's candidates each fish took
             kw = {key: np.stack([plans[c][key] for c in cs])[rows, pick] for key in plans[cs[0]]}
             side = np.array([self.candidates[c].side for c in cs])[rows]
-            self._start(sim, ids[pick], self.candidates[cs[0]], kw, side, paths[choice[pick], pick])
+            self._start(sim, ids[pick], self.candidates[cs[0]], kw, side, paths[choice[pick], pick], choice[pick])
 
     def _avoid(self, sim, nb, ids, look, need_w, need_f, jitter, resting, keep, current_f):
         """Blocked fish: the feasible candidate of least cost, else brake (or stay at rest)."""
@@ -411,6 +435,11 @@ class Brain:
         world_ok = room_w >= 0
         best_ok = np.where(world_ok, room_f, -np.inf)
         switch = stuck & world_ok.any(axis=1) & (~keep | (best_ok.max(axis=1) > current_f - need_f + 0.005))
+        # not to the candidate it is on: begun again at every pass, two trout side by side 60 mm apart crept
+        # through their turns' first stages (112 turns in 8 s, 80 of them C-turns; 44 such restarts). A free one,
+        # found above, is begun again: it is free
+        roomiest = best_ok.argmax(axis=1)
+        switch &= ~self._on_already(st, ids, roomiest)
         braking = st.motion[ids] == self.ids.get("brake", -1)  # already braking: let the brake go on
         brake = stuck & ~switch & ~keep & ~braking
         # a fish at rest hemmed in by the world tries the roomiest candidate (a different one now and then, by the
@@ -428,7 +457,7 @@ class Brain:
         trying = ids[retry & ~back]
         self.tries[trying] = np.minimum(self.tries[trying] + 1, MAX_TRIES)
         self.tries[ids[found]] = 0
-        pick_of = np.where(switch, best_ok.argmax(axis=1), (room_w + 0.05 * L[:, None] * jitter).argmax(axis=1))
+        pick_of = np.where(switch, roomiest, (room_w + 0.05 * L[:, None] * jitter).argmax(axis=1))
         self._start_choices(sim, ids, np.where(found, best, np.where(switch | last, pick_of, -1)), plans, paths)
         if brake.any() and "brake" in self.ids:
             self._begin(sim, ids[brake], "brake")  # a brake has no path: the fish leaves the one it was on

@@ -283,6 +283,7 @@ class Guard:
     arc: np.ndarray = None  # (S, 17) m, each midline point's arc length from the head tip
     violations: dict = field(default_factory=lambda: {k: 0 for k in (*CONSTRAINT_NAMES, "overlap")})
     smallest_clearance: float = np.inf  # m, midline point to the world
+    clearance_bound: bool = False  # smallest_clearance is a bound (no body came near enough to be measured)
     smallest_gap: float = np.inf  # m, body surface to body surface (inf: none came within exact_m)
     first: list = field(default_factory=list)  # (time, fish, kind) of the first few violations, for reports
     checked_steps: int = 0
@@ -353,8 +354,9 @@ class Guard:
             self.exact_m, *world.arrays, *world.near, self.world_bound, self.body_clearance, what, head, mids, drift)
         nearest = float(self.body_clearance.min(initial=np.inf))
         # where no body was measured no point can be nearer the world than a head's clearance less the length
-        self.smallest_clearance = min(self.smallest_clearance, nearest if nearest < np.inf else
-                                      float(head.min(initial=np.inf)))
+        seen = nearest if nearest < np.inf else float(head.min(initial=np.inf))
+        if seen < self.smallest_clearance:
+            self.smallest_clearance, self.clearance_bound = seen, nearest == np.inf
         self._count_world(st, what)
         self.spare, self.points, self.mids = self.points, points, mids
         # a pair can be nearer than exact_m only if its middle points are within their reaches + exact_m; the pairs

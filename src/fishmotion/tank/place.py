@@ -8,6 +8,7 @@ vectorised rejection while they gain, never a loop over fish.
 from __future__ import annotations
 
 from functools import cache
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -39,9 +40,9 @@ BEAT_PHASES = 256  # phases of a tail beat a given fish is posed at (a trout's t
 
 @cache
 def tail_beat(name: str) -> np.ndarray:
-    """(BEAT_PHASES, P, 3) m: the midline points of a cruising fish of species ``name``, its head tip at the origin
-    heading +X_w, level, over a tail beat: where a given fish's points may lie from its first step, whatever phase
-    the seed starts its tail at (a trout given 1 mm from a wall beat its tail through it, 8–10 violations)."""
+    """(BEAT_PHASES, P, 3) m: the midline points of a cruising fish of species ``name``, its body frame at the
+    origin heading +X_w, level, over a tail beat: where a given fish's points may lie from its first step, whatever
+    phase the seed starts its tail at (a trout given 1 mm from a wall beat its tail through it, 8–10 violations)."""
     sp = get_species(name)
     fish = FishState(species=np.zeros(BEAT_PHASES, np.int64), position=np.zeros((BEAT_PHASES, 3)),
                      rotation=heading_rotation(np.zeros(BEAT_PHASES)), speed=np.full(BEAT_PHASES, sp.cruise_speed_mps),
@@ -58,12 +59,25 @@ def step_m(name: str) -> float:
 @cache
 def swing_m(name: str) -> np.ndarray:
     """(P,) m: how far each midline point of a cruising fish of species ``name`` comes from its place on the
-    straight body over a tail beat (`tail_beat`), and a step (`step_m`): two given fish, their radii widened by
-    it, keep apart from their first step (two trout side by side 21.5 mm apart, accepted straight, overlapped by
-    up to 7.7 mm every step). In every direction, though the beat is sideways: fish one above another are kept
-    as far apart as side by side."""
+    straight body over a tail beat (`tail_beat`), and a step (`step_m`), in any direction: how far apart two heads
+    whose headings are still to be drawn are kept."""
     straight = -get_species(name).points_m[:, None] * np.array([1.0, 0.0, 0.0])  # heading 0: +X_w, head at 0
     return np.linalg.norm(tail_beat(name) - straight, axis=-1).max(axis=0) + step_m(name)
+
+
+@cache
+def beat_sweep(name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where each midline point of a cruising fish of species ``name`` goes over a tail beat (`tail_beat`; head at
+    the origin heading +X_w, level): (P, 3) and (P, 3) the ends of a sideways segment (along Z_w, across the
+    heading), and (P,) m that its path keeps within of that segment, with a step (`step_m`) more. The beat is
+    sideways: two given fish, each point's radius widened by this much about its segment, keep apart from their
+    first step whatever phases their tails start at, and fish one above another need not keep as far apart as
+    side by side (trout: a tail tip's segment 24.8 mm long, its path within 0.92 mm of it)."""
+    beat = tail_beat(name)
+    x, y = beat[..., 0].mean(axis=0), beat[..., 1].mean(axis=0)
+    low, high = beat[..., 2].min(axis=0), beat[..., 2].max(axis=0)
+    off = np.hypot(beat[..., 0] - x, beat[..., 1] - y)  # (z lies within the segment's ends)
+    return (np.stack([x, y, low], axis=1), np.stack([x, y, high], axis=1), off.max(axis=0) + step_m(name))
 
 
 def beat_clearance(world, position, heading, name) -> np.ndarray:
@@ -121,14 +135,34 @@ def _crowded(ids, heads, tails, mids, earlier, g_start, g_order, g_cell, g_dims,
                 break
 
 
-def _overlapping(points, radius, known, drawn, mids, reach, g_start, g_order, g_cell, g_dims, depth, out):
-    """out[f] = the first fish o after f that overlaps fish f, else −1. Where both bodies are known: two midline
-    points (points (K, P, 3), the head tip first) closer than their radii (radius (K, P)) less depth, as the
-    guarantee check measures. Where either heading is drawn (drawn (K,)): also heads closer than the two widest
-    radii less depth (two of a species drawn one heading would overlap). Only pairs whose middle
-    points mids lie within their reaches (K,) are looked at; the grid g_* is of mids, its cells no smaller than
-    any two reaches."""
-    for f in numba.prange(points.shape[0]):
+@numba.njit(cache=True)
+def _least_gap(points, swing, ends_a, ends_b, radius, f, o):
+    """m: a lower bound on the gap between the bodies of fish f and o as their tails beat: each midline point lies
+    both within swing (K, P) of its place on the straight body (points (K, P, 3)) and within radius (K, P) of its
+    sideways segment (ends_a to ends_b (K, P, 3)), so two points are no nearer than the farther of the two bounds
+    (the segments tell fish one above another apart, the balls side by side a little better). Below 0, an
+    overlap."""
+    least = np.inf
+    for a in range(points.shape[1]):
+        for b in range(points.shape[1]):
+            d = segment_segment(ends_a[f, a, 0], ends_a[f, a, 1], ends_a[f, a, 2],
+                                ends_b[f, a, 0], ends_b[f, a, 1], ends_b[f, a, 2],
+                                ends_a[o, b, 0], ends_a[o, b, 1], ends_a[o, b, 2],
+                                ends_b[o, b, 0], ends_b[o, b, 1], ends_b[o, b, 2]) - radius[f, a] - radius[o, b]
+            ball = np.sqrt((points[f, a, 0] - points[o, b, 0]) ** 2 + (points[f, a, 1] - points[o, b, 1]) ** 2 +
+                           (points[f, a, 2] - points[o, b, 2]) ** 2) - swing[f, a] - swing[o, b]
+            least = min(least, max(d, ball))
+    return least
+
+
+def _overlapping(points, swing, ends_a, ends_b, radius, wide, known, drawn, mids, reach, g_start, g_order, g_cell,
+                 g_dims, depth, out):
+    """out[f] = the first fish o after f that overlaps fish f, else −1. Where both headings are known: their beating
+    bodies deeper than depth (`_least_gap`). Where either heading is drawn (drawn (K,)): also heads (point 0 of
+    points, as given) closer than the two widest radii wide (K,) less depth (two of a species drawn one heading
+    would overlap). Only pairs whose middle points mids lie within their reaches (K,) are looked at; the grid g_*
+    is of mids, its cells no smaller than any two reaches."""
+    for f in numba.prange(ends_a.shape[0]):
         out[f] = -1
         i0, i1, j0, j1, k0, k1 = cells_around(mids[f, 0], mids[f, 1], mids[f, 2], g_cell, g_dims)
         for i in range(i0, i1):
@@ -144,21 +178,12 @@ def _overlapping(points, radius, known, drawn, mids, reach, g_start, g_order, g_
                         continue
                     hit = False
                     if drawn[f] or drawn[o]:
-                        r = radius[f].max() + radius[o].max() - depth
+                        r = wide[f] + wide[o] - depth
                         d2 = (points[f, 0, 0] - points[o, 0, 0]) ** 2 + (points[f, 0, 1] - points[o, 0, 1]) ** 2 + \
                             (points[f, 0, 2] - points[o, 0, 2]) ** 2
                         hit = r > 0 and d2 < r * r
-                    if known[f] and known[o]:
-                        for a in range(points.shape[1]):
-                            for b in range(points.shape[1]):
-                                r = radius[f, a] + radius[o, b] - depth
-                                d2 = (points[f, a, 0] - points[o, b, 0]) ** 2 + \
-                                    (points[f, a, 1] - points[o, b, 1]) ** 2 + (points[f, a, 2] - points[o, b, 2]) ** 2
-                                if r > 0 and d2 < r * r:
-                                    hit = True
-                                    break
-                            if hit:
-                                break
+                    if known[f] and known[o] and not hit:
+                        hit = _least_gap(points, swing, ends_a, ends_b, radius, f, o) < -depth
                     if hit:
                         out[f] = o
 
@@ -236,7 +261,7 @@ def _draw_headings(world, rng, given, tolerance, origin, rounds=HEADING_ROUNDS):
     beat_near(np.flatnonzero(free))
     for _ in range(rounds):
         bodies = _bodies([(i, g, p, h) for (i, g, p, _), h in zip(given, headings, strict=True)])
-        where = bodies[-1]
+        where = bodies.where
         out = _overlaps(world, bodies, tolerance)
         bad = out >= 0  # both fish of an overlapping pair
         bad[out[out >= 0]] = True
@@ -251,64 +276,90 @@ def _draw_headings(world, rng, given, tolerance, origin, rounds=HEADING_ROUNDS):
                           "of the water's edges, the obstacles and the other given fish; give headings_deg or move it")
 
 
-def _bodies(given):
-    """Straight bodies of given fish (a heading of 0 where None): points (K, 17, 3), radii (K, 17), each point's
-    reach from the middle point (K,), heading known (K,), heading drawn (K,), and their names in the file."""
-    points, radius, reach, known, drawn, where = [], [], [], [], [], []
+class _Bodies(NamedTuple):
+    """Given fish as their tails beat (a heading of 0 where None), K of them."""
+
+    points: np.ndarray  # (K, 17, 3) the straight midline points
+    swing: np.ndarray  # (K, 17) how far each may swing from its place, radius and all (`swing_m`)
+    ends_a: np.ndarray  # (K, 17, 3) one end of each point's sideways segment (`beat_sweep`)
+    ends_b: np.ndarray  # (K, 17, 3) the other end
+    radius: np.ndarray  # (K, 17) how far from its segment each point's surface may lie
+    wide: np.ndarray  # (K,) the widest swing, for heads whose headings are drawn
+    mids: np.ndarray  # (K, 3) the middle point's segment's centre
+    reach: np.ndarray  # (K,) how far every surface point can lie from it
+    known: np.ndarray  # (K,) bool, heading known
+    drawn: np.ndarray  # (K,) bool, heading drawn
+    where: list  # their names in the file
+
+
+def _bodies(given) -> _Bodies:
+    """The `_Bodies` of given: (g_index, group, position (K, 3), heading (K,) or None) by group."""
+    points, swing, ends_a, ends_b, radius, known, drawn, where = [], [], [], [], [], [], [], []
     for g_index, g, p, h in given:  # once per group
         s = get_species(g.species)
-        arc = s.points_m
-        r = np.maximum(s.half_width, s.half_height) * s.length_m + swing_m(g.species)  # as its tail beats
-        points.append(_midline(p, np.zeros(len(p)) if h is None else h, g.species))
-        radius.append(np.broadcast_to(r, (len(p), len(r))))
-        # every surface point of the straight body lies within this of its middle point
-        reach.append(np.full(len(p), np.abs(arc - arc[len(arc) // 2]).max() + r.max()))
+        body = np.maximum(s.half_width, s.half_height) * s.length_m
+        low, high, off = beat_sweep(g.species)
+        heading = np.zeros(len(p)) if h is None else h
+        turn = heading_rotation(heading)
+        points.append(_midline(p, heading, g.species))
+        swing.append(np.broadcast_to(body + swing_m(g.species), (len(p), len(body))))
+        ends_a.append(p[:, None, :] + np.einsum("kij,pj->kpi", turn, low))
+        ends_b.append(p[:, None, :] + np.einsum("kij,pj->kpi", turn, high))
+        radius.append(np.broadcast_to(body + off, (len(p), len(body))))
         known.append(np.full(len(p), h is not None))
         drawn.append(np.full(len(p), g.headings_deg is None))
         where += [f"fish[{g_index}].positions[{i}]" for i in range(len(p))]
-    points, radius, reach = np.concatenate(points), np.ascontiguousarray(np.concatenate(radius)), np.concatenate(reach)
-    return points, radius, reach, np.concatenate(known), np.concatenate(drawn), where
+    points, ends_a, ends_b = np.concatenate(points), np.concatenate(ends_a), np.concatenate(ends_b)
+    swing, radius = np.ascontiguousarray(np.concatenate(swing)), np.ascontiguousarray(np.concatenate(radius))
+    wide = swing.max(axis=1)
+    centre = 0.5 * (ends_a + ends_b)
+    mids = np.ascontiguousarray(centre[:, centre.shape[1] // 2])
+    spread = np.linalg.norm(centre - mids[:, None], axis=-1).max(axis=1)
+    half = 0.5 * np.linalg.norm(ends_b - ends_a, axis=-1)
+    reach = spread + np.maximum((half + radius).max(axis=1), wide)
+    return _Bodies(points, swing, ends_a, ends_b, radius, wide, mids, reach, np.concatenate(known),
+                   np.concatenate(drawn), where)
 
 
 def _overlaps(world, bodies, tolerance) -> np.ndarray:
     """(K,) for each given fish (its `_bodies`) the first fish after it that it overlaps (`_overlapping`), else −1."""
-    points, radius, reach, known, drawn, _ = bodies
-    mids = np.ascontiguousarray(points[:, points.shape[1] // 2])
-    grid = build_grid(mids, world.size, grid_cell_size(world.size, 2.0 * reach.max()))
-    out = np.empty(len(points), np.int64)
-    kernel = _overlapping_parallel if len(points) >= PARALLEL_MIN_FISH else _overlapping_serial
-    kernel(points, radius, known, drawn, mids, reach, grid.start, grid.order, grid.cell, grid.dims, tolerance, out)
+    b = bodies
+    grid = build_grid(b.mids, world.size, grid_cell_size(world.size, 2.0 * b.reach.max()))
+    out = np.empty(len(b.points), np.int64)
+    kernel = _overlapping_parallel if len(b.points) >= PARALLEL_MIN_FISH else _overlapping_serial
+    kernel(b.points, b.swing, b.ends_a, b.ends_b, b.radius, b.wide, b.known, b.drawn, b.mids, b.reach, grid.start,
+           grid.order, grid.cell, grid.dims, tolerance, out)
     return out
 
 
 def _check_apart(world, given, tolerance, origin):
     """FishmotionError naming the first two given fish that would start overlapping (`_overlapping`): their
-    straight bodies deeper than tolerance m, where both headings are given, or their heads nearer than the two
+    beating bodies deeper than tolerance m, where both headings are given, or their heads nearer than the two
     widest radii less it, where either is not (drawn later, clear of the rest: `_draw_headings`). given:
     (g_index, group, position (K, 3), heading (K,) or None: not given) by group. Through a grid of the middle
     points: given fish may be thousands."""
     if sum(len(p) for _, _, p, _ in given) < 2:
         return
-    bodies = _bodies(given)
-    points, radius, _, _, drawn, where = bodies
-    out = _overlaps(world, bodies, tolerance)
+    b = _bodies(given)
+    where = b.where
+    out = _overlaps(world, b, tolerance)
     bad = np.flatnonzero(out >= 0)
     if len(bad) == 0:
         return
     f, o = bad[0], out[bad[0]]
     head = f"scenario {origin}: {where[f]}: "
-    apart = np.linalg.norm(points[f, 0] - points[o, 0])
-    near = radius[f].max() + radius[o].max() - tolerance
-    if (drawn[f] or drawn[o]) and apart < near:  # first: the same file fails the same way whatever the seed
+    apart = np.linalg.norm(b.points[f, 0] - b.points[o, 0])  # the heads as given
+    near = b.wide[f] + b.wide[o] - tolerance
+    if (b.drawn[f] or b.drawn[o]) and apart < near:  # first: the same file fails the same way whatever the seed
         raise FishmotionError(f"{head}its head is {apart * 1000:.3g} mm from that of {where[o]}: with headings "
                               f"drawn (no headings_deg) heads must be {near * 1000:.3g} mm apart (the widest radii of "
                               "both bodies, each widened by its tail beat's swing, less "
                               "guarantees.overlap_tolerance_m); move them apart")
-    d = np.linalg.norm(points[f][:, None] - points[o][None, :], axis=-1)
-    deep = -(d - radius[f][:, None] - radius[o][None, :]).min()
+    deep = -_least_gap(b.points, b.swing, b.ends_a, b.ends_b, b.radius, f, o)
     raise FishmotionError(f"{head}its body and that of {where[o]} would overlap by up to {deep * 1000:.3g} mm as "
-                          f"their tails beat (straight at the headings given, each point widened by its swing), "
-                          f"more than guarantees.overlap_tolerance_m ({tolerance * 1000:g} mm); move them apart")
+                          f"their tails beat (at the headings given, each midline point anywhere its beat and a "
+                          f"step take it), more than guarantees.overlap_tolerance_m ({tolerance * 1000:g} mm); "
+                          "move them apart")
 
 
 def _given(world, rng, g, g_index, origin):
@@ -328,11 +379,15 @@ def _check_given(world, p, h, name, where):
     obstacle, or (where headings h (K,) rad are given, not None) whose body, straight or as its tail beats
     (`beat_clearance`), reaches out of the water or into an obstacle."""
     outside = (p[:, 0] < 0) | (p[:, 0] > world.size[0]) | (p[:, 2] < 0) | (p[:, 2] > world.size[2]) | \
-        (p[:, 1] > world.size[1]) | (p[:, 1] < world.seabed.height_at(p[:, 0], p[:, 2]))
+        (p[:, 1] > world.size[1]) | (p[:, 1] < 0)
+    bed = world.seabed.height_at(np.clip(p[:, 0], 0, world.size[0]), np.clip(p[:, 2], 0, world.size[2]))
     inside = world.inside_obstacle(p)
     for i in range(len(p)):  # fish given one by one in the file: report the first bad one
         if outside[i]:
             raise FishmotionError(f"{where}[{i}]: outside the water")
+        if p[i, 1] < bed[i]:
+            raise FishmotionError(f"{where}[{i}]: under the sea bed (its head {p[i, 1]:.3g} m up, the bed "
+                                  f"{bed[i]:.3g} m there)")
         if inside[i] >= 0:
             raise FishmotionError(f"{where}[{i}]: inside obstacles[{inside[i]}]")
     if h is None:  # (no headings: the heads only)

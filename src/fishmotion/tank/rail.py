@@ -171,8 +171,9 @@ class Rail:
         go, reach = np.empty(n), np.empty(n)
         # nothing seen yet: nothing changed (held now is held before)
         seen = self.seen or (st.motion, st.stage, st.on_path, self._held(st))
-        # body points lie within a length of the head (plus the tail's swing), the window reaches go, a neighbour
-        # moves at most its speed over the window's time (at most HOLD_SPEEDUP·HOLD_S, see sweep's timing)
+        # body points lie within a length of the body frame's origin (plus the tail's swing, and the head's own,
+        # A(0): within the reach's 1 cm), the window reaches go, a neighbour moves at most its speed over the
+        # window's time (at most HOLD_SPEEDUP·HOLD_S, see sweep's timing)
         others = np.abs(st.speed).max(initial=0.0) * HOLD_SPEEDUP * HOLD_S
         guard = getattr(sim, "guard", None)
         measured = guard is not None and guard.body_clearance is not None

@@ -114,8 +114,10 @@ class ObstacleModel(_Model):
 class FishModel(_Model):
     species: str = "rainbow-trout"
     count: Annotated[int, Field(ge=0)] = 0
-    positions: list[tuple[Place, Place, Place]] | None = None  # head tips, metres; count is then their number
-    headings_deg: list[Num] | None = None  # with positions; left turn positive from +X_w
+    # the body frames' origins (the straight bodies' head tips), metres; count is then their number
+    positions: list[tuple[Place, Place, Place]] | None = None
+    # with positions; left turn positive from +X_w (a turn either way at most: 1e300° was taken)
+    headings_deg: list[Annotated[float, Field(ge=-360, le=360, allow_inf_nan=False)]] | None = None
 
     @model_validator(mode="after")
     def _check(self):
@@ -193,12 +195,32 @@ class ScenarioModel(_Model):
     guarantees: GuaranteesModel = GuaranteesModel()
     run: RunModel = RunModel()
 
+    @model_validator(mode="after")
+    def _check(self):
+        room = 0.5 * min(self.tank.size)
+        if self.behaviour.clearance_m >= room:  # every fish braked at once where 15 (meant as mm) was given
+            raise ValueError(f"behaviour.clearance_m: {self.behaviour.clearance_m:g} m is no less than half the "
+                             f"tank's narrowest side ({room:g} m): no fish could keep it from the water's edges "
+                             "(it is in metres: 0.015 is 15 mm)")
+        # a mound more than twice its radius off the floor raises no part of it by more than e^-8 of its height:
+        # a mistyped centre (or a floor taken as x, y) that would otherwise leave the bed flat without a word
+        sx, sz = self.tank.size[0], self.tank.size[2]
+        for i, m in enumerate(self.seabed.mounds if self.seabed is not None and self.seabed.kind == "mounds" else ()):
+            x, z = m.center
+            off = math.hypot(max(0.0, -x, x - sx), max(0.0, -z, z - sz))
+            if off > 2.0 * m.radius:
+                raise ValueError(f"seabed.mounds[{i}].center: [{x:g}, {z:g}] lies {off:.3g} m off the floor (x "
+                                 f"from 0 to {sx:g} m, z from 0 to {sz:g} m), more than twice the mound's radius: "
+                                 "it would not show in the tank")
+        return self
+
 
 class Scenario:
     """A validated scenario with its world built and its fish placed.
 
-    ``world`` the `World`; ``species`` (N,) int indexes ``species_names``; ``position`` (N, 3) m head tips;
-    ``heading`` (N,) rad; ``model`` the validated `ScenarioModel`; ``seconds``, ``fps``, ``seed`` the run's.
+    ``world`` the `World`; ``species`` (N,) int indexes ``species_names``; ``position`` (N, 3) m the body frames'
+    origins (the straight bodies' head tips); ``heading`` (N,) rad; ``model`` the validated `ScenarioModel`;
+    ``seconds``, ``fps``, ``seed`` the run's.
     """
 
     def __init__(self, name, model, world, species_names_, species, position, heading, seconds, fps, seed):
@@ -288,25 +310,32 @@ def _message(err) -> str:
 MAX_NESTING = 5  # the deepest any value lies: fish[0].positions[1][2], seabed.mounds[0].center[1]
 
 
-def _check_plain(value, loc, origin) -> None:
-    """Refuse what the models' JSON would take for something else: a TOML date or time (it became a string), and
-    arrays nested deeper than any entry (pydantic reported "invalid JSON" at 250 levels, at a JSON column)."""
+def _plain(value, loc, marks):
+    """value as the models' JSON can take it, where each TOML date or time (it would become a string) and each array
+    or table nested deeper than any entry (pydantic reported "invalid JSON" at 250 levels, at a JSON column) is a
+    marker no field takes, its place and what is wrong with it in marks: an error there is reported as that, and
+    an unknown key holding one as an unknown key."""
     if isinstance(value, (datetime.date, datetime.time)):  # (a datetime is a date)
-        raise FishmotionError(f"scenario {origin}: {_where(loc) or 'file'}: a date or time is no value a scenario "
-                              "takes")
+        marks.append((loc, "a date or time is no value a scenario takes"))
+        return {MARKER: True}
     if isinstance(value, (dict, list)) and len(loc) >= MAX_NESTING:
-        raise FishmotionError(f"scenario {origin}: {_where(loc)}: nested deeper than any entry takes")
+        marks.append((loc, "nested deeper than any entry takes"))
+        return {MARKER: True}
     if isinstance(value, dict):
-        for key, item in value.items():
-            _check_plain(item, [*loc, key], origin)
-    elif isinstance(value, list):
-        for i, item in enumerate(value):
-            _check_plain(item, [*loc, i], origin)
+        return {key: _plain(item, [*loc, key], marks) for key, item in value.items()}
+    if isinstance(value, list):
+        return [_plain(item, [*loc, i], marks) for i, item in enumerate(value)]
+    return value
+
+
+MARKER = "(not a value)"  # a key no model has (no TOML bare key has brackets or spaces): unknown wherever it lands
 
 
 def _validate(raw: dict, origin: str) -> ScenarioModel:
+    marks = []
+    plain = _plain(raw, [], marks)
     try:
-        return ScenarioModel.model_validate_json(json.dumps(raw, default=str), strict=True)
+        return ScenarioModel.model_validate_json(json.dumps(plain), strict=True)
     except ValidationError as exc:
         errors = exc.errors()
         err = errors[0]
@@ -317,11 +346,32 @@ def _validate(raw: dict, origin: str) -> ScenarioModel:
             loc.pop()
             msg = f"needs {max(short) + 1} numbers, not {len(err['input'])}"
         # union/literal branches add their tag to loc (e.g. 'tuple[...]'): kept only where it is a key of the file
-        loc = _file_keys(raw, loc)
+        loc = _file_keys(plain, loc)
+        taken_for_table = loc[-1:] == [MARKER]  # a marker where a table goes: its one key is unknown
+        if taken_for_table:
+            loc.pop()
+        if err["type"] != "extra_forbidden" or taken_for_table:  # a marker's entry (or one holding it) refused
+            for at, what in marks:
+                if at[:len(loc)] == loc:
+                    loc, msg = at, what
+                    break
         if err["type"] == "value_error" and ": " in msg:  # our validators name the field
             key, msg = msg.split(": ", 1)
             loc.append(key)
+        msg += _hint(err["type"], loc, err.get("input"))
         raise FishmotionError(f"scenario {origin}: {_where(loc) or 'file'}: {msg}") from None
+
+
+LISTS_OF_TABLES = ("fish", "obstacles")
+
+
+def _hint(kind, loc, given) -> str:
+    """What a TOML beginner likely meant, for two mistakes of layout; else ''."""
+    if kind == "list_type" and len(loc) == 1 and loc[0] in LISTS_OF_TABLES and isinstance(given, dict):
+        return f" (write [[{loc[0]}]], two brackets, above each entry: [{loc[0]}] makes one table, not a list)"
+    if kind == "extra_forbidden" and len(loc) > 1 and loc[-1] in ("seed", "description"):  # keys, not tables
+        return f" ({loc[-1]} belongs at the top of the file, before the first [table])"
+    return ""
 
 
 def _resolve(name_or_path) -> tuple[str, str]:
@@ -364,6 +414,13 @@ def _check_world(world: World, origin: str) -> None:
     for i, o in enumerate(world.obstacles):
         if np.any(o.center < 0) or np.any(o.center > world.size):
             raise FishmotionError(f"scenario {origin}: obstacles[{i}].center: outside the tank")
+    # an obstacle that holds the whole tank (a radius in cm taken as m) was reported as no room for the fish: one
+    # that holds its eight corners holds it all (boxes, spheres and upright cylinders are convex)
+    corners = np.stack(np.meshgrid(*[[0.0, s] for s in world.size], indexing="ij"), axis=-1).reshape(-1, 3)
+    holder = world.inside_obstacle(corners)
+    if holder[0] >= 0 and np.all(holder == holder[0]):
+        raise FishmotionError(f"scenario {origin}: obstacles[{holder[0]}]: fills the tank ({world.size[0]:g} × "
+                              f"{world.size[1]:g} × {world.size[2]:g} m): no water is left")
 
 
 def _check_altitude(model: ScenarioModel, world: World, origin: str) -> None:
@@ -428,7 +485,6 @@ def read_scenario_file(name_or_path) -> tuple[str, ScenarioModel]:
         raise FishmotionError(f"scenario {origin}: not valid TOML ({exc})") from None
     except RecursionError:  # arrays in arrays a few thousand deep
         raise FishmotionError(f"scenario {origin}: not valid TOML (nested too deeply)") from None
-    _check_plain(raw, [], origin)
     return origin, _validate(raw, origin)
 
 

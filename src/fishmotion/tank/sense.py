@@ -5,11 +5,12 @@ step in O(N)); a query visits the 27 cells around a point, so the cell must be a
 distance at which fish can meet within the prediction horizon.
 
 `sweep` is the one collision test: it samples a cubic Bezier path (Eq. 5–6) and the straight run past its end,
-lays the body along the tangent (Eq. 7) behind each sample — the head tip follows the path and X_b stays along
-T — or (``train``) along the head's track behind it, with room for the tail's beat and bend, and returns, per
-path, the smallest clearance of those body points to the world and to the neighbours' predicted bodies (each
-neighbour along its own path if it is on one, else coasting along its heading, as a segment head→tail). The
-look-ahead of a cruising fish is the same sweep along a straight path whose length grows with speed.
+lays the body along the tangent (Eq. 7) behind each sample — the body frame's origin follows the path and X_b
+stays along T (the head tip's own swing, A(0), lies within the clearances asked) — or (``train``) along the head's
+track behind it, with room for the tail's beat and bend, and returns, per path, the smallest clearance of those
+body points to the world and to the neighbours' predicted bodies (each neighbour along its own path if it is on
+one, else coasting along its heading, as a segment head→tail). The look-ahead of a cruising fish is the same sweep
+along a straight path whose length grows with speed.
 
 Cost: O(K paths × samples × (obstacles + neighbours in 27 cells)), parallel over paths.
 """
