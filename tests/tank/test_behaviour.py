@@ -381,3 +381,82 @@ def test_a_fish_with_its_tail_against_the_wall_behind_it_swims_off(tmp_path):
     # the old run's 0.38 m in 5 s was a quarter of this: most of the way at cruising speed
     assert np.linalg.norm(sim.state.position[0] - start) > 0.8 * 3 * sim.table.cruise_speed_mps[0]
     _no_violations(sim)
+
+
+@pytest.mark.parametrize("held", ["no", "near the world", "near a fish"])
+def test_a_fish_held_on_the_candidate_it_took_at_rest_takes_another(tank_run, monkeypatch, held):
+    """A trout at rest 0.25 m from a wall, facing it, decides: its way ahead is blocked and it takes a free turn.
+    Put back at rest where it was and asked again, it takes that turn again (no jitter: one cost each); held there
+    by the guard rail (whose sweep of the bent body refused what the decision's found free), it takes another
+    free candidate; held there because of a fish, it takes the same (fish move off). Before, a trout at rest 4 cm
+    from a wall in a 60 s paper-fig13 run took the same C-turn and was held at once, every 0.14 s for 14 s."""
+    import fishmotion.tank.decide as decide
+    from fishmotion.play import enter
+
+    monkeypatch.setattr(decide, "JITTER", 0.0)
+    before = {}
+
+    def at_rest(sim):
+        put(sim, [[0.25, 0.6, 0.75]], [180.0])
+        lib, st = sim.library, sim.state
+        enter(lib, st, np.array([0]), lib.id("brake"), lib.stage_names(lib.id("brake")).index("rest"))
+        st.speed[:] = 0.0
+        st.intensity[:] = 1.0
+        before.update(state=st.take(np.array([0])))
+
+    sim, _ = tank_run(parked(1), seconds=0.005, setup=at_rest)
+    brain, st = sim.brain, sim.state
+    first = int(brain.taken[0])
+    assert first >= 0 and st.on_path[0]  # a candidate, begun
+    put_back = before["state"]
+    st.put(np.array([0]), put_back)
+    if held != "no":
+        world = held == "near the world"
+        brain.rail._hold(sim, np.array([0]), np.array([world]), np.array([not world]))
+    brain.slot[0] = sim.steps % brain.every  # its turn to decide at the next step
+    sim.step(brain.dt)
+    again = int(brain.taken[0])
+    assert again >= 0 and st.on_path[0]
+    assert (again != first) == (held == "near the world")
+    assert brain.candidates[again].motion in ("c-turn", "l-turn", "s-turn", "ascend", "descend")
+
+
+def test_a_fish_that_swam_on_from_rest_into_the_world_does_not_swim_on_there_again(tank_run):
+    """A trout at rest facing a wall, just far enough from it that its run ahead is free, swims on; a few
+    decisions later, a little nearer, the run is blocked, and it turns away. Put back at rest where it swam on
+    from, it turns rather than swim on again; with that memory cleared, it swims on. Before, a trout in paper-50
+    swam on from rest, braked 0.15 m on, backed off four times and swam on again, over and over for 15 s."""
+    from fishmotion.play import enter
+
+    def at_rest(sim, x):
+        put(sim, [[x, 0.6, 0.75]], [180.0])
+        lib, st = sim.library, sim.state
+        enter(lib, st, np.array([0]), lib.id("brake"), lib.stage_names(lib.id("brake")).index("rest"))
+        st.speed[:] = 0.0
+        st.intensity[:] = 1.0
+        st.on_path[:] = False
+        sim.brain.slot[0] = sim.steps % sim.brain.every  # its turn to decide at the next step
+
+    def decide_at_rest(x):
+        sim, _ = tank_run(parked(1), seconds=0.005)  # one step: the brain is set up
+        at_rest(sim, x)
+        sim.step(sim.brain.dt)
+        return sim, sim.library.names[sim.state.motion[0]]
+
+    # the nearest start, 5 mm apart, from which it swims on (0.39 m with the default look-ahead)
+    x = next(x for x in np.arange(0.30, 0.50, 0.005) if decide_at_rest(x)[1] == "cruise")
+    sim, _ = decide_at_rest(x)
+    brain, st = sim.brain, sim.state
+    for _ in range(int(2.0 / brain.dt)):  # it gathers speed from rest until a decision finds the run blocked
+        sim.step(brain.dt)
+        if sim.library.names[st.motion[0]] != "cruise":
+            break
+    assert brain.no_straight[0]  # blocked by the world within a body length of where it swam on from
+    assert 0.0 < x - st.position[0, 0] < sim.table.length_m[0]
+    for forget in (False, True):
+        if forget:
+            brain.no_straight[0] = False
+        at_rest(sim, x)
+        sim.step(brain.dt)
+        assert (sim.library.names[st.motion[0]] == "cruise") == forget
+    _no_violations(sim)

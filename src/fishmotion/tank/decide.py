@@ -89,6 +89,9 @@ CONTACT_TIE_M = 0.002
 # fewer, larger passes cost less — decide per step at 25 ms: 1.2 ms (100 fish, paper-fig13), 6.9 ms (10k); at
 # 0.1 s 0.75 and 6.0 ms. A larger pass makes a longer step now and then, not more work
 BATCH_S = 0.1
+# A fish remembers a way the world refused it (`Brain._avoid`, `Brain._decide`) until it is this many body lengths
+# from where: a trout braking from cruise ran 1.4 L past where it swam on from
+FORGET_LENGTHS = 2.0
 
 
 @dataclass
@@ -132,6 +135,11 @@ class Brain:
         self.candidates = tuple(c for c in CANDIDATES if c.motion in self.ids)
         self.candidate_motion = np.array([self.ids[c.motion] for c in self.candidates])
         self.taken = np.full(n, -1, np.int64)  # the candidate each fish's motion was started as (−1: none)
+        self.started_at = np.zeros(n, np.int64)  # step each fish's motion was started at
+        self.refused = np.full(n, -1, np.int64)  # a candidate each fish was held on at rest (−1: none), not taken
+        self.refused_at = np.zeros((n, 3))  # (FORGET_LENGTHS of where it was held there)
+        self.straight_from = np.full((n, 3), np.inf)  # where each fish last swam on from rest (inf: not since)
+        self.no_straight = np.zeros(n, bool)  # swimming on from there was blocked by the world near there
         brake = lib.motions[self.ids["brake"]]
         self.rest_stage = next(i for i, stage in enumerate(brake.stages) if stage.end == "never")
         self.back_stage = next((i for i, stage in enumerate(brake.stages) if stage.reverse > 0), None)
@@ -205,10 +213,20 @@ class Brain:
                                     need_f=np.zeros(len(behind)))[0]
         # a path was swept against the (fixed) world when it was chosen; on it only other fish can get in the way
         clear = ((ahead_w >= need_w) | on) & (ahead_f >= need_f)
-        resume = resting & ~on & (ahead_w >= need_w) & (ahead_f >= need_f)  # at rest, the way ahead free: swim on
+        # a fish that swam on from rest and was blocked by the world again near there does not swim on there again
+        # (FORGET_LENGTHS): it turns or backs off (a trout in paper-50 swam on, braked 0.15 m on, backed off four
+        # times in 4 s, and swam on again, for 15 s; its run ahead cleared the world by just what it asks at rest)
+        near_from = np.linalg.norm(st.position[idx] - self.straight_from[idx], axis=1) < FORGET_LENGTHS * L
+        cruising = st.motion[idx] == self.ids["cruise"]
+        self.no_straight[idx] |= ~resting & ~on & cruising & near_from & (ahead_w < need_w)
+        self.no_straight[idx] &= near_from
+        self.straight_from[idx[~near_from]] = np.inf
+        # at rest, the way ahead free: swim on
+        resume = resting & ~on & (ahead_w >= need_w) & (ahead_f >= need_f) & ~self.no_straight[idx]
         if resume.any():
             self.tries[idx[resume]] = 0
             self._start_motion(sim, idx[resume], self.ids["cruise"])
+            self.straight_from[idx[resume]] = st.position[idx[resume]]
             self.chosen["cruise"] += int(resume.sum())
         blocked = ~clear | (resting & ~resume)
         u = self.rng.random((len(idx), 4))  # drawn for every due fish, so the stream does not depend on outcomes
@@ -283,6 +301,7 @@ class Brain:
         """Fish ids (K,) back off with their pectoral fins (the brake's back stage); their tries start again."""
         if len(ids):
             enter(sim.library, sim.state, ids, self.ids["brake"], self.back_stage)
+            self.taken[ids] = -1
             self.chosen["back-off"] += len(ids)
             self.tries[ids] = 0
 
@@ -342,6 +361,8 @@ class Brain:
         st = sim.state
         st.speed[ids[st.speed[ids] < 0.0]] = 0.0
         start_motion_of(sim.library, sim.table, st, ids, motion_id, *args, **kw)
+        self.taken[ids] = -1  # (`_start` sets the candidate)
+        self.started_at[ids] = sim.steps
         self.nb.restarted(ids)
 
     def _begin(self, sim, ids, name):
@@ -391,6 +412,21 @@ class Brain:
             base[:, c] = cand.cost - BED_BONUS * ((cand.motion == "ascend") & bed) - \
                 BED_BONUS * ((cand.motion == "descend") & top) - WALL_BONUS * ((cand.motion == "l-turn") & wall)
         base += jitter
+        # a fish the guard rail held near the world on the candidate it started at rest does not take that one again
+        # near where it was held (FORGET_LENGTHS): its sweep found it free, its real, bent body came too near (a
+        # trout C-turning from rest 4 cm from a wall was held so every 0.14 s for 14 s of a 60 s paper-fig13 run;
+        # refused only at the next decision, another backed off, swam back and was held on it again, three times in
+        # 10 s). Not where fish held it: they move off, and two trout at rest 10 cm apart that each refused their
+        # last candidate swapped between two, held together every 0.05 s for 20 s
+        if self.rail.held_at is not None:
+            held_on = resting & (self.taken[ids] >= 0) & (self.rail.held_at[ids] >= self.started_at[ids])
+            self.refused[ids[held_on]] = self.taken[ids[held_on]]
+            self.refused_at[ids[held_on]] = st.position[ids[held_on]]
+        away = np.linalg.norm(st.position[ids] - self.refused_at[ids], axis=1) >= FORGET_LENGTHS * L
+        self.refused[ids[away]] = -1
+        refusing = np.flatnonzero(self.refused[ids] >= 0)
+        refused = self.refused[ids[refusing]]
+        base[refusing, refused] = np.inf
         # candidates are swept cheapest first: the FIRST_ROUND of least bound for every fish, then all the others
         # for the fish where one of those could cost less than the best free one found (a cost is
         # base − 0.5·min(w, L) ≥ base − 0.5 L): the same choice as sweeping all, in two kernel calls
@@ -432,6 +468,7 @@ class Brain:
                                    n_c), np.tile(ids[sub], n_c), nb, rank=np.tile(nb.yield_rank[ids[sub]], n_c))
             room_w[sub] = w2.reshape(n_c, -1).T - need_w[sub, None]
             room_f[sub] = f2.reshape(n_c, -1).T - need_f[sub, None]
+        room_w[refusing, refused] = -np.inf
         world_ok = room_w >= 0
         best_ok = np.where(world_ok, room_f, -np.inf)
         switch = stuck & world_ok.any(axis=1) & (~keep | (best_ok.max(axis=1) > current_f - need_f + 0.005))
