@@ -256,3 +256,23 @@ def test_arc_table_is_the_polyline_length_up_to_each_sample(samples, refine):
     total = np.cumsum(np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2 + d[..., 2] ** 2), axis=1)
     expected = np.concatenate([np.zeros((len(paths), 1)), total[:, refine - 1::refine]], axis=1)
     np.testing.assert_array_equal(arc_table(paths, samples, refine), expected)
+
+
+@pytest.mark.parametrize("motion,sign", [("ascend", 1.0), ("descend", -1.0)])
+@pytest.mark.parametrize("sharp", [False, True])
+def test_a_sharp_climb_or_dive_runs_four_thirds_of_its_height(motion, sign, sharp):
+    """A climb (dive) of h runs 3 L + 2 h forward, 23° at its steepest for h = 2 L; a sharp one runs 4/3 h, 48°
+    (the tank's way up out of a pocket shorter than a body length or two)."""
+    from fishmotion.species import SpeciesTable
+    from fishmotion.turns import plan_paths
+
+    table = SpeciesTable.of((get_species("rainbow-trout"),))
+    L = float(table.length_m[0])
+    h = 1.5 * L
+    path = plan_paths(table, [0], np.zeros((1, 3)), np.eye(3)[None], motion, [1.0], height_m=[h], sharp=sharp)
+    points = bezier(path, np.linspace(0.0, 1.0, 2001))[0]
+    reach = 4.0 / 3.0 * h if sharp else 3.0 * L + 2.0 * h
+    assert points[-1] == pytest.approx([reach, sign * h, 0.0], abs=1e-9)
+    assert np.all(np.diff(points[:, 0]) > 0)  # always forward
+    slope = np.degrees(np.arctan(np.abs(np.diff(points[:, 1]) / np.diff(points[:, 0]))).max())
+    assert slope == pytest.approx(np.degrees(np.arctan(1.5 * h / reach)), abs=0.1)  # at t = 1/2: 3/2 h per reach

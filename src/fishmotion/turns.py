@@ -8,7 +8,9 @@ forward) from the motion's parameters and the species' flexibility, then mapped 
   species' smallest turn radius R, so a flexible eel turns tighter than a trout).
 - L-turn (Fig. 7b): P1, P2, P3 collinear along the new heading; sharp when P1 = P2, smooth when |P1P2| ≈ |P0P1|.
 - S-turn (Fig. 7c): an N-shaped polygon whose first and last edges point the old way: the fish ends offset
-  sideways with its heading unchanged. Ascend and descend (Fig. 9) are the same shape in the vertical plane.
+  sideways with its heading unchanged. Ascend and descend (Fig. 9) are the same shape in the vertical plane;
+  a sharp one runs 4/3 of its height forward (48° at its steepest) instead of 3 L + 2 h (our addition: the tank's
+  way out of a pocket shorter than that).
 
 The body frame's origin (the head tip of the straight body) follows the curve by arc length (see
 `fishmotion.propel`); `arc_table` gives the arc length at uniform Bezier parameter for that inversion.
@@ -31,6 +33,7 @@ PARALLEL_ARC_PATHS = 64  # paths from which arc tables are made on every core
 PATH_MOTIONS = ("c-turn", "l-turn", "s-turn", "ascend", "descend")
 DEFAULT_ANGLE_DEG = {"c-turn": 120.0, "l-turn": 90.0}
 L_TURN_RANGE_DEG = (45.0, 120.0)  # an L-turn's angles (a C-turn's go from 1° to its species' max_turn_deg)
+STEEP_REACH = 4.0 / 3.0  # a sharp climb's forward run per metre climbed: its slope at the middle is 1.5·h/reach
 MAX_OFFSET_M = 100.0  # sideways offset of an S-turn, or height of a climb or dive
 
 
@@ -44,7 +47,8 @@ def body_polygon(motion: str, length, turn_radius, side, angle_deg=None, offset_
     """Control points (K, 4, 3) in the body frame (forward, up, right), metres, P0 at the origin.
 
     length, turn_radius (K,) m; side (K,) +1 left / −1 right; angle_deg (K,) for c- and l-turns; offset_m (K,)
-    sideways offset of an s-turn (default one body length); height_m (K,) climb (+) or dive (−).
+    sideways offset of an s-turn (default one body length); height_m (K,) climb (+) or dive (−); sharp: an L-turn
+    with P1 = P2, a climb or dive of STEEP_REACH·h forward.
     """
     k = len(length)
     fwd = np.tile([1.0, 0.0, 0.0], (k, 1))
@@ -74,7 +78,8 @@ def body_polygon(motion: str, length, turn_radius, side, angle_deg=None, offset_
             h = np.broadcast_to(length if height_m is None else height_m, (k,))
             across = up * (1.0 if motion == "ascend" else -1.0)
         h = np.abs(h)[:, None]
-        reach = 3.0 * L + 2.0 * h  # forward extent: gentler for larger offsets
+        # forward extent: gentler for larger offsets; a sharp climb or dive runs STEEP_REACH·h (48° at its middle)
+        reach = STEEP_REACH * h if sharp and motion != "s-turn" else 3.0 * L + 2.0 * h
         p[:, 1] = reach / 3 * fwd
         p[:, 2] = 2 * reach / 3 * fwd + h * across
         p[:, 3] = reach * fwd + h * across

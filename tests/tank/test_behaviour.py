@@ -386,14 +386,16 @@ def test_a_fish_with_its_tail_against_the_wall_behind_it_swims_off(tmp_path):
 @pytest.mark.parametrize("held", ["no", "near the world", "near a fish"])
 def test_a_fish_held_on_the_candidate_it_took_at_rest_takes_another(tank_run, monkeypatch, held):
     """A trout at rest 0.25 m from a wall, facing it, decides: its way ahead is blocked and it takes a free turn.
-    Put back at rest where it was and asked again, it takes that turn again (no jitter: one cost each); held there
-    by the guard rail (whose sweep of the bent body refused what the decision's found free), it takes another
-    free candidate; held there because of a fish, it takes the same (fish move off). Before, a trout at rest 4 cm
-    from a wall in a 60 s paper-fig13 run took the same C-turn and was held at once, every 0.14 s for 14 s."""
+    Put back at rest where it was and asked again, it takes that turn again (no jitter, no spread of angles: one
+    cost each); held there at once by the guard rail (whose sweep of the bent body refused what the decision's
+    found free), it takes another free candidate; held there because of a fish, it takes the same (fish move
+    off). Before, a trout at rest 4 cm from a wall in a 60 s paper-fig13 run took the same C-turn and was held
+    at once, every 0.14 s for 14 s."""
     import fishmotion.tank.decide as decide
     from fishmotion.play import enter
 
     monkeypatch.setattr(decide, "JITTER", 0.0)
+    monkeypatch.setattr(decide, "TURN_SPREAD", 0.0)
     before = {}
 
     def at_rest(sim):
@@ -460,3 +462,76 @@ def test_a_fish_that_swam_on_from_rest_into_the_world_does_not_swim_on_there_aga
         sim.step(brain.dt)
         assert (sim.library.names[st.motion[0]] == "cruise") == forget
     _no_violations(sim)
+
+
+POCKET = """
+[[obstacles]]
+shape = "box"
+center = [0.45, 0.25, 1.05]
+size = [0.3, 0.3, 0.3]
+[[obstacles]]
+shape = "box"
+center = [1.05, 0.35, 1.2]
+size = [0.25, 0.25, 0.25]
+[[fish]]
+positions = [[0.64, 0.37, 1.315]]
+headings_deg = [25.0]
+"""
+
+
+@pytest.mark.parametrize("steep, spread", [(False, False), (True, False), (False, True), (True, True)])
+def test_a_fish_in_a_pocket_gets_out(tank_run, monkeypatch, steep, spread):
+    """paper-fig13's pocket: a strip 0.3 m wide between two boxes (tops at y = 0.4 and 0.475) and the wall
+    z = 1.5. A trout swimming in it at y = 0.37 finds a 180° C-turn its only free candidate at either end; turning
+    by just that, with no sharp climb, it swims to and fro there (seed 2 of a 60 s run: for 45 s). A sharp climb
+    takes it out over the box ahead, 48° at the steepest; turns by a varying angle (`TURN_SPREAD`) take it out
+    along the strip."""
+    import fishmotion.tank.decide as decide
+
+    if not steep:
+        monkeypatch.setattr(decide, "CANDIDATES", tuple(c for c in decide.CANDIDATES if not c.sharp))
+    if not spread:
+        monkeypatch.setattr(decide, "TURN_SPREAD", 0.0)
+    sim, track = tank_run(POCKET, seconds=6.0, behaviour="altitude_m = [0.37, 0.37]")
+    x, y, z = track["position"][:, 0].T
+    inside = (x > 0.4) & (x < 0.7) & (y < 0.38) & (z > 1.2)
+    if steep or spread:
+        assert not inside[-1] and inside.mean() < 0.5
+    else:
+        assert inside.all() and sim.brain.chosen["c-turn"] >= 6  # to and fro
+    if steep and not spread:
+        assert y.max() > 0.475 + 0.03 and x.max() > 1.2  # over the box ahead and past it
+    _no_violations(sim)
+
+
+def test_a_turn_candidate_turns_a_varying_fraction_of_its_angle(tank_run):
+    """A trout at rest 0.25 m from a wall, facing it, decides again and again (put back each time): every turn it
+    takes turns by (1 − TURN_SPREAD, 1] of its candidate's angle (the path's last leg, P2 → P3, lies along the new
+    heading), and not by one angle every time."""
+    import fishmotion.tank.decide as decide
+    from fishmotion.play import enter
+
+    def at_rest(sim):
+        put(sim, [[0.25, 0.6, 0.75]], [180.0])
+        lib, st = sim.library, sim.state
+        enter(lib, st, np.array([0]), lib.id("brake"), lib.stage_names(lib.id("brake")).index("rest"))
+        st.speed[:] = 0.0
+        st.intensity[:] = 1.0
+        st.on_path[:] = False
+
+    sim, _ = tank_run(parked(1), seconds=0.005, setup=at_rest)
+    brain, st = sim.brain, sim.state
+    fractions = []
+    for _ in range(16):
+        cand = brain.candidates[brain.taken[0]] if brain.taken[0] >= 0 else None
+        if cand is not None and cand.angle_deg is not None:
+            leg = st.path[0, 3] - st.path[0, 2]
+            turned = np.degrees(np.arccos(np.clip(-leg[0] / np.linalg.norm(leg), -1.0, 1.0)))  # from heading −X
+            fractions.append(turned / cand.angle_deg)
+        at_rest(sim)
+        brain.slot[0] = sim.steps % brain.every
+        sim.step(brain.dt)
+    fractions = np.array(fractions)
+    assert len(fractions) >= 8
+    assert np.all(fractions > 1.0 - decide.TURN_SPREAD - 1e-9) and np.all(fractions <= 1.0 + 1e-9)
+    assert fractions.max() - fractions.min() > 0.3 * decide.TURN_SPREAD

@@ -43,6 +43,7 @@ class Candidate:
     angle_deg: float | None = None
     offset_lengths: float | None = None  # s-turn sideways offset, body lengths
     height_lengths: float | None = None  # climb or dive, body lengths
+    sharp: bool = False  # a steep climb or dive (`turns.body_polygon`)
 
 
 CANDIDATES = (
@@ -54,6 +55,11 @@ CANDIDATES = (
     Candidate("descend", +1, 1.3, height_lengths=2.0),
     Candidate("ascend", +1, 1.6, height_lengths=4.0),
     Candidate("descend", +1, 1.6, height_lengths=4.0),
+    # steep (48°), for a pocket shorter than the gentle paths' 3 L + 2 h where only turning about is free; dearer
+    # than a 135° C-turn: paper-fig13's fish were pitched over 30° 4.7 % of the time at 2.5, 3.3 % at 3.2, 0.5 %
+    # without
+    Candidate("ascend", +1, 3.2, height_lengths=1.5, sharp=True),
+    Candidate("descend", +1, 3.2, height_lengths=1.5, sharp=True),
     Candidate("l-turn", +1, 2.0, angle_deg=90.0),
     Candidate("l-turn", -1, 2.0, angle_deg=90.0),
     Candidate("c-turn", +1, 3.0, angle_deg=135.0),
@@ -65,6 +71,9 @@ STOP_LENGTHS, STOP_S = 1.0, 0.8  # a braking fish needs this·L + this·speed of
 NEIGHBOUR_CELL_M = 0.25  # grid cell for neighbour queries; a path's query covers the cells of its box
 FIRST_ROUND = 4  # candidates swept at first per blocked fish (the cheapest by their least possible cost)
 JITTER = 0.4  # random spread added to costs: fish of one kind in one place do not all choose alike
+# A turn candidate turns a random fraction of its angle, drawn at each decision from (1 − TURN_SPREAD, 1]: fish do
+# not turn by the same angle every time, and one turning about between two walls does not retrace one track
+TURN_SPREAD = 0.15
 BED_BONUS = 1.0  # climbing is cheaper when it is the sea bed that blocks (and diving when it is the surface)
 WALL_BONUS = 0.8  # L-turns are cheaper at a wall
 RESTING_ROOM = 0.2  # a fish at rest asks this fraction of fish_clearance_lengths of other fish
@@ -92,6 +101,7 @@ BATCH_S = 0.1
 # A fish remembers a way the world refused it (`Brain._avoid`, `Brain._decide`) until it is this many body lengths
 # from where: a trout braking from cruise ran 1.4 L past where it swam on from
 FORGET_LENGTHS = 2.0
+HELD_AT_ONCE_S = 0.1  # a candidate held this soon after its start is refused there
 
 
 @dataclass
@@ -134,10 +144,11 @@ class Brain:
         self.ids = {name: lib.id(name) for name in lib.names}
         self.candidates = tuple(c for c in CANDIDATES if c.motion in self.ids)
         self.candidate_motion = np.array([self.ids[c.motion] for c in self.candidates])
+        assert len(self.candidates) < 63  # `refused` holds one bit per candidate
         self.taken = np.full(n, -1, np.int64)  # the candidate each fish's motion was started as (−1: none)
         self.started_at = np.zeros(n, np.int64)  # step each fish's motion was started at
-        self.refused = np.full(n, -1, np.int64)  # a candidate each fish was held on at rest (−1: none), not taken
-        self.refused_at = np.zeros((n, 3))  # (FORGET_LENGTHS of where it was held there)
+        self.refused = np.zeros(n, np.int64)  # bit c: each fish was held near the world on candidate c at rest
+        self.refused_at = np.zeros((n, 3))  # where the first of those was (forgotten FORGET_LENGTHS from there)
         self.straight_from = np.full((n, 3), np.inf)  # where each fish last swam on from rest (inf: not since)
         self.no_straight = np.zeros(n, bool)  # swimming on from there was blocked by the world near there
         brake = lib.motions[self.ids["brake"]]
@@ -231,11 +242,12 @@ class Brain:
         blocked = ~clear | (resting & ~resume)
         u = self.rng.random((len(idx), 4))  # drawn for every due fish, so the stream does not depend on outcomes
         jitter = self.rng.random((len(idx), len(self.candidates))) * JITTER
+        turned = 1.0 - TURN_SPREAD * self.rng.random((len(idx), len(self.candidates)))
         free = ~blocked & ~on
         if blocked.any():
             keep = on  # on a path that is clear of the world
             self._avoid(sim, nb, idx[blocked], look[blocked], need_w[blocked], need_f[blocked], jitter[blocked],
-                        resting[blocked], keep[blocked], ahead_f[blocked])
+                        turned[blocked], resting[blocked], keep[blocked], ahead_f[blocked])
         if free.any():
             self._cruise(sim, nb, idx[free], look[free], need_w[free], need_f[free], u[free])
             # a fish that swam on from rest and at once started something else (a climb, a burst) chose that alone
@@ -384,8 +396,9 @@ class Brain:
             side = np.array([self.candidates[c].side for c in cs])[rows]
             self._start(sim, ids[pick], self.candidates[cs[0]], kw, side, paths[choice[pick], pick], choice[pick])
 
-    def _avoid(self, sim, nb, ids, look, need_w, need_f, jitter, resting, keep, current_f):
-        """Blocked fish: the feasible candidate of least cost, else brake (or stay at rest)."""
+    def _avoid(self, sim, nb, ids, look, need_w, need_f, jitter, turned, resting, keep, current_f):
+        """Blocked fish: the feasible candidate of least cost, else brake (or stay at rest). turned (K, C): the
+        fraction of its angle each turn candidate turns (`TURN_SPREAD`)."""
         st, table = sim.state, sim.table
         L = table.length_m[st.species[ids]]
         extension = 0.6 * look
@@ -398,35 +411,42 @@ class Brain:
         room_w = np.empty_like(cost)  # margins to the world and to fish per candidate, for a last resort
         room_f = np.empty_like(cost)
         plans = [self._params(cand, L) for cand in self.candidates]
+        for c, plan in enumerate(plans):  # once per candidate kind
+            if "angle_deg" in plan:
+                plan["angle_deg"] = plan["angle_deg"] * turned[:, c]
         k, n_c = len(ids), len(self.candidates)
         paths = np.empty((n_c, k, 4, 3))
-        for motion in dict.fromkeys(c.motion for c in self.candidates):  # one plan per motion kind
-            cs = [c for c, cand in enumerate(self.candidates) if cand.motion == motion]
+        for motion, sharp in dict.fromkeys((c.motion, c.sharp) for c in self.candidates):  # one plan per kind
+            cs = [c for c, cand in enumerate(self.candidates) if (cand.motion, cand.sharp) == (motion, sharp)]
             kw = {key: np.concatenate([plans[c][key] for c in cs]) for key in plans[cs[0]]}
             side = np.repeat([self.candidates[c].side for c in cs], k)
             paths[cs] = plan_paths(table, np.tile(st.species[ids], len(cs)), np.tile(st.position[ids], (len(cs), 1)),
-                                   np.tile(st.rotation[ids], (len(cs), 1, 1)), motion, side,
+                                   np.tile(st.rotation[ids], (len(cs), 1, 1)), motion, side, sharp=sharp,
                                    **kw).reshape(len(cs), k, 4, 3)
         base = np.empty((k, n_c))
         for c, cand in enumerate(self.candidates):  # once per candidate kind
             base[:, c] = cand.cost - BED_BONUS * ((cand.motion == "ascend") & bed) - \
                 BED_BONUS * ((cand.motion == "descend") & top) - WALL_BONUS * ((cand.motion == "l-turn") & wall)
         base += jitter
-        # a fish the guard rail held near the world on the candidate it started at rest does not take that one again
+        # a fish the guard rail held near the world on a candidate it started at rest does not take that one again
         # near where it was held (FORGET_LENGTHS): its sweep found it free, its real, bent body came too near (a
-        # trout C-turning from rest 4 cm from a wall was held so every 0.14 s for 14 s of a 60 s paper-fig13 run;
-        # refused only at the next decision, another backed off, swam back and was held on it again, three times in
-        # 10 s). Not where fish held it: they move off, and two trout at rest 10 cm apart that each refused their
-        # last candidate swapped between two, held together every 0.05 s for 20 s
+        # trout C-turning from rest 4 cm from a wall was held so every 0.14 s for 14 s of a 60 s paper-fig13 run).
+        # All it was held on there, not the last alone: a trout held bent by a wall swapped between the sharp climb
+        # and the sharp dive, held 159 times in 8 s. Not where fish held it: they move off, and two trout at rest
+        # 10 cm apart that each refused their last candidate swapped between two, held together every 0.05 s for 20 s
         if self.rail.held_at is not None:
-            held_on = resting & (self.taken[ids] >= 0) & (self.rail.held_at[ids] >= self.started_at[ids])
-            self.refused[ids[held_on]] = self.taken[ids[held_on]]
-            self.refused_at[ids[held_on]] = st.position[ids[held_on]]
+            since = self.rail.held_at[ids] - self.started_at[ids]  # steps from its start to its last hold
+            held_on = resting & (self.taken[ids] >= 0) & (since >= 0) & (since * self.dt <= HELD_AT_ONCE_S)
+            first = held_on & (self.refused[ids] == 0)
+            self.refused_at[ids[first]] = st.position[ids[first]]
+            self.refused[ids[held_on]] |= 1 << self.taken[ids[held_on]]
         away = np.linalg.norm(st.position[ids] - self.refused_at[ids], axis=1) >= FORGET_LENGTHS * L
-        self.refused[ids[away]] = -1
-        refusing = np.flatnonzero(self.refused[ids] >= 0)
-        refused = self.refused[ids[refusing]]
-        base[refusing, refused] = np.inf
+        self.refused[ids[away]] = 0
+        refused = ((self.refused[ids, None] >> np.arange(n_c)) & 1).astype(bool)  # (K, C)
+        spent = refused.all(axis=1)  # held on every one there: it starts over
+        self.refused[ids[spent]] = 0
+        refused[spent] = False
+        base[refused] = np.inf
         # candidates are swept cheapest first: the FIRST_ROUND of least bound for every fish, then all the others
         # for the fish where one of those could cost less than the best free one found (a cost is
         # base − 0.5·min(w, L) ≥ base − 0.5 L): the same choice as sweeping all, in two kernel calls
@@ -468,7 +488,7 @@ class Brain:
                                    n_c), np.tile(ids[sub], n_c), nb, rank=np.tile(nb.yield_rank[ids[sub]], n_c))
             room_w[sub] = w2.reshape(n_c, -1).T - need_w[sub, None]
             room_f[sub] = f2.reshape(n_c, -1).T - need_f[sub, None]
-        room_w[refusing, refused] = -np.inf
+        room_w[refused] = -np.inf
         world_ok = room_w >= 0
         best_ok = np.where(world_ok, room_f, -np.inf)
         switch = stuck & world_ok.any(axis=1) & (~keep | (best_ok.max(axis=1) > current_f - need_f + 0.005))
