@@ -19,3 +19,17 @@ def put(sim, positions, headings_deg) -> None:
     st = sim.state
     st.position[:] = np.asarray(positions, float)
     st.rotation[:] = heading_rotation(np.radians(np.asarray(headings_deg, float)))
+
+
+def put_at_rest(sim, positions, headings_deg) -> None:
+    """`put` the fish, and at rest: in the brake's rest stage, still, with no path (as a brake or a hold leaves
+    a fish), its wave at cruising level."""
+    from fishmotion.play import enter
+
+    put(sim, positions, headings_deg)
+    lib, st = sim.library, sim.state
+    brake = lib.id("brake")
+    enter(lib, st, np.arange(st.n), brake, lib.stage_names(brake).index("rest"))
+    st.speed[:] = 0.0
+    st.intensity[:] = 1.0
+    st.on_path[:] = False

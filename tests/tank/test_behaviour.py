@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from tank_helpers import parked, put
+from tank_helpers import parked, put, put_at_rest
 
 
 def _no_violations(sim):
@@ -126,15 +126,9 @@ def test_fish_at_rest_nose_on_to_a_wall_backs_off_and_turns_away(tank_run):
     first part runs into the wall): the fish backs off with its fins (the brake's back stage), then turns away and
     swims off, never held. Without the back-off every try is held a little nearer the wall, and the fish stays
     pinned there; with the wave's thrust left on while backing, it creeps forward and is held at every try."""
-    from fishmotion.play import enter
 
     def at_rest(sim):
-        put(sim, [[2.999, 0.6, 0.75]], [0.0])
-        lib, st = sim.library, sim.state
-        brake = lib.id("brake")
-        enter(lib, st, np.array([0]), brake, lib.stage_names(brake).index("rest"))
-        st.speed[:] = 0.0
-        st.intensity[:] = 1.0
+        put_at_rest(sim, [[2.999, 0.6, 0.75]], [0.0])
 
     sim, track = tank_run(parked(1), seconds=8.0, setup=at_rest)
     speed, head = track["speed"][:, 0], track["position"][:, 0]
@@ -169,15 +163,9 @@ def test_two_fish_at_rest_head_to_tail_take_turns_and_swim_off(tank_run):
     """Two trout at rest, the head of one 5 mm from the other's tail (the pair that made 345 of a 60 s paper-fig13
     run's 495 holds): started together, each was held again at once, over and over (238 holds in 6 s, neither
     moved). One at a time — the one facing into the other backs off first — both swim off within 6 s."""
-    from fishmotion.play import enter
 
     def at_rest(sim):
-        put(sim, [[1.31, 0.6, 0.772], [1.386, 0.6, 0.712]], [9.7, 41.3])
-        lib, st = sim.library, sim.state
-        brake = lib.id("brake")
-        enter(lib, st, np.array([0, 1]), brake, lib.stage_names(brake).index("rest"))
-        st.speed[:] = 0.0
-        st.intensity[:] = 1.0
+        put_at_rest(sim, [[1.31, 0.6, 0.772], [1.386, 0.6, 0.712]], [9.7, 41.3])
 
     sim, track = tank_run(parked(2), seconds=6.0, setup=at_rest)
     length = sim.table.length_m[sim.state.species]
@@ -193,17 +181,11 @@ def test_three_fish_at_rest_head_to_tail_by_a_wall_go_one_at_a_time(tank_run):
     """Three trout at rest in line head to tail, 5 mm apart, the last one's tail 3 cm from a wall. At the first
     decision the one in front swims straight on and the two behind wait (the middle one, faced by the last, does
     not back into its head: with that rule dropped it does); then all three swim off, without a violation."""
-    from fishmotion.play import enter
 
     heads = 0.135 + np.array([0.22, 0.11, 0.0])  # 105 mm trout, 5 mm apart
 
     def at_rest(sim):
-        put(sim, [[x, 0.6, 0.75] for x in heads.tolist()], [0.0, 0.0, 0.0])
-        lib, st = sim.library, sim.state
-        brake = lib.id("brake")
-        enter(lib, st, np.arange(3), brake, lib.stage_names(brake).index("rest"))
-        st.speed[:] = 0.0
-        st.intensity[:] = 1.0
+        put_at_rest(sim, [[x, 0.6, 0.75] for x in heads.tolist()], [0.0, 0.0, 0.0])
 
     sim, _ = tank_run(parked(3), seconds=0.005, setup=at_rest)  # the first step: every fish decides
     lib, st = sim.library, sim.state
@@ -392,19 +374,14 @@ def test_a_fish_held_on_the_candidate_it_took_at_rest_takes_another(tank_run, mo
     off). Before, a trout at rest 4 cm from a wall in a 60 s paper-fig13 run took the same C-turn and was held
     at once, every 0.14 s for 14 s."""
     import fishmotion.tank.decide as decide
-    from fishmotion.play import enter
 
     monkeypatch.setattr(decide, "JITTER", 0.0)
     monkeypatch.setattr(decide, "TURN_SPREAD", 0.0)
     before = {}
 
     def at_rest(sim):
-        put(sim, [[0.25, 0.6, 0.75]], [180.0])
-        lib, st = sim.library, sim.state
-        enter(lib, st, np.array([0]), lib.id("brake"), lib.stage_names(lib.id("brake")).index("rest"))
-        st.speed[:] = 0.0
-        st.intensity[:] = 1.0
-        before.update(state=st.take(np.array([0])))
+        put_at_rest(sim, [[0.25, 0.6, 0.75]], [180.0])
+        before.update(state=sim.state.take(np.array([0])))
 
     sim, _ = tank_run(parked(1), seconds=0.005, setup=at_rest)
     brain, st = sim.brain, sim.state
@@ -428,15 +405,9 @@ def test_a_fish_that_swam_on_from_rest_into_the_world_does_not_swim_on_there_aga
     decisions later, a little nearer, the run is blocked, and it turns away. Put back at rest where it swam on
     from, it turns rather than swim on again; with that memory cleared, it swims on. Before, a trout in paper-50
     swam on from rest, braked 0.15 m on, backed off four times and swam on again, over and over for 15 s."""
-    from fishmotion.play import enter
 
     def at_rest(sim, x):
-        put(sim, [[x, 0.6, 0.75]], [180.0])
-        lib, st = sim.library, sim.state
-        enter(lib, st, np.array([0]), lib.id("brake"), lib.stage_names(lib.id("brake")).index("rest"))
-        st.speed[:] = 0.0
-        st.intensity[:] = 1.0
-        st.on_path[:] = False
+        put_at_rest(sim, [[x, 0.6, 0.75]], [180.0])
         sim.brain.slot[0] = sim.steps % sim.brain.every  # its turn to decide at the next step
 
     def decide_at_rest(x):
@@ -509,15 +480,9 @@ def test_a_turn_candidate_turns_a_varying_fraction_of_its_angle(tank_run):
     takes turns by (1 − TURN_SPREAD, 1] of its candidate's angle (the path's last leg, P2 → P3, lies along the new
     heading), and not by one angle every time."""
     import fishmotion.tank.decide as decide
-    from fishmotion.play import enter
 
     def at_rest(sim):
-        put(sim, [[0.25, 0.6, 0.75]], [180.0])
-        lib, st = sim.library, sim.state
-        enter(lib, st, np.array([0]), lib.id("brake"), lib.stage_names(lib.id("brake")).index("rest"))
-        st.speed[:] = 0.0
-        st.intensity[:] = 1.0
-        st.on_path[:] = False
+        put_at_rest(sim, [[0.25, 0.6, 0.75]], [180.0])
 
     sim, _ = tank_run(parked(1), seconds=0.005, setup=at_rest)
     brain, st = sim.brain, sim.state
