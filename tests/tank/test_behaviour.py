@@ -230,8 +230,8 @@ def test_of_two_fish_in_contact_the_one_facing_into_the_other_is_found():
 def test_a_fish_at_rest_hemmed_in_by_fish_backs_off_after_max_tries(tank_run, tries):
     """A trout at rest with resting fish 4 cm off its nose (across it), both sides, above and below, of higher
     rank (it looks past none of them): no candidate leaves them room. Below MAX_TRIES tries it takes the one that
-    leaves most (a try: the count goes up); at MAX_TRIES it backs off instead (the water behind is clear), and the
-    count starts again."""
+    leaves most; held at once by the rail, at its next decision the count goes up (a try), and at MAX_TRIES it
+    backs off instead (the water behind is clear), and the count starts again."""
     from fishmotion.play import enter
     from fishmotion.tank.decide import MAX_TRIES
 
@@ -257,7 +257,15 @@ headings_deg = [0.0, -90.0, 0.0, 0.0, 0.0, 0.0]
     assert brain.stuck == 1
     backing = (st.motion[0] == lib.id("brake")) & (st.stage[0] == brain.back_stage)
     if tries < MAX_TRIES:
-        assert not backing and brain.tries[0] == tries + 1
+        assert not backing and brain.tries[0] == tries
+        brain.rail._hold(sim, np.array([0]), np.array([False]), np.array([True]))  # held at once by the fish
+        for _ in range(brain.every):  # to its next decision
+            sim.step(brain.dt)
+        backing = (st.motion[0] == lib.id("brake")) & (st.stage[0] == brain.back_stage)
+        if tries + 1 < MAX_TRIES:
+            assert brain.tries[0] == tries + 1 and not backing
+        else:
+            assert backing and brain.tries[0] == 0
     else:
         assert backing and brain.tries[0] == 0 and brain.chosen["back-off"] == 1
 
@@ -290,12 +298,13 @@ def test_a_fish_held_bent_against_a_wall_swims_off(tank_run):
     sim, track = tank_run("""
 [[fish]]
 positions = [[0.05632, 0.24369, 1.06229]]
-""", seconds=8.0, setup=held_bent)
+""", seconds=10.0, setup=held_bent)
     head = track["position"][:, 0]
-    # it swims off (~5 s and 55 holds in: each try bends it a little farther from the wall); before, it was held
-    # 161 times in these 8 s and its tail crept to 0.6 mm from the wall
+    # it swims off: 5 holds and three back-offs in, it turns about at 6.4 s and cruises away from 7.7 s (with the
+    # same try again and again, ~5 s and 55 holds in; before the wave relaxed, it was held 161 times in 8 s and
+    # its tail crept to 0.6 mm from the wall)
     assert np.linalg.norm(head[-1] - head[0]) > 2 * sim.table.length_m[0]
-    assert sim.brain.rail.held < 100
+    assert sim.brain.rail.held < 20  # 5 (55 trying one candidate again and again)
     _no_violations(sim)
 
 
@@ -500,3 +509,25 @@ def test_a_turn_candidate_turns_a_varying_fraction_of_its_angle(tank_run):
     assert len(fractions) >= 8
     assert np.all(fractions > 1.0 - decide.TURN_SPREAD - 1e-9) and np.all(fractions <= 1.0 + 1e-9)
     assert fractions.max() - fractions.min() > 0.3 * decide.TURN_SPREAD
+
+
+@pytest.mark.parametrize("at_rest", [False, True])
+def test_a_sharp_climb_is_taken_swimming_not_from_rest(tank_run, monkeypatch, at_rest):
+    """In the pocket, with turns by their whole angle, a trout swimming takes the sharp climb; one at rest there
+    takes another way (from rest, two eels 0.2 m apart that took sharp paths were held together for 12 s)."""
+    import fishmotion.tank.decide as decide
+
+    monkeypatch.setattr(decide, "TURN_SPREAD", 0.0)
+
+    def setup(sim):
+        if at_rest:
+            put_at_rest(sim, [[0.64, 0.37, 1.315]], [25.0])
+
+    sim, _ = tank_run(POCKET, seconds=0.005, behaviour="altitude_m = [0.37, 0.37]", setup=setup)
+    brain = sim.brain
+    for _ in range(int(0.2 / brain.dt)):
+        if brain.taken[0] >= 0:
+            break
+        sim.step(brain.dt)
+    assert brain.taken[0] >= 0
+    assert brain.candidates[brain.taken[0]].sharp == (not at_rest)

@@ -56,7 +56,7 @@ CANDIDATES = (
     Candidate("ascend", +1, 1.6, height_lengths=4.0),
     Candidate("descend", +1, 1.6, height_lengths=4.0),
     # steep (48°), for a pocket shorter than the gentle paths' 3 L + 2 h where only turning about is free; dearer
-    # than a 135° C-turn: paper-fig13's fish were pitched over 30° 4.7 % of the time at 2.5, 3.3 % at 3.2, 0.5 %
+    # than a 135° C-turn: paper-fig13's fish were pitched over 30° 4.7 % of the time at 2.5, 3.7 % at 3.2, 0.5 %
     # without
     Candidate("ascend", +1, 3.2, height_lengths=1.5, sharp=True),
     Candidate("descend", +1, 3.2, height_lengths=1.5, sharp=True),
@@ -84,9 +84,11 @@ RESTING_ROOM = 0.2  # a fish at rest asks this fraction of fish_clearance_length
 # held a little nearer the wall each time
 TRY_ROOM_M = 0.01
 BACK_LENGTHS = 0.5
-# A fish at rest that has tried this many candidates leaving too little room (to the world or to fish), each held
-# again at once (a try that works sets it swimming, and the count starts again) — its real, bent body lies against
-# something the sweep's straight one clears, or two fish lie across each other — backs off next, where it can
+# A fish at rest whose last this many starts were each held again at once (HELD_AT_ONCE_S; near the world or fish,
+# a free candidate or a last resort; a start that works sets it swimming, and the count starts again) — its real,
+# bent body lies against something the sweep's straight one clears, or two fish lie across each other — backs off
+# next, where it can. (Counting last resorts only, two eels at rest 0.2 m apart, each free by the sweep of the one
+# that looks past the other, were held together every 0.05 s for 12 s)
 MAX_TRIES = 3
 # Two fish at rest, the head of one within CONTACT_M and both half widths of the other's body, that both start a
 # motion in one pass: one goes first (`Brain._one_at_a_time`). Which faces into the other: its head nearer the
@@ -145,6 +147,7 @@ class Brain:
         self.candidates = tuple(c for c in CANDIDATES if c.motion in self.ids)
         self.candidate_motion = np.array([self.ids[c.motion] for c in self.candidates])
         assert len(self.candidates) < 63  # `refused` holds one bit per candidate
+        self.sharp = np.array([c.sharp for c in self.candidates])
         self.taken = np.full(n, -1, np.int64)  # the candidate each fish's motion was started as (−1: none)
         self.started_at = np.zeros(n, np.int64)  # step each fish's motion was started at
         self.refused = np.zeros(n, np.int64)  # bit c: each fish was held near the world on candidate c at rest
@@ -154,7 +157,8 @@ class Brain:
         brake = lib.motions[self.ids["brake"]]
         self.rest_stage = next(i for i, stage in enumerate(brake.stages) if stage.end == "never")
         self.back_stage = next((i for i, stage in enumerate(brake.stages) if stage.reverse > 0), None)
-        self.tries = np.zeros(n, np.int64)  # last-resort tries of each fish at rest since it last found a way
+        self.tries = np.zeros(n, np.int64)  # starts at rest held at once, one after another (`MAX_TRIES`)
+        self.hold_seen = np.full(n, -1, np.int64)  # the step of the last hold each fish's tries counted
         self.rail = Rail(self.world, self.ids["brake"], self.rest_stage)
 
     def __call__(self, sim, dt) -> None:
@@ -194,7 +198,8 @@ class Brain:
         need_w = p.clearance_lengths * L + p.clearance_m
         need_f = p.fish_clearance_lengths * L
         resting = nb.yield_rank[idx] >= 0
-        self.tries[idx[~resting]] = 0  # swimming again: its last try worked
+        worked = ~resting & ((sim.steps - self.started_at[idx]) * self.dt > HELD_AT_ONCE_S)
+        self.tries[idx[worked]] = 0  # swimming again: its last start was not held at once
         at_rest = idx[resting]
         before, tries = st.take(at_rest), self.tries[at_rest]  # for `_one_at_a_time`
         # a fish at rest looks as far as it will once cruising: else it swims on, is blocked a moment later and
@@ -434,19 +439,27 @@ class Brain:
         # All it was held on there, not the last alone: a trout held bent by a wall swapped between the sharp climb
         # and the sharp dive, held 159 times in 8 s. Not where fish held it: they move off, and two trout at rest
         # 10 cm apart that each refused their last candidate swapped between two, held together every 0.05 s for 20 s
-        if self.rail.held_at is not None:
-            since = self.rail.held_at[ids] - self.started_at[ids]  # steps from its start to its last hold
-            held_on = resting & (self.taken[ids] >= 0) & (since >= 0) & (since * self.dt <= HELD_AT_ONCE_S)
+        held = self.hold_seen[ids] if self.rail.held_at is None else self.rail.held_at[ids]  # (none before a step)
+        since = held - self.started_at[ids]  # steps from its start to its last hold
+        held_once = resting & (held > self.hold_seen[ids]) & (since >= 0) & (since * self.dt <= HELD_AT_ONCE_S)
+        self.hold_seen[ids] = held
+        self.tries[ids[held_once]] = np.minimum(self.tries[ids[held_once]] + 1, MAX_TRIES)
+        held_on = held_once & (self.taken[ids] >= 0)
+        if held_on.any():
+            held_on[held_on] = self.rail.held_by_world[ids[held_on]]
             first = held_on & (self.refused[ids] == 0)
             self.refused_at[ids[first]] = st.position[ids[first]]
             self.refused[ids[held_on]] |= 1 << self.taken[ids[held_on]]
         away = np.linalg.norm(st.position[ids] - self.refused_at[ids], axis=1) >= FORGET_LENGTHS * L
         self.refused[ids[away]] = 0
-        refused = ((self.refused[ids, None] >> np.arange(n_c)) & 1).astype(bool)  # (K, C)
-        spent = refused.all(axis=1)  # held on every one there: it starts over
+        # nor, at rest, a sharp climb or dive: its real body, starting up (or down) so steeply, swung into fish
+        # close by (two eels at rest 0.2 m apart that took them were held together every 0.05 s for 12 s of 30)
+        steep = resting[:, None] & self.sharp
+        barred = steep | ((self.refused[ids, None] >> np.arange(n_c)) & 1).astype(bool)  # (K, C)
+        spent = barred.all(axis=1)  # held on every one there: it starts over
         self.refused[ids[spent]] = 0
-        refused[spent] = False
-        base[refused] = np.inf
+        barred[spent] = steep[spent]
+        base[barred] = np.inf
         # candidates are swept cheapest first: the FIRST_ROUND of least bound for every fish, then all the others
         # for the fish where one of those could cost less than the best free one found (a cost is
         # base − 0.5·min(w, L) ≥ base − 0.5 L): the same choice as sweeping all, in two kernel calls
@@ -488,7 +501,7 @@ class Brain:
                                    n_c), np.tile(ids[sub], n_c), nb, rank=np.tile(nb.yield_rank[ids[sub]], n_c))
             room_w[sub] = w2.reshape(n_c, -1).T - need_w[sub, None]
             room_f[sub] = f2.reshape(n_c, -1).T - need_f[sub, None]
-        room_w[refused] = -np.inf
+        room_w[barred] = -np.inf
         world_ok = room_w >= 0
         best_ok = np.where(world_ok, room_f, -np.inf)
         switch = stuck & world_ok.any(axis=1) & (~keep | (best_ok.max(axis=1) > current_f - need_f + 0.005))
@@ -503,17 +516,14 @@ class Brain:
         # jitter), and the guard rail holds it again before that path comes too near anything; or, where that
         # leaves less than TRY_ROOM_M, backs off if the water behind it is clear
         last = stuck & ~switch & ~keep & resting
-        retry = resting & (switch | last)  # a fish at rest that tries a candidate with too little room
         back = np.zeros(len(ids), bool)
         tight = (last & ((room_w + need_w[:, None]).max(axis=1) < TRY_ROOM_M)) | \
-            (retry & (self.tries[ids] >= MAX_TRIES))
+            (resting & (switch | last | found) & (self.tries[ids] >= MAX_TRIES))
         if tight.any() and self.back_stage is not None:
             back[tight] = self._room_behind(sim, nb, ids[tight], L[tight])
             last &= ~back
             switch &= ~back
-        trying = ids[retry & ~back]
-        self.tries[trying] = np.minimum(self.tries[trying] + 1, MAX_TRIES)
-        self.tries[ids[found]] = 0
+            found &= ~back
         pick_of = np.where(switch, roomiest, (room_w + 0.05 * L[:, None] * jitter).argmax(axis=1))
         self._start_choices(sim, ids, np.where(found, best, np.where(switch | last, pick_of, -1)), plans, paths)
         if brake.any() and "brake" in self.ids:

@@ -153,7 +153,8 @@ class Rail:
     checked: int = 0  # fish windows swept
     tried: int = 0  # fish steps tried ahead (`_trial`)
     next_check: np.ndarray = None  # (N,) step at which each fish is next due
-    held_at: np.ndarray = None  # (N,) step of each fish's last hold near the world (−1: never held so)
+    held_at: np.ndarray = None  # (N,) step of each fish's last hold (−1: never held)
+    held_by_world: np.ndarray = None  # (N,) bool: was that hold near the world
     anchor: np.ndarray = None  # (N, 3) head at the last check
     window: np.ndarray = None  # (N,) m of motion ahead checked then
     seen: tuple = ()  # (motion, stage, on_path, held) at the last call: what changed since
@@ -166,7 +167,7 @@ class Rail:
             self.every = max(1, int(RECHECK_S / dt))
             self.next_check = np.zeros(st.n, np.int64)
             self.anchor, self.window = st.position.copy(), np.zeros(st.n)
-            self.held_at = np.full(st.n, -1, np.int64)
+            self.held_at, self.held_by_world = np.full(st.n, -1, np.int64), np.zeros(st.n, bool)
         n = st.n
         held, due, stopped = np.empty(n, bool), np.empty(n, bool), np.empty(n, bool)
         near_world, near_fish = np.empty(n, bool), np.empty(n, bool)
@@ -278,7 +279,8 @@ class Rail:
         enter(sim.library, st, ids, self.brake, self.rest)
         st.speed[ids] = 0.0
         st.on_path[ids] = False
-        self.held_at[ids[near_world]] = sim.steps  # (the world stays where it is; fish move off)
+        self.held_at[ids] = sim.steps
+        self.held_by_world[ids] = near_world
         self.held += len(ids)
 
     def _check(self, sim, nb, ids, go, length, width):
