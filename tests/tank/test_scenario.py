@@ -236,14 +236,15 @@ BAD = {
     "no room clear of the walls": (GOOD.replace("size = [3.0, 1.2, 1.5]", "size = [0.12, 1.2, 3.0]")
                                    .replace("center = [1.0, 0.3, 0.7]", "center = [0.06, 0.3, 2.9]")
                                    .replace("size = [0.3, 0.6, 0.3]", "size = [0.01, 0.01, 0.01]"),
-                                   "fish[0]: no room for 5 rainbow-trout: each needs 0.525 m of clear water straight "
-                                   "ahead (5 body lengths) and, with its body, 0.0625 m from the walls, the surface, "
-                                   "the sea bed and the obstacles (room found for 0); give a bigger tank, fewer fish "
-                                   "or fewer obstacles"),
-    # what an eel needs is mostly the 1.5 m ahead of it: the message says so (it said "no room for 2 fish")
-    "no room for eels": (EELS.replace("size = [2.2, 1.0, 1.0]", "size = [1.2, 1.0, 1.2]"),
-                         "fish[0]: no room for 2 european-eel: each needs 1.5 m of clear water straight ahead (5 body "
-                         "lengths) and, with its body, 0.16 m from the walls"),
+                                   "fish[0]: no room for 5 rainbow-trout: each needs at least 0.21 m of clear water "
+                                   "straight ahead (2 body lengths) and, with its body, 0.0625 m from the walls, the "
+                                   "surface, the sea bed and the obstacles (room found for 0); give a bigger tank, "
+                                   "fewer fish or fewer obstacles"),
+    # what an eel needs is mostly the water ahead of it: the message says so (it said "no room for 2 fish"); in
+    # a 1.2 m tank it finds room with 2 L ahead (0.6 m) where 5 L (1.5 m) is more than the tank
+    "no room for eels": (EELS.replace("size = [2.2, 1.0, 1.0]", "size = [0.8, 1.0, 0.8]"),
+                         "fish[0]: no room for 2 european-eel: each needs at least 0.6 m of clear water straight "
+                         "ahead (2 body lengths) and, with its body, 0.16 m from the walls"),
     # the sea bed must lie below the surface everywhere (the fish are drawn between the two)
     "flat sea bed at the surface": (GOOD + '[seabed]\nkind = "flat"\nbase = 1.2\n',
                                     "seabed: rises to 1.2 m, not below the surface at 1.2 m (tank.size[1])"),
@@ -543,6 +544,49 @@ def test_fish_asked_for_are_shared_out_among_the_groups_exactly(tmp_path):
         shares = _shares(total, [2, 7, 1, 5])
         assert sum(shares) == total and min(shares) >= 0
         assert all(abs(s - total * w / 15) < 1 for s, w in zip(shares, [2, 7, 1, 5], strict=True))
+
+
+def test_long_fish_short_of_water_ahead_are_placed_with_less(tmp_path):
+    """8 eels (0.3 m) among 30 trout and 30 goldfish in paper-fig13's world: 5 L of clear water ahead is 1.5 m,
+    half the tank, and with it alone placement found room at 2 seeds of 8 (seed 4: 6 such places for eels in
+    3,840 draws). Fish short of it are drawn with 3.5 L, then 2 L (place.AHEAD_STEPS): 7 seeds of 8 load. Every
+    random fish keeps 5, 3.5 or 2 L ahead clear of the world, and few take less than 5 L."""
+    from fishmotion import get_species
+    from fishmotion.errors import FishmotionError
+    from fishmotion.tank.place import AHEAD_STEPS, ROOM_LENGTHS, _forward
+    from fishmotion.tank.scenario import _scenarios_dir
+
+    fig13 = (_scenarios_dir() / "paper-fig13.toml").read_text()
+    path = tmp_path / "eels.toml"
+    path.write_text(fig13[:fig13.index("[[fish]]")] + "".join(
+        f'[[fish]]\nspecies = "{name}"\ncount = {count}\n'
+        for name, count in (("rainbow-trout", 30), ("european-eel", 8), ("goldfish", 30))))
+    loaded, short = 0, {}
+    for seed in range(1, 9):
+        try:
+            sc = load_scenario(path, seed=seed)
+        except FishmotionError as e:
+            assert "european-eel still crowded" in str(e)
+            continue
+        loaded += 1
+        length = np.array([get_species(n).length_m for n in sc.species_names])[sc.species]
+        # the 6 points of the run ahead that place._draw measures, as a share of the run: the longest run of
+        # AHEAD_STEPS whose points are all clear
+        run = np.linspace(0.0, 1.0, 6)[None, :, None] * length[:, None, None] * _forward(sc.heading)[:, None, :]
+        longest = np.zeros(sc.n_fish)
+        for ahead in AHEAD_STEPS[::-1]:
+            points = (sc.position[:, None, :] + ahead * run).reshape(-1, 3)
+            clear = sc.world.clearance(points).reshape(sc.n_fish, -1).min(axis=1) >= ROOM_LENGTHS * length + 0.01
+            longest[clear] = ahead
+        assert (longest > 0).all(), seed
+        for name in sc.species_names:
+            short[name] = short.get(name, 0) + int((longest[sc.species == sc.species_names.index(name)] <
+                                                    AHEAD_STEPS[0]).sum())
+    assert loaded >= 7
+    # the eels use the shorter runs (7 of 56 at 7 seeds), a few trout and goldfish redrawn beside them too (7 of
+    # 420): the rest keep 5 L
+    assert 0 < short["european-eel"] <= 0.25 * 8 * loaded
+    assert short["rainbow-trout"] + short["goldfish"] <= 0.05 * 60 * loaded
 
 
 def test_several_species_placed_at_random_keep_apart(tmp_path):

@@ -23,7 +23,11 @@ from ..state import FishState, heading_rotation
 from .sense import build_grid, cells_around, grid_cell_size, segment_segment
 
 BODY_POINTS = 5  # head tip to tail tip, for placement checks
-AHEAD_LENGTHS = 5.0  # and the straight run ahead of a randomly placed fish is free this far (room to turn)
+# and the straight run ahead of a randomly placed fish is free this far (room to turn); where too few places have
+# that much, the rest of its species are drawn with the next, down to FRONT_LENGTHS (8 eels, 0.3 m long, in
+# paper-fig13's 3 m tank found room at 2 seeds of 8 with 5 L alone: 1.5 m ahead is half the tank)
+AHEAD_STEPS = (5.0, 3.5, 2.0)
+AHEAD_LENGTHS = AHEAD_STEPS[0]
 ROOM_LENGTHS = 0.5  # a placed body keeps this many body lengths from the world...
 GAP_LENGTHS = 1.0  # ...and from other bodies...
 FRONT_LENGTHS = 2.0  # ...and the water this far ahead of each from other bodies and their water ahead
@@ -404,28 +408,31 @@ def _check_given(world, p, h, name, where):
                               f"{step_m(name) * 1000:.2g} mm for a step); move it or turn it")
 
 
-def _draw(world, rng, count, length, name, where, rounds=60):
-    """``count`` random poses of fish of species ``name`` whose straight bodies, and the water AHEAD_LENGTHS·L
-    straight ahead, have ROOM_LENGTHS·L of water around them."""
+def _draw(world, rng, count, length, name, where, rounds=60, relaxed=0):
+    """``count`` random poses of fish of species ``name`` whose straight bodies, and the water straight ahead, have
+    ROOM_LENGTHS·L of water around them: AHEAD_STEPS[relaxed]·L ahead, then (for those ``rounds`` rounds of draws
+    did not find) each shorter run of AHEAD_STEPS in turn."""
     got_p, got_h = np.zeros((0, 3)), np.zeros(0)
     top = world.size[1]
-    for _ in range(rounds):
-        need = count - len(got_p)
-        if need <= 0:
-            break
-        m = max(2 * need, 64)
-        p = rng.uniform([0, 0, 0], world.size, (m, 3))
-        p[:, 1] = rng.uniform(world.seabed.height_at(p[:, 0], p[:, 2]), top)
-        h = rng.uniform(-np.pi, np.pi, m)
-        body, f = _body(p, h, np.full(m, length))
-        ahead = p[:, None, :] + f[:, None, :] * np.linspace(0.0, AHEAD_LENGTHS * length, 6)[None, :, None]
-        ok = (world.clearance(body).min(axis=1) >= ROOM_LENGTHS * length + 0.01) & \
-            (world.clearance(ahead).min(axis=1) >= ROOM_LENGTHS * length + 0.01)
-        got_p = np.concatenate([got_p, p[ok]])[:count]
-        got_h = np.concatenate([got_h, h[ok]])[:count]
+    for ahead_lengths in AHEAD_STEPS[relaxed:]:
+        for _ in range(rounds):
+            need = count - len(got_p)
+            if need <= 0:
+                break
+            m = max(2 * need, 64)
+            p = rng.uniform([0, 0, 0], world.size, (m, 3))
+            p[:, 1] = rng.uniform(world.seabed.height_at(p[:, 0], p[:, 2]), top)
+            h = rng.uniform(-np.pi, np.pi, m)
+            body, f = _body(p, h, np.full(m, length))
+            ahead = p[:, None, :] + f[:, None, :] * np.linspace(0.0, ahead_lengths * length, 6)[None, :, None]
+            ok = (world.clearance(body).min(axis=1) >= ROOM_LENGTHS * length + 0.01) & \
+                (world.clearance(ahead).min(axis=1) >= ROOM_LENGTHS * length + 0.01)
+            got_p = np.concatenate([got_p, p[ok]])[:count]
+            got_h = np.concatenate([got_h, h[ok]])[:count]
     if len(got_p) < count:  # the run ahead is what a long fish in a small tank lacks: say what it takes
-        raise FishmotionError(f"{where}: no room for {count} {name}: each needs {AHEAD_LENGTHS * length:.3g} m of "
-                              f"clear water straight ahead ({AHEAD_LENGTHS:g} body lengths) and, with its body, "
+        least = AHEAD_STEPS[-1]
+        raise FishmotionError(f"{where}: no room for {count} {name}: each needs at least {least * length:.3g} m "
+                              f"of clear water straight ahead ({least:g} body lengths) and, with its body, "
                               f"{ROOM_LENGTHS * length + 0.01:.3g} m from the walls, the surface, the sea bed and "
                               f"the obstacles (room found for {len(got_p)}); give a bigger tank, fewer fish or "
                               "fewer obstacles")
@@ -457,7 +464,8 @@ def _check_room(world, randomly, origin):
 def _separate(world, rng, species, position, heading, lengths, fixed, origin, names, stall=STALL_ROUNDS,
               progress=None):
     """Redraw randomly placed fish whose bodies come within GAP_LENGTHS·L of another's, round after round while
-    the fewest left to place keeps falling (it gives up after ``stall`` rounds without a new fewest);
+    the fewest left to place keeps falling; after ``stall`` rounds without a new fewest the species still crowded
+    are redrawn with the next shorter run of clear water ahead (AHEAD_STEPS), and after the shortest it gives up;
     ``progress(placed, random fish)`` after each round."""
     n = len(position)
     if n == 0:
@@ -488,7 +496,15 @@ def _separate(world, rng, species, position, heading, lengths, fixed, origin, na
     segments(np.arange(n))
     drawn = len(redo)
     fewest, since, rounds = n + 1, 0, 0
-    while since < stall and rounds < MAX_ROUNDS:
+    relaxed = np.zeros(len(names), np.int64)  # by species: the AHEAD_STEPS its redrawn fish start from
+    while rounds < MAX_ROUNDS:
+        if since >= stall:  # stalled: the species still crowded are redrawn with a shorter run ahead, if any is left
+            stuck = np.unique(species[redo])
+            stuck = stuck[relaxed[stuck] < len(AHEAD_STEPS) - 1]
+            if len(stuck) == 0:
+                break
+            relaxed[stuck] += 1
+            since = 0
         rounds += 1
         grid = build_grid(mids, world.size, cell)
         redo = redo if one_length else random_fish
@@ -502,7 +518,8 @@ def _separate(world, rng, species, position, heading, lengths, fixed, origin, na
         fewest, since = (len(redo), 0) if len(redo) < fewest else (fewest, since + 1)
         for sp in np.unique(species[redo]):  # once per species
             idx = redo[species[redo] == sp]
-            p, h = _draw(world, rng, len(idx), lengths[idx[0]], names[sp], f"scenario {origin}: fish")
+            p, h = _draw(world, rng, len(idx), lengths[idx[0]], names[sp], f"scenario {origin}: fish",
+                         relaxed=relaxed[sp])
             position[idx], heading[idx] = p, h
         segments(redo)
         earlier[redo] = tier[redo] + rank + np.arange(len(redo))  # redrawn fish yield to those kept
