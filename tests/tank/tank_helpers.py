@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from fishmotion.state import heading_rotation
@@ -33,3 +35,16 @@ def put_at_rest(sim, positions, headings_deg) -> None:
     st.speed[:] = 0.0
     st.intensity[:] = 1.0
     st.on_path[:] = False
+
+
+def mixed_fig13(folder) -> Path:
+    """A scenario file in folder: paper-fig13's tank and world with 30 trout, 8 eels and 30 goldfish placed at
+    random (a mixed tank in which long eels and short fish meet)."""
+    from fishmotion.tank.scenario import _scenarios_dir
+
+    fig13 = (_scenarios_dir() / "paper-fig13.toml").read_text()
+    path = Path(folder) / "mixed.toml"
+    path.write_text(fig13[:fig13.index("[[fish]]")] + "".join(
+        f'[[fish]]\nspecies = "{name}"\ncount = {count}\n'
+        for name, count in (("rainbow-trout", 30), ("european-eel", 8), ("goldfish", 30))))
+    return path

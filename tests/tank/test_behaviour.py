@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from tank_helpers import parked, put, put_at_rest
+from tank_helpers import mixed_fig13, parked, put, put_at_rest
+
+from fishmotion.tank import load_scenario, tank_simulation
 
 
 def _no_violations(sim):
@@ -141,6 +143,23 @@ def test_fish_at_rest_nose_on_to_a_wall_backs_off_and_turns_away(tank_run):
     _no_violations(sim)
 
 
+@pytest.mark.parametrize("behind", ["none", "fish", "far fish"])
+def test_room_behind_a_fish_counts_the_fish_behind_it(tank_run, behind):
+    """Backing off into another fish is no way out (an eel whose tail another eel's head touched backed into it,
+    held at once 142 times in 30 s): a trout at rest has room behind unless a fish lies across the water within
+    half a length behind its tail (here 3 cm behind it; 30 cm behind, it does not count)."""
+    gap = {"none": 0.0, "fish": 0.03, "far fish": 0.3}[behind]
+
+    def two(sim):  # fish 0 heading +x, its tail at x = 1.395; fish 1 across the water behind it (or far off)
+        x = 1.395 - gap - 0.012 if behind != "none" else 0.3
+        put(sim, [[1.5, 0.6, 0.75], [x, 0.6, 0.80]], [0.0, 90.0])
+
+    sim, _ = tank_run(parked(2), seconds=0.005, setup=two)
+    length = sim.table.length_m[sim.state.species]
+    room = sim.brain._room_behind(sim, sim.brain.nb, np.array([0]), length[:1])
+    assert bool(room[0]) is (behind != "fish")
+
+
 @pytest.mark.parametrize("blocked", [False, True])
 def test_room_behind_a_fish_at_a_wall_is_swept_from_its_tail(tank_run, blocked):
     """A fish nose-on to a wall (head 1 mm from it) has room to back off, unless a rock lies within half a length
@@ -226,6 +245,65 @@ def test_of_two_fish_in_contact_the_one_facing_into_the_other_is_found():
     assert partners([[0.5, 0.6, 0.75], [2.0, 0.6, 0.75]], [[1, 0, 0], [1, 0, 0]], [0, 1]) == [-1, -1]
 
 
+EEL_AND_TROUT = """
+[[fish]]
+species = "european-eel"
+positions = [[1.5, 0.6, 0.3]]
+headings_deg = [0.0]
+[[fish]]
+species = "rainbow-trout"
+positions = [[1.5, 0.6, 1.0]]
+headings_deg = [0.0]
+"""
+
+
+@pytest.mark.parametrize("apart_mm", [1.0, 30.0])
+def test_a_head_against_a_bent_body_is_found_as_the_guard_measures_it(tank_run, apart_mm):
+    """An eel held bent (5° at each of its 15 joints, as in a turn) and a trout whose head tip lies 1 mm beyond the
+    eel's tail tip, facing into it. By straight bodies laid along each head's heading (`facing_into`) the trout's
+    head lies far off the eel's line, and neither faces into the other (in mixed seed 3 an eel's head touched
+    another's bent rear 85 mm off its straight body, and both were held 150 times); by the bodies the guard
+    measured (`Brain._touching`) the trout's head end touches the eel's tail, and `_one_at_a_time` reads it so.
+    30 mm off: no contact."""
+    from fishmotion.skeleton import pose_now
+    from fishmotion.tank.decide import CONTACT_M, HEAD_END
+    from fishmotion.tank.sense import build_grid, facing_into
+
+    def placed(sim):
+        put_at_rest(sim, [[1.8, 0.6, 0.75], [1.2, 0.6, 0.75]], [0.0, 0.0])
+        st = sim.state
+        st.intensity[0] = 0.0  # no wave: the bend alone
+        st.gesture_from[0] = np.radians([5.0] * 15 + [0.0, 0.0])
+        points = pose_now(sim.table, sim.library, st)[0]
+        out = (points[16] - points[15]) / np.linalg.norm(points[16] - points[15])  # on along the eel's tail
+        radius = sim.guard.radius[st.species]
+        head = points[16] + out * (radius[0, 16] + radius[1, 0] + apart_mm / 1000)
+        heading = np.degrees(np.arctan2(out[2], -out[0]))  # facing back into the eel's tail (forward = −out)
+        put(sim, [st.position[0], head], [0.0, heading])
+        st.phase[1] = 0.0  # its head tip on the body frame's origin
+        sim.brain.setup(sim, 1 / 200)
+        sim.brain.slot[:] = 7  # neither decides at the first step
+
+    sim, _ = tank_run(EEL_AND_TROUT, seconds=0.005, setup=placed)
+    st, brain = sim.state, sim.brain
+    a, b, at_a, at_b = brain._touching(sim, np.array([0, 1]))
+    if apart_mm > 1000 * CONTACT_M:
+        assert len(a) == 0
+        return
+    assert 0 < sim.guard.body_gap[1] < 0.002
+    assert len(a) == 1
+    at = {int(a[0]): int(at_a[0]), int(b[0]): int(at_b[0])}  # each fish's point nearest the other
+    assert at[0] >= HEAD_END > at[1]  # the eel's rear, the trout's head end
+    heads = np.ascontiguousarray(st.position)
+    length = sim.table.length_m[st.species]
+    contact = brain.width[st.species] + 0.5 * CONTACT_M
+    grid = build_grid(heads, sim.brain.world.size, 2.0 * (length + contact).max())
+    partner = np.empty(2, np.int64)
+    facing_into(heads, np.ascontiguousarray(st.forward), length, contact, brain.rank, grid.start, grid.order,
+                grid.cell, grid.dims, 0.002, partner)
+    assert partner.tolist() == [-1, -1]
+
+
 @pytest.mark.parametrize("tries", [0, 2, 3])
 def test_a_fish_at_rest_hemmed_in_by_fish_backs_off_after_max_tries(tank_run, tries):
     """A trout at rest with resting fish 4 cm off its nose (across it), both sides, above and below, of higher
@@ -268,6 +346,75 @@ headings_deg = [0.0, -90.0, 0.0, 0.0, 0.0, 0.0]
             assert backing and brain.tries[0] == 0
     else:
         assert backing and brain.tries[0] == 0 and brain.chosen["back-off"] == 1
+
+
+@pytest.mark.parametrize("tries", [0, 2])
+def test_swimming_on_from_rest_held_at_once_is_a_try(tank_run, tries):
+    """A trout at rest in open water swims on; held at once (by a fish, say), that is a try like any other start
+    at rest, and at MAX_TRIES it swims on no more but backs off. (Swimming on set the count back to 0, and its
+    holds went uncounted: a goldfish at rest behind an eel's tail swam on into it, held every 0.05 s for 15 s.)"""
+    from fishmotion.tank.decide import MAX_TRIES
+
+    def at_rest(sim):
+        put_at_rest(sim, [[1.5, 0.6, 0.75]], [0.0])
+        sim.brain.setup(sim, 1 / 200)
+        sim.brain.tries[0] = tries
+        sim.brain.slot[0] = 0  # it decides at the first step
+
+    sim, _ = tank_run(parked(1), seconds=0.005, setup=at_rest)
+    brain, lib, st = sim.brain, sim.library, sim.state
+    assert st.motion[0] != lib.id("brake") and brain.tries[0] == tries  # swimming (on, or to its depth)
+    brain.rail._hold(sim, np.array([0]), np.array([False]), np.array([True]))  # held at once by a fish
+    for _ in range(brain.every):  # to its next decision
+        sim.step(brain.dt)
+    if tries + 1 < MAX_TRIES:
+        assert brain.tries[0] == tries + 1 and st.motion[0] != lib.id("brake")
+    else:
+        assert st.motion[0] == lib.id("brake") and st.stage[0] == brain.back_stage
+
+
+def test_out_of_tries_with_no_room_behind_a_fish_held_by_fish_waits(tank_run):
+    """A trout at rest, its tail 5 mm from a wall, its last MAX_TRIES starts held at once by fish: it cannot back
+    off, so it waits at rest WAIT_S (and its rank's share of it) for them to get away, its count begun again,
+    then tries again. (Trying on, an eel 0.16 m from a wall swung its tail into a goldfish backing off behind it,
+    both held together every 0.05 s for 15 s.)"""
+    from fishmotion.tank.decide import MAX_TRIES, WAIT_S
+
+    def cornered(sim):
+        put_at_rest(sim, [[0.11, 0.6, 0.75]], [0.0])
+        sim.brain.setup(sim, 1 / 200)
+        sim.brain.tries[0] = MAX_TRIES
+        sim.brain.slot[0] = 1  # it decides at the second step, the rail's first having been taken
+
+    sim, _ = tank_run(parked(1), seconds=0.005, setup=cornered)
+    brain, lib, st = sim.brain, sim.library, sim.state
+    sim.step(brain.dt)
+    rest = (lib.id("brake"), lib.stage_names(lib.id("brake")).index("rest"))
+    assert (st.motion[0], st.stage[0]) == rest and brain.waits == 1 and brain.tries[0] == 0
+    waited = brain.wait_until[0] - (sim.steps - 1)  # from the step it decided at
+    assert abs(waited * brain.dt - WAIT_S * (1.0 + brain.rank[0] / len(brain.rank))) < 0.5 * brain.dt
+    for _ in range(brain.wait_until[0] - sim.steps - 1):
+        sim.step(brain.dt)
+    assert (st.motion[0], st.stage[0]) == rest and st.speed[0] == 0.0  # still waiting
+    for _ in range(brain.every + 1):
+        sim.step(brain.dt)
+    assert (st.motion[0], st.stage[0]) != rest  # tried again
+
+
+def test_eels_trout_and_goldfish_at_rest_in_contact_get_apart(tmp_path):
+    """30 trout, 8 eels and 30 goldfish in paper-fig13's world, seed 7, 20 s: a goldfish's head against an
+    eel's tail, a trout's against another eel's, each pair held at every start for the rest of the run (317 holds
+    in 20 s, 303 of them by fish). Swims on counted as tries, a try again allowed to touch, the touching pair
+    found on the guard's bodies and one of them waiting, no backing into a fish, a fish with no way out waiting
+    WAIT_S: 54 holds. No violation either way."""
+    from fishmotion.simulation import step_size
+
+    sim = tank_simulation(load_scenario(mixed_fig13(tmp_path), seed=7))
+    dt, _ = step_size(30.0)
+    for _ in range(int(round(20.0 / dt))):
+        sim.step(dt)
+    assert sim.brain.rail.held < 150
+    _no_violations(sim)
 
 
 def test_a_fish_held_bent_against_a_wall_swims_off(tank_run):

@@ -551,16 +551,13 @@ def test_long_fish_short_of_water_ahead_are_placed_with_less(tmp_path):
     half the tank, and with it alone placement found room at 2 seeds of 8 (seed 4: 6 such places for eels in
     3,840 draws). Fish short of it are drawn with 3.5 L, then 2 L (place.AHEAD_STEPS): 7 seeds of 8 load. Every
     random fish keeps 5, 3.5 or 2 L ahead clear of the world, and few take less than 5 L."""
+    from tank_helpers import mixed_fig13
+
     from fishmotion import get_species
     from fishmotion.errors import FishmotionError
     from fishmotion.tank.place import AHEAD_STEPS, ROOM_LENGTHS, _forward
-    from fishmotion.tank.scenario import _scenarios_dir
 
-    fig13 = (_scenarios_dir() / "paper-fig13.toml").read_text()
-    path = tmp_path / "eels.toml"
-    path.write_text(fig13[:fig13.index("[[fish]]")] + "".join(
-        f'[[fish]]\nspecies = "{name}"\ncount = {count}\n'
-        for name, count in (("rainbow-trout", 30), ("european-eel", 8), ("goldfish", 30))))
+    path = mixed_fig13(tmp_path)
     loaded, short = 0, {}
     for seed in range(1, 9):
         try:

@@ -84,17 +84,26 @@ RESTING_ROOM = 0.2  # a fish at rest asks this fraction of fish_clearance_length
 # held a little nearer the wall each time
 TRY_ROOM_M = 0.01
 BACK_LENGTHS = 0.5
+# ...and clear of other fish's bodies by this much (backing off is no way out where it backs into a fish: an eel
+# whose tail another eel's head touched backed into it, held at once, 142 times in 30 s)
+BACK_FISH_M = 0.005
 # A fish at rest whose last this many starts were each held again at once (HELD_AT_ONCE_S; near the world or fish,
 # a free candidate or a last resort; a start that works sets it swimming, and the count starts again) — its real,
 # bent body lies against something the sweep's straight one clears, or two fish lie across each other — backs off
 # next, where it can. (Counting last resorts only, two eels at rest 0.2 m apart, each free by the sweep of the one
 # that looks past the other, were held together every 0.05 s for 12 s)
 MAX_TRIES = 3
+# One out of tries with no room behind it to back off, held by fish (not the world) on its last try, waits at rest
+# this long, longer by its rank's share of it (no two wait alike), its tries begun again: the fish it was held by
+# get away meanwhile (a back-off runs 1 s). Trying on, an eel at rest 0.16 m from a wall swung its tail into a
+# goldfish backing off behind it, both held together every 0.05 s for 15 s of a 30 s run
+WAIT_S = 1.0
 # Two fish at rest, the head of one within CONTACT_M and both half widths of the other's body, that both start a
 # motion in one pass: one goes first (`Brain._one_at_a_time`). Which faces into the other: its head nearer the
 # other's body, by more than CONTACT_TIE_M; else the lower rank
 CONTACT_M = 0.02
 CONTACT_TIE_M = 0.002
+HEAD_END = 4  # a body touches another with its head end where its point nearest the other is one of its first 4
 # Fish decide in batches about this far apart (each fish still once per decision interval; one batch where the
 # interval is shorter than 1.5 of these): a decision pass costs ~100 NumPy calls whatever the number of fish, so
 # fewer, larger passes cost less — decide per step at 25 ms: 1.2 ms (100 fish, paper-fig13), 6.9 ms (10k); at
@@ -104,6 +113,12 @@ BATCH_S = 0.1
 # from where: a trout braking from cruise ran 1.4 L past where it swam on from
 FORGET_LENGTHS = 2.0
 HELD_AT_ONCE_S = 0.1  # a candidate held this soon after its start is refused there
+
+
+def _started(st, ids, before) -> np.ndarray:
+    """Indices into fish ids (K,) of those that started a motion since before (a `take` of them)."""
+    return np.flatnonzero((st.motion[ids] != before.motion) | (st.stage[ids] != before.stage) |
+                          (st.on_path[ids] != before.on_path))
 
 
 @dataclass
@@ -118,6 +133,7 @@ class Brain:
     chosen: Counter = field(default_factory=Counter)  # motions started, by kind
     stuck: int = 0  # decisions where no candidate was free (the fish braked or stayed)
     waited: int = 0  # fish at rest that waited (their start undone) for a fish at rest in contact to go first
+    waits: int = 0  # fish at rest out of tries, held by fish and with no room to back off, that waited WAIT_S
     replanned: int = 0  # candidates begun again from where the fish is, the one it was on (not counted in chosen)
     rail: Rail = None  # holds a fish still before it comes too near anything (`rail.Rail`)
     timings: Counter = field(default_factory=Counter)  # s spent deciding and in the rail (within "behaviour")
@@ -159,6 +175,8 @@ class Brain:
         self.back_stage = next((i for i, stage in enumerate(brake.stages) if stage.reverse > 0), None)
         self.tries = np.zeros(n, np.int64)  # starts at rest held at once, one after another (`MAX_TRIES`)
         self.hold_seen = np.full(n, -1, np.int64)  # the step of the last hold each fish's tries counted
+        self.wait_until = np.zeros(n, np.int64)  # the step each fish waits at rest until (`WAIT_S`)
+        self.retrying = np.zeros(n, bool)  # its last start at rest was held at once, and none has run since
         self.rail = Rail(self.world, self.ids["brake"], self.rest_stage)
 
     def __call__(self, sim, dt) -> None:
@@ -181,13 +199,16 @@ class Brain:
                         np.ascontiguousarray(st.forward), st.speed, length, width, p.neighbour_horizon_s,
                         st.path, st.path_arc, st.path_s, st.on_path, max(1.0, p.fish_clearance_lengths),
                         np.where(resting, self.rank, -1.0))
-        due = (self.slot == sim.steps % self.every) & ~backing
+        due = (self.slot == sim.steps % self.every) & ~backing & (self.wait_until <= sim.steps)
         idx = np.flatnonzero(due)
         t0 = time.perf_counter()
         if len(idx):
             self._decide(sim, nb, idx, length, p)
         t1 = time.perf_counter()
-        self.rail(sim, nb, length, width, dt)
+        # a fish trying again from rest: its start may touch what it was held against (`rail.ESCAPE_FISH_M`)
+        escaping = self.retrying & ((sim.steps - self.started_at) * self.dt <= HELD_AT_ONCE_S) \
+            if self.retrying.any() else None
+        self.rail(sim, nb, length, width, dt, escaping)
         self.timings["decide"] += t1 - t0
         self.timings["rail"] += time.perf_counter() - t1
 
@@ -200,6 +221,13 @@ class Brain:
         resting = nb.yield_rank[idx] >= 0
         worked = ~resting & ((sim.steps - self.started_at[idx]) * self.dt > HELD_AT_ONCE_S)
         self.tries[idx[worked]] = 0  # swimming again: its last start was not held at once
+        self.retrying[idx[worked]] = False
+        held = self.hold_seen[idx] if self.rail.held_at is None else self.rail.held_at[idx]  # (none before a step)
+        since = held - self.started_at[idx]  # steps from its start to its last hold
+        held_once = resting & (held > self.hold_seen[idx]) & (since >= 0) & (since * self.dt <= HELD_AT_ONCE_S)
+        self.hold_seen[idx] = held
+        self.tries[idx[held_once]] = np.minimum(self.tries[idx[held_once]] + 1, MAX_TRIES)
+        self.retrying[idx[held_once]] = True
         at_rest = idx[resting]
         before, tries = st.take(at_rest), self.tries[at_rest]  # for `_one_at_a_time`
         # a fish at rest looks as far as it will once cruising: else it swims on, is blocked a moment later and
@@ -237,10 +265,13 @@ class Brain:
         self.no_straight[idx] |= ~resting & ~on & cruising & near_from & (ahead_w < need_w)
         self.no_straight[idx] &= near_from
         self.straight_from[idx[~near_from]] = np.inf
-        # at rest, the way ahead free: swim on
-        resume = resting & ~on & (ahead_w >= need_w) & (ahead_f >= need_f) & ~self.no_straight[idx]
+        # at rest, the way ahead free: swim on — unless its last MAX_TRIES starts were each held at once: then it
+        # is blocked, and backs off where it can (`_avoid`). Swimming on is a try like any other (when it reset
+        # the count, a goldfish at rest 5 cm behind an eel's tail swam on into it while the eel turned, both held
+        # together every 0.05 s for 15 s of a 30 s run, 614 holds of the run's 950)
+        resume = resting & ~on & (ahead_w >= need_w) & (ahead_f >= need_f) & ~self.no_straight[idx] & \
+            (self.tries[idx] < MAX_TRIES)
         if resume.any():
-            self.tries[idx[resume]] = 0
             self._start_motion(sim, idx[resume], self.ids["cruise"])
             self.straight_from[idx[resume]] = st.position[idx[resume]]
             self.chosen["cruise"] += int(resume.sum())
@@ -252,13 +283,64 @@ class Brain:
         if blocked.any():
             keep = on  # on a path that is clear of the world
             self._avoid(sim, nb, idx[blocked], look[blocked], need_w[blocked], need_f[blocked], jitter[blocked],
-                        turned[blocked], resting[blocked], keep[blocked], ahead_f[blocked])
+                        turned[blocked], resting[blocked], keep[blocked], ahead_f[blocked], held_once[blocked])
         if free.any():
             self._cruise(sim, nb, idx[free], look[free], need_w[free], need_f[free], u[free])
             # a fish that swam on from rest and at once started something else (a climb, a burst) chose that alone
             self.chosen["cruise"] -= int((st.motion[idx[resume]] != self.ids["cruise"]).sum())
         if len(at_rest) > 1:
             self._one_at_a_time(sim, nb, at_rest, before, tries)
+            self._touching_wait(sim, nb, at_rest, before, tries)
+
+    def _touching(self, sim, f):
+        """The pairs of fish f (K,) whose bodies lie within CONTACT_M of each other as the guard measured them
+        last: (a, b) indices into f, and the midline points (0 at the head tip) of each nearest the other."""
+        guard = getattr(sim, "guard", None)
+        none = (np.zeros(0, np.int64),) * 4
+        if guard is None or guard.pair_gap is None or len(guard.pairs) == 0:
+            return none
+        slot = np.full(sim.state.n, -1, np.int64)
+        slot[f] = np.arange(len(f))
+        a, b = slot[guard.pairs[:, 0]], slot[guard.pairs[:, 1]]
+        rows = np.flatnonzero((a >= 0) & (b >= 0) & (guard.pair_gap < CONTACT_M))
+        if len(rows) == 0:
+            return none
+        a, b = a[rows], b[rows]
+        pa, pb = guard.points[f[a]], guard.points[f[b]]  # (R, P, 3)
+        ra, rb = guard.radius[sim.state.species[f[a]]], guard.radius[sim.state.species[f[b]]]  # (R, P)
+        gap = np.linalg.norm(pa[:, :, None] - pb[:, None], axis=3) - ra[:, :, None] - rb[:, None]
+        at = gap.reshape(len(rows), -1).argmin(axis=1)
+        return a, b, at // gap.shape[2], at % gap.shape[2]
+
+    def _touching_wait(self, sim, nb, ids, before, tries):
+        """Of two fish at rest (ids (K,), as they were: before, a `take` of them, and their tries) whose bodies
+        lie within CONTACT_M of each other (as the guard measured them last) that have both started a motion
+        now, the one of lower rank waits: each start first moves the body a little toward what it lies against
+        (`rail.ESCAPE_FISH_M`), and two such starts together were held again at once, over and over (a
+        goldfish's head against an eel's tail, 258 holds each in 13 s). `_one_at_a_time` has dealt with a head
+        facing into a body."""
+        st = sim.state
+        started = _started(st, ids, before)
+        if len(started) < 2:
+            return
+        f = ids[started]
+        a, b, _, _ = self._touching(sim, f)
+        if len(a) == 0:
+            return
+        lower = np.unique(np.where(self.rank[f[a]] < self.rank[f[b]], a, b))
+        self.waited += len(lower)
+        self._undo(sim, nb, ids, started[lower], before, tries)
+
+    def _undo(self, sim, nb, ids, rows, before, tries):
+        """The starts of fish ids[rows] undone: they wait, as they were before (a `take` of ids) with their tries."""
+        st = sim.state
+        kinds, counts = np.unique(np.stack([st.motion[ids[rows]], st.stage[ids[rows]]]), axis=1, return_counts=True)
+        for (motion, stage), count in zip(kinds.T, counts, strict=True):  # once per motion started
+            self.chosen["back-off" if (motion, stage) == (self.ids["brake"], self.back_stage)
+                        else sim.library.names[motion]] -= int(count)
+        st.put(ids[rows], before.take(rows))
+        self.tries[ids[rows]] = tries[rows]
+        nb.restarted(ids[rows])
 
     def _one_at_a_time(self, sim, nb, ids, before, tries):
         """Of two fish at rest (ids (K,), as they were: before, a `take` of them, and their tries) in contact that
@@ -268,9 +350,8 @@ class Brain:
         into it waits. Where it turns, it would swing its tail into the other's head: the one facing into it backs
         off first, where the water behind it is clear (and no third fish faces into it), and the one in front
         waits; else the one facing waits, and the one in front swims straight on instead, out of contact."""
-        st, lib = sim.state, sim.library
-        started = np.flatnonzero((st.motion[ids] != before.motion) | (st.stage[ids] != before.stage) |
-                                 (st.on_path[ids] != before.on_path))
+        st = sim.state
+        started = _started(st, ids, before)
         if len(started) < 2:
             return
         f = ids[started]
@@ -281,6 +362,12 @@ class Brain:
         partner = np.empty(len(f), np.int64)
         facing_into(heads, np.ascontiguousarray(st.forward[f]), length, contact, self.rank[f], grid.start, grid.order,
                     grid.cell, grid.dims, CONTACT_TIE_M, partner)
+        # straight bodies miss a bent one's contact (an eel's head touched another's bent rear, 0.27 mm apart by
+        # the guard, lying 85 mm off its straight body): the guard's real bodies, where a head end touches
+        a, b, at_a, at_b = self._touching(sim, f)
+        for x, y, at_x, at_y in ((a, b, at_a, at_b), (b, a, at_b, at_a)):
+            head_on = (at_x < HEAD_END) & (at_y >= HEAD_END) & (partner[x] < 0)
+            partner[x[head_on]] = y[head_on]
         facing = np.flatnonzero(partner >= 0)  # into f: the fish that face into another, and those (front)
         if len(facing) == 0:
             return
@@ -300,24 +387,18 @@ class Brain:
         ahead[front[~straight & ~backs_here]] = True
         waits &= ~backs
         ahead &= ~(backs | waits)
-        rows = started[waits | backs | ahead]
-        kinds, counts = np.unique(np.stack([st.motion[ids[rows]], st.stage[ids[rows]]]), axis=1, return_counts=True)
-        for (motion, stage), count in zip(kinds.T, counts, strict=True):  # once per motion started
-            self.chosen["back-off" if (motion, stage) == (self.ids["brake"], self.back_stage)
-                        else lib.names[motion]] -= int(count)
-        st.put(ids[rows], before.take(rows))
-        self.tries[ids[rows]] = tries[rows]
+        self._undo(sim, nb, ids, started[waits | backs | ahead], before, tries)
         self._back_off(sim, f[backs])
         if ahead.any():
             self._start_motion(sim, f[ahead], self.ids["cruise"])
             self.chosen["cruise"] += int(ahead.sum())
-        nb.restarted(ids[rows])
         self.waited += int(waits.sum())
 
     def _back_off(self, sim, ids):
         """Fish ids (K,) back off with their pectoral fins (the brake's back stage); their tries start again."""
         if len(ids):
             enter(sim.library, sim.state, ids, self.ids["brake"], self.back_stage)
+            self.started_at[ids] = sim.steps  # a start like any other: held at once, it counts as a try
             self.taken[ids] = -1
             self.chosen["back-off"] += len(ids)
             self.tries[ids] = 0
@@ -401,9 +482,10 @@ class Brain:
             side = np.array([self.candidates[c].side for c in cs])[rows]
             self._start(sim, ids[pick], self.candidates[cs[0]], kw, side, paths[choice[pick], pick], choice[pick])
 
-    def _avoid(self, sim, nb, ids, look, need_w, need_f, jitter, turned, resting, keep, current_f):
+    def _avoid(self, sim, nb, ids, look, need_w, need_f, jitter, turned, resting, keep, current_f, held_once):
         """Blocked fish: the feasible candidate of least cost, else brake (or stay at rest). turned (K, C): the
-        fraction of its angle each turn candidate turns (`TURN_SPREAD`)."""
+        fraction of its angle each turn candidate turns (`TURN_SPREAD`); held_once (K,): held at once on its last
+        start at rest (`HELD_AT_ONCE_S`)."""
         st, table = sim.state, sim.table
         L = table.length_m[st.species[ids]]
         extension = 0.6 * look
@@ -439,11 +521,6 @@ class Brain:
         # All it was held on there, not the last alone: a trout held bent by a wall swapped between the sharp climb
         # and the sharp dive, held 159 times in 8 s. Not where fish held it: they move off, and two trout at rest
         # 10 cm apart that each refused their last candidate swapped between two, held together every 0.05 s for 20 s
-        held = self.hold_seen[ids] if self.rail.held_at is None else self.rail.held_at[ids]  # (none before a step)
-        since = held - self.started_at[ids]  # steps from its start to its last hold
-        held_once = resting & (held > self.hold_seen[ids]) & (since >= 0) & (since * self.dt <= HELD_AT_ONCE_S)
-        self.hold_seen[ids] = held
-        self.tries[ids[held_once]] = np.minimum(self.tries[ids[held_once]] + 1, MAX_TRIES)
         held_on = held_once & (self.taken[ids] >= 0)
         if held_on.any():
             held_on[held_on] = self.rail.held_by_world[ids[held_on]]
@@ -524,6 +601,16 @@ class Brain:
             last &= ~back
             switch &= ~back
             found &= ~back
+        by_fish = ~self.rail.held_by_world[ids] if self.rail.held_by_world is not None else np.zeros(len(ids), bool)
+        wait = resting & ~back & (self.tries[ids] >= MAX_TRIES) & by_fish
+        if wait.any():
+            last &= ~wait
+            switch &= ~wait
+            found &= ~wait
+            self.tries[ids[wait]] = 0
+            self.wait_until[ids[wait]] = sim.steps + np.round(WAIT_S * (1.0 + self.rank[ids[wait]] / len(self.rank)) /
+                                                              self.dt).astype(np.int64)
+            self.waits += int(wait.sum())
         pick_of = np.where(switch, roomiest, (room_w + 0.05 * L[:, None] * jitter).argmax(axis=1))
         self._start_choices(sim, ids, np.where(found, best, np.where(switch | last, pick_of, -1)), plans, paths)
         if brake.any() and "brake" in self.ids:
@@ -532,15 +619,17 @@ class Brain:
 
     def _room_behind(self, sim, nb, ids, L):
         """(K,) bool: BACK_LENGTHS·L behind the tails of fish ids (K,) (straight bodies) is clear of the world by
-        clearance_m."""
+        clearance_m, and of other fish's bodies by BACK_FISH_M."""
         st = sim.state
         tail = st.position[ids] - st.forward[ids] * L[:, None]
         paths = straight_paths(tail, -st.forward[ids], BACK_LENGTHS * L)
         zero = np.zeros(len(ids))
+        width = self.width[st.species[ids]]
         # swept from the tail backward with the tail quarter of the body laid toward the head: the rest moves
         # into water the body lay in, and the head, perhaps against a wall, only away from it
-        w, _ = sweep(self.world, paths, zero, 0.25 * L, np.full(len(ids), 0.05), ids, nb, swing=zero, need_f=zero)
-        return w >= self.params.clearance_m
+        w, f = sweep(self.world, paths, zero, 0.25 * L, np.full(len(ids), 0.05), ids, nb, swing=zero,
+                     need_f=width + BACK_FISH_M)
+        return (w >= self.params.clearance_m) & (f - width >= BACK_FISH_M)
 
     def _cruise(self, sim, nb, ids, look, need_w, need_f, u):
         """Free fish: follow the sea bed, and now and then burst, glide or turn unprompted."""

@@ -301,6 +301,7 @@ class Guard:
     step_reach: np.ndarray = None
     exact_m: float = GAP_EXACT_M
     world_bound: np.ndarray = None  # (N,) m, a lower bound on each fish's body clearance to the world now
+    pair_gap: np.ndarray = None  # (P,) m, the body gap of each of pairs as checked last (exact_m: no nearer)
     pairs: np.ndarray = None  # (P, 2) the pairs of fish that may come within exact_m (`_list_pairs`), listed when
     listed_mids: np.ndarray = None  # the middle points were these (N, 3)
     pair_room: np.ndarray = None  # the array pairs is the start of
@@ -371,7 +372,7 @@ class Guard:
                                                                  self.reach, self.exact_m, gap_a, gap_b)
         gaps = np.empty(st.n)
         _gather_gaps(self.pairs, gap_a, gap_b, self.exact_m, gaps)
-        self.body_gap = gaps
+        self.body_gap, self.pair_gap = gaps, gap_a
         self.smallest_gap = min(self.smallest_gap, float(gaps.min(initial=np.inf)))
         overlap = np.flatnonzero(gaps < -self.tolerance)
         if len(overlap):  # each overlapping pair is seen from both fish: count pairs
