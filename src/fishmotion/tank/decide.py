@@ -315,7 +315,8 @@ class Brain:
     def _touching_wait(self, sim, nb, ids, before, tries):
         """Of two fish at rest (ids (K,), as they were: before, a `take` of them, and their tries) whose bodies
         lie within CONTACT_M of each other (as the guard measured them last) that have both started a motion
-        now, the one of lower rank waits: each start first moves the body a little toward what it lies against
+        now, one waits — the one held at once on its last start, where only one was (so two held in turn take
+        turns), else the one of lower rank: each start first moves the body a little toward what it lies against
         (`rail.ESCAPE_FISH_M`), and two such starts together were held again at once, over and over (a
         goldfish's head against an eel's tail, 258 holds each in 13 s). `_one_at_a_time` has dealt with a head
         facing into a body."""
@@ -327,7 +328,10 @@ class Brain:
         a, b, _, _ = self._touching(sim, f)
         if len(a) == 0:
             return
-        lower = np.unique(np.where(self.rank[f[a]] < self.rank[f[b]], a, b))
+        # the one held at once on its last start waits, where only one was; else the one of lower rank
+        a_waits = np.where(self.retrying[f[a]] != self.retrying[f[b]], self.retrying[f[a]],
+                           self.rank[f[a]] < self.rank[f[b]])
+        lower = np.unique(np.where(a_waits, a, b))
         self.waited += len(lower)
         self._undo(sim, nb, ids, started[lower], before, tries)
 
