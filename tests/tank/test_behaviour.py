@@ -404,9 +404,9 @@ def test_out_of_tries_with_no_room_behind_a_fish_held_by_fish_waits(tank_run):
 def test_eels_trout_and_goldfish_at_rest_in_contact_get_apart(tmp_path):
     """30 trout, 8 eels and 30 goldfish in paper-fig13's world, seed 7, 20 s: a goldfish's head against an
     eel's tail, a trout's against another eel's, each pair held at every start for the rest of the run (317 holds
-    in 20 s, 303 of them by fish). Swimming on counted as a try, a try again allowed to touch, the touching pair
-    found on the guard's bodies and one of them waiting, no backing into a fish, a fish with no way out waiting
-    WAIT_S: 54 holds. No violation either way."""
+    in 20 s, 303 of them by fish). Swimming on counted as a try, the touching pair found on the guard's bodies
+    and one of them waiting, no backing into a fish, a fish with no way out waiting WAIT_S: 54 holds. No
+    violation either way."""
     from fishmotion.simulation import step_size
 
     sim = tank_simulation(load_scenario(mixed_fig13(tmp_path), seed=7))

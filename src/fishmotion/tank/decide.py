@@ -205,10 +205,7 @@ class Brain:
         if len(idx):
             self._decide(sim, nb, idx, length, p)
         t1 = time.perf_counter()
-        # a fish trying again from rest: its start may touch what it was held against (`rail.ESCAPE_FISH_M`)
-        escaping = self.retrying & ((sim.steps - self.started_at) * self.dt <= HELD_AT_ONCE_S) \
-            if self.retrying.any() else None
-        self.rail(sim, nb, length, width, dt, escaping)
+        self.rail(sim, nb, length, width, dt)
         self.timings["decide"] += t1 - t0
         self.timings["rail"] += time.perf_counter() - t1
 
@@ -317,9 +314,9 @@ class Brain:
         lie within CONTACT_M of each other (as the guard measured them last) that have both started a motion
         now, one waits — the one held at once on its last start, where only one was (so two held in turn take
         turns), else the one of lower rank: each start first moves the body a little toward what it lies against
-        (`rail.ESCAPE_FISH_M`), and two such starts together were held again at once, over and over (a
-        goldfish's head against an eel's tail, 258 holds each in 13 s). `_one_at_a_time` has dealt with a head
-        facing into a body."""
+        (the frozen wave dying down, the pose changing, before the body moves off), and two such starts together
+        were held again at once, over and over (a goldfish's head against an eel's tail, 258 holds each in 13 s).
+        `_one_at_a_time` has dealt with a head facing into a body."""
         st = sim.state
         started = _started(st, ids, before)
         if len(started) < 2:

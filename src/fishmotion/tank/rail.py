@@ -26,12 +26,11 @@ The sweep lays a straight body behind the head with an allowance for the tail's 
 a turn) can come nearer than that. So the rail also senses, every step, each fish's real body as the guarantee
 check (`guarantees.Guard`) measured it after each of the last two steps — its smallest clearance to the world
 and its smallest gap to another body — and holds a fish whose clearance or gap, shrinking as fast as it did over
-the last step, would fall below SENSE_WORLD_M or SENSE_FISH_M (ESCAPE_FISH_M for a fish at rest trying again)
-within SENSE_STEPS steps. A fish that moves and lies near enough to something to reach those margins in one
-step has its next step tried first, on a copy of it alone, and is held if that step would bring its real body
-nearer than those margins: nothing else sees how a starting turn bends a body lying against a wall. A held fish
-holds still (the brake's rest stage keeps the wave, speed and pose it is entered with), so nothing it lies beside
-can be reached by its body while it waits.
+the last step, would fall below SENSE_WORLD_M or SENSE_FISH_M within SENSE_STEPS steps. A fish that moves and
+lies near enough to something to reach those margins in one step has its next step tried first, on a copy of
+it alone, and is held if that step would bring its real body nearer than those margins: nothing else sees how a
+starting turn bends a body lying against a wall. A held fish holds still (the brake's rest stage keeps the wave,
+speed and pose it is entered with), so nothing it lies beside can be reached by its body while it waits.
 """
 
 from __future__ import annotations
@@ -66,12 +65,6 @@ SENSE_STEPS = 3  # steps ahead the body's measured approach is extrapolated
 # another fish may still turn its way out), but short of a violation and of the overlap tolerance
 SENSE_WORLD_M = 0.001
 SENSE_FISH_M = 0.0005
-# A fish at rest trying again (its last start was held at once) may come this near another body as it starts:
-# a start from a held pose first moves the head or the tail a little toward what the fish lies against (the wave
-# dying down, the pose changing, before the body moves off: a goldfish held with its head 0.56 mm from an eel's
-# tail came to 0.30 mm in 3 steps, swimming on or backing off, then drew away), so two fish held that near each
-# other were held again at every start: an eel and a goldfish every 0.05 s for 15 s. Touching, not overlapping
-ESCAPE_FISH_M = 0.0
 # A fish that moves from near something could bend its body into it before anything is measured (a C-turn's
 # tail swings out ~15 mm in a step for a trout, ~28 mm for an eel: `guarantees.step_reach`): every fish that
 # could reach the sensing margins in one step — within TRIAL_REACH × its step reach of the world, or of the two
@@ -107,15 +100,14 @@ def _windows(ids, go, position, forward, backing, length, on_path, path, arc, pa
 @numba.njit(cache=True)
 def _triage(step, brake, rest, next_check, position, anchor, window, speed, length, width, motion, stage, on_path,
             seen_motion, seen_stage, seen_on_path, seen_held, others, clearance, gap, clearance_before, gap_before,
-            exact, fish_m, held, due, go, reach, stopped, near_world, near_fish):
+            exact, held, due, go, reach, stopped, near_world, near_fish):
     """Per fish, in one pass: held (at rest in the brake's rest stage); due (its check is due: RECHECK_S passed,
     half its window swum, its motion, stage or path changed since the last call, or its body has just come within
     exact m of another); go (m of window); reach (m: no head farther than reach[f] + reach[o] from head f can meet
     that fish's window, `_mark_near`); stopped (held since the last call); others: m the fastest neighbour swims
     over a window. And the sensing (the module docstring) of the guard's measured clearance and gap (N,), against
     those of the check before (clearance_before, gap_before; zero-length before there is one): near_world and
-    near_fish where the approach, kept up SENSE_STEPS steps, would cross the margins (SENSE_WORLD_M, fish_m (N,)
-    m from fish; a fish held is not sensed)."""
+    near_fish where the approach, kept up SENSE_STEPS steps, would cross the margins (a fish held is not sensed)."""
     sensing = gap_before.shape[0] > 0
     for f in range(position.shape[0]):
         held[f] = motion[f] == brake and stage[f] == rest and speed[f] == 0.0
@@ -138,7 +130,7 @@ def _triage(step, brake, rest, next_check, position, anchor, window, speed, leng
             c0, g0 = min(clearance_before[f], exact), min(gap_before[f], exact)
             c1, g1 = clearance[f], gap[f]
             near_world[f] = not held[f] and c1 < c0 and c1 - SENSE_STEPS * (c0 - c1) < SENSE_WORLD_M
-            near_fish[f] = not held[f] and g1 < g0 and g1 - SENSE_STEPS * (g0 - g1) < fish_m[f]
+            near_fish[f] = not held[f] and g1 < g0 and g1 - SENSE_STEPS * (g0 - g1) < SENSE_FISH_M
 
 
 @numba.njit(cache=True)
@@ -169,9 +161,7 @@ class Rail:
     sensed: tuple = ()  # (body clearance, body gap) (N,) of the guard's check before last
     grid: object = None  # `sense.Grid` of the heads by reach, this step's
 
-    def __call__(self, sim, nb, length, width, dt, escaping=None) -> None:
-        """escaping (N,) bool, if given: the fish whose margin from other bodies, sensed and tried, is
-        ESCAPE_FISH_M rather than SENSE_FISH_M."""
+    def __call__(self, sim, nb, length, width, dt) -> None:
         st = sim.state
         if self.next_check is None:
             self.every = max(1, int(RECHECK_S / dt))
@@ -192,10 +182,9 @@ class Rail:
         measured = guard is not None and guard.body_clearance is not None
         now = (guard.body_clearance, guard.body_gap) if measured else (np.zeros(0), np.zeros(0))
         before = self.sensed if measured and self.sensed else (np.zeros(0), np.zeros(0))
-        fish_m = np.full(n, SENSE_FISH_M) if escaping is None else np.where(escaping, ESCAPE_FISH_M, SENSE_FISH_M)
         _triage(sim.steps, self.brake, self.rest, self.next_check, st.position, self.anchor, self.window, st.speed,
                 length, width, st.motion, st.stage, st.on_path, *seen, others, *now, *before,
-                guard.exact_m if measured else 0.0, fish_m, held, due, go, reach, stopped, near_world, near_fish)
+                guard.exact_m if measured else 0.0, held, due, go, reach, stopped, near_world, near_fish)
         motion_now = (st.motion.copy(), st.stage.copy(), st.on_path.copy(), held.copy())
         stopped = np.flatnonzero(stopped)
         poked = np.zeros(n, bool)  # within reach of a fish held since the last call
@@ -216,7 +205,7 @@ class Rail:
             ids = ids[poked[ids] | self._near(sim, guard, ids, reach[ids] - others)]
         if len(ids):
             self._check(sim, nb, ids, go, length, width)
-        self._trial(sim, dt, fish_m)
+        self._trial(sim, dt)
         self.seen = motion_now  # before this call's holds: a hold is a change its neighbours see next step
 
     def _near(self, sim, guard, ids, own) -> np.ndarray:
@@ -246,7 +235,7 @@ class Rail:
         return sweep(self.world, paths, extension, length[ids], np.maximum(np.abs(st.speed[ids]), 1e-3), ids, nb,
                      t_start=span[:, 0], t_end=span[:, 1], swing=swing, margin_lengths=MARGIN_LENGTHS)
 
-    def _trial(self, sim, dt, fish_m=None):
+    def _trial(self, sim, dt):
         """Try the next step of every moving fish that could reach the sensing margins in it (as measured after
         the last step) and hold those it would bring below the margins and nearer than now. Fish near each other
         are tried together, each against the others' tried bodies; when one of them is held, the rest are tried
@@ -255,7 +244,6 @@ class Rail:
         if guard is None or guard.points is None:
             return
         st = sim.state
-        fish_m = np.full(st.n, SENSE_FISH_M) if fish_m is None else fish_m  # (N,) m kept from other bodies
         reach = TRIAL_REACH * guard.step_reach
         two_fastest = np.sort(reach)[-2:].sum() if len(reach) > 1 else 2.0 * reach.max()
         held = self._held(st)
@@ -273,7 +261,7 @@ class Rail:
         while moving.any():
             m = np.flatnonzero(moving)
             g = guard.gaps_if(st.species, ids[m], points[m])
-            near_fish = (g < fish_m[ids[m]]) & (g < guard.body_gap[ids[m]])
+            near_fish = (g < SENSE_FISH_M) & (g < guard.body_gap[ids[m]])
             hold = near_world[m] | near_fish
             if not hold.any():
                 break
