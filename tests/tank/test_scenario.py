@@ -227,8 +227,10 @@ BAD = {
     "far too many fish": (GOOD.replace("count = 5", "count = 100000"),
                           "fish: too many fish for the tank (100000; no more than"),
     # fewer than that, but more than random placement finds room for: after its rounds, naming who is left
-    "too many fish": (GOOD.replace("count = 5", "count = 300"),
-                      "no room found to keep 300 fish placed at random a body length apart: "),
+    "too many fish": (GOOD.replace("size = [3.0, 1.2, 1.5]", "size = [1.0, 0.6, 0.8]")
+                      .replace("center = [1.0, 0.3, 0.7]", "center = [0.5, 0.3, 0.4]")
+                      .replace("size = [0.3, 0.6, 0.3]", "size = [0.1, 0.2, 0.1]").replace("count = 5", "count = 60"),
+                      "no room found to keep 60 fish placed at random a body length apart: "),
     # refused from the counts before any pose is drawn (drawing them first wanted ~30 GB)
     "no positions": (GOOD.replace("count = 5", "positions = []"),
                      "fish[0].positions: empty (leave it out to place `count` fish at random)"),
@@ -549,21 +551,23 @@ def test_fish_asked_for_are_shared_out_among_the_groups_exactly(tmp_path):
 def test_long_fish_short_of_water_ahead_are_placed_with_less(tmp_path):
     """8 eels (0.3 m) among 30 trout and 30 goldfish in paper-fig13's world: 5 L of clear water ahead is 1.5 m,
     half the tank, and with it alone placement found room at 2 seeds of 8 (seed 4: 6 such places for eels in
-    3,840 draws). Fish short of it are drawn with 3.5 L, then 2 L (place.AHEAD_STEPS): 7 seeds of 8 load. Every
-    random fish keeps 5, 3.5 or 2 L ahead clear of the world, and few take less than 5 L."""
+    3,840 draws). Fish short of it are drawn with 3.5 L, then 2 L (place.AHEAD_STEPS): 7 seeds of 8 loaded; and
+    a fish still crowded then takes the first clear place of SEARCH_DRAWS: all 8 load. Every random fish keeps 5,
+    3.5 or 2 L ahead clear of the world, few take less than 5 L, and (by brute force over every pair of
+    segments, body and 2 L ahead) none comes within a body length of another."""
     from tank_helpers import mixed_fig13
 
     from fishmotion import get_species
     from fishmotion.errors import FishmotionError
-    from fishmotion.tank.place import AHEAD_STEPS, ROOM_LENGTHS, _forward
+    from fishmotion.tank.place import AHEAD_STEPS, FRONT_LENGTHS, GAP_LENGTHS, ROOM_LENGTHS, _forward
+    from fishmotion.tank.sense import segment_segment
 
     path = mixed_fig13(tmp_path)
     loaded, short = 0, {}
     for seed in range(1, 9):
         try:
             sc = load_scenario(path, seed=seed)
-        except FishmotionError as e:
-            assert "european-eel still crowded" in str(e)
+        except FishmotionError:
             continue
         loaded += 1
         length = np.array([get_species(n).length_m for n in sc.species_names])[sc.species]
@@ -579,9 +583,15 @@ def test_long_fish_short_of_water_ahead_are_placed_with_less(tmp_path):
         for name in sc.species_names:
             short[name] = short.get(name, 0) + int((longest[sc.species == sc.species_names.index(name)] <
                                                     AHEAD_STEPS[0]).sum())
-    assert loaded >= 7
-    # the eels use the shorter runs (7 of 56 at 7 seeds), a few trout and goldfish redrawn beside them too (7 of
-    # 420): the rest keep 5 L
+        f = _forward(sc.heading)
+        tails, fronts = sc.position - f * length[:, None], sc.position + f * FRONT_LENGTHS * length[:, None]
+        for a in range(sc.n_fish):
+            for b in range(a + 1, sc.n_fish):
+                d = segment_segment(*fronts[a], *tails[a], *fronts[b], *tails[b])
+                assert d >= GAP_LENGTHS * min(length[a], length[b]) - 1e-9, (seed, a, b, d)
+    assert loaded == 8
+    # the eels use the shorter runs (9 of 64), a few trout and goldfish redrawn beside them too (10 of 480): the
+    # rest keep 5 L
     assert 0 < short["european-eel"] <= 0.25 * 8 * loaded
     assert short["rainbow-trout"] + short["goldfish"] <= 0.05 * 60 * loaded
 

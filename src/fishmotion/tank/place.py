@@ -36,6 +36,15 @@ FRONT_LENGTHS = 2.0  # ...and the water this far ahead of each from other bodies
 # rounds in all, which left paper-fig13's tank at ~190 trout of 200); and after MAX_ROUNDS in any case
 STALL_ROUNDS = 80
 MAX_ROUNDS = 2_000
+# Stalled with the shortest run ahead, each fish still crowded is drawn this many times in a round and takes the
+# first place clear of the fish kept before it: random redrawing jams (of an eel's places with 2 L ahead in
+# paper-fig13's world, 0.17 % lay clear of the 7 eels kept; 8 eels among 60 trout and goldfish failed at 5 seeds
+# of 20)
+SEARCH_DRAWS = 512
+SEARCH_POSES = 16_384  # poses drawn in one round at most (where thousands are stuck, fewer for each)
+# rounds of that at most, and without a new fewest (where they kept gaining, 2,000 rounds took minutes to give up)
+SEARCH_ROUNDS = 40
+SEARCH_STALL = 5
 HEADING_ROUNDS = 60  # draws of a given fish's heading, to clear its body of the world and the given fish
 
 
@@ -408,10 +417,11 @@ def _check_given(world, p, h, name, where):
                               f"{step_m(name) * 1000:.2g} mm for a step); move it or turn it")
 
 
-def _draw(world, rng, count, length, name, where, rounds=60, relaxed=0):
+def _draw(world, rng, count, length, name, where, rounds=60, relaxed=0, partial=False):
     """``count`` random poses of fish of species ``name`` whose straight bodies, and the water straight ahead, have
     ROOM_LENGTHS·L of water around them: AHEAD_STEPS[relaxed]·L ahead, then (for those ``rounds`` rounds of draws
-    did not find) each shorter run of AHEAD_STEPS in turn."""
+    did not find) each shorter run of AHEAD_STEPS in turn. partial: where fewer are found (but some), those found
+    repeat to make up the count."""
     got_p, got_h = np.zeros((0, 3)), np.zeros(0)
     top = world.size[1]
     for ahead_lengths in AHEAD_STEPS[relaxed:]:
@@ -429,6 +439,8 @@ def _draw(world, rng, count, length, name, where, rounds=60, relaxed=0):
                 (world.clearance(ahead).min(axis=1) >= ROOM_LENGTHS * length + 0.01)
             got_p = np.concatenate([got_p, p[ok]])[:count]
             got_h = np.concatenate([got_h, h[ok]])[:count]
+    if partial and 0 < len(got_p) < count:
+        return np.resize(got_p, (count, 3)), np.resize(got_h, count)
     if len(got_p) < count:  # the run ahead is what a long fish in a small tank lacks: say what it takes
         least = AHEAD_STEPS[-1]
         raise FishmotionError(f"{where}: no room for {count} {name}: each needs at least {least * length:.3g} m "
@@ -461,12 +473,32 @@ def _check_room(world, randomly, origin):
                               f"{fit} fit kept a body length apart)")
 
 
+def _first_clear(ids, position, heading, k, lengths, earlier, fronts, tails, mids, grid):
+    """Of k poses (position (K·k, 3), heading (K·k,), fish by fish) drawn for each of fish ids (K,), the first whose
+    segment keeps GAP_LENGTHS·L from those of the fish kept before it (`_crowded`; grid: of mids), else the first:
+    (K, 3), (K,)."""
+    n, m = len(mids), len(heading)
+    length = np.repeat(lengths[ids], k)
+    f = _forward(heading)
+    tail, front = position - f * length[:, None], position + f * (FRONT_LENGTHS * length[:, None])
+    out = np.zeros(n + m, bool)
+    # the candidates rank as their fish does: checked against the fish before it, not against its own place now
+    _crowded(np.arange(n, n + m), np.concatenate([fronts, front]), np.concatenate([tails, tail]),
+             np.concatenate([mids, 0.5 * (front + tail)]), np.concatenate([earlier, np.repeat(earlier[ids], k)]),
+             grid.start, grid.order, grid.cell, grid.dims, np.concatenate([GAP_LENGTHS * lengths,
+                                                                            GAP_LENGTHS * length]), out)
+    first = np.argmin(out[n:].reshape(len(ids), k), axis=1)  # the first clear one (0 where none is)
+    rows = np.arange(len(ids)) * k + first
+    return position[rows], heading[rows]
+
+
 def _separate(world, rng, species, position, heading, lengths, fixed, origin, names, stall=STALL_ROUNDS,
               progress=None):
     """Redraw randomly placed fish whose bodies come within GAP_LENGTHS·L of another's, round after round while
     the fewest left to place keeps falling; after ``stall`` rounds without a new fewest the species still crowded
-    are redrawn with the next shorter run of clear water ahead (AHEAD_STEPS), and after the shortest it gives up;
-    ``progress(placed, random fish)`` after each round."""
+    are redrawn with the next shorter run of clear water ahead (AHEAD_STEPS); after the shortest, each fish still
+    crowded takes the first clear place of SEARCH_DRAWS drawn for it, and after SEARCH_ROUNDS rounds of that (or
+    SEARCH_STALL without a new fewest) it gives up; ``progress(placed, random fish)`` after each round."""
     n = len(position)
     if n == 0:
         return species, position, heading
@@ -497,14 +529,19 @@ def _separate(world, rng, species, position, heading, lengths, fixed, origin, na
     drawn = len(redo)
     fewest, since, rounds = n + 1, 0, 0
     relaxed = np.zeros(len(names), np.int64)  # by species: the AHEAD_STEPS its redrawn fish start from
-    while rounds < MAX_ROUNDS:
-        if since >= stall:  # stalled: the species still crowded are redrawn with a shorter run ahead, if any is left
+    searched = -1  # rounds in which each redrawn fish was drawn SEARCH_DRAWS times, the first clear place taken
+    while rounds < MAX_ROUNDS and searched < SEARCH_ROUNDS:
+        if since >= (SEARCH_STALL if searched >= 0 else stall):  # stalled: the species still crowded are redrawn
+            # with a shorter run ahead, if any is left
             stuck = np.unique(species[redo])
             stuck = stuck[relaxed[stuck] < len(AHEAD_STEPS) - 1]
-            if len(stuck) == 0:
+            if len(stuck) == 0 and searched >= 0:
                 break
             relaxed[stuck] += 1
+            searched = 0 if len(stuck) == 0 else searched
             since = 0
+        searching = searched >= 0
+        searched += searching
         rounds += 1
         grid = build_grid(mids, world.size, cell)
         redo = redo if one_length else random_fish
@@ -518,8 +555,11 @@ def _separate(world, rng, species, position, heading, lengths, fixed, origin, na
         fewest, since = (len(redo), 0) if len(redo) < fewest else (fewest, since + 1)
         for sp in np.unique(species[redo]):  # once per species
             idx = redo[species[redo] == sp]
-            p, h = _draw(world, rng, len(idx), lengths[idx[0]], names[sp], f"scenario {origin}: fish",
-                         relaxed=relaxed[sp])
+            k = max(1, min(SEARCH_DRAWS, SEARCH_POSES // len(redo))) if searching else 1
+            p, h = _draw(world, rng, k * len(idx), lengths[idx[0]], names[sp], f"scenario {origin}: fish",
+                         relaxed=relaxed[sp], partial=searching)
+            if searching:
+                p, h = _first_clear(idx, p, h, k, lengths, earlier, fronts, tails, mids, grid)
             position[idx], heading[idx] = p, h
         segments(redo)
         earlier[redo] = tier[redo] + rank + np.arange(len(redo))  # redrawn fish yield to those kept
