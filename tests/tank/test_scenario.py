@@ -548,6 +548,23 @@ def test_fish_asked_for_are_shared_out_among_the_groups_exactly(tmp_path):
         assert all(abs(s - total * w / 15) < 1 for s, w in zip(shares, [2, 7, 1, 5], strict=True))
 
 
+def _lengths_and_segments_apart(sc, seed):
+    """(N,) body lengths of a loaded scenario's fish; asserts, by brute force over every pair of segments (body
+    and the 2 L of water ahead, `place._separate`), that none comes nearer than the shorter one's gap."""
+    from fishmotion import get_species
+    from fishmotion.tank.place import FRONT_LENGTHS, GAP_LENGTHS, _forward
+    from fishmotion.tank.sense import segment_segment
+
+    length = np.array([get_species(n).length_m for n in sc.species_names])[sc.species]
+    f = _forward(sc.heading)
+    tails, fronts = sc.position - f * length[:, None], sc.position + f * FRONT_LENGTHS * length[:, None]
+    for a in range(sc.n_fish):
+        for b in range(a + 1, sc.n_fish):
+            d = segment_segment(*fronts[a], *tails[a], *fronts[b], *tails[b])
+            assert d >= GAP_LENGTHS * min(length[a], length[b]) - 1e-9, (seed, a, b, d)
+    return length
+
+
 def test_long_fish_short_of_water_ahead_are_placed_with_less(tmp_path):
     """8 eels (0.3 m) among 30 trout and 30 goldfish in paper-fig13's world: 5 L of clear water ahead is 1.5 m,
     half the tank, and with it alone placement found room at 2 seeds of 8 (seed 4: 6 such places for eels in
@@ -557,10 +574,8 @@ def test_long_fish_short_of_water_ahead_are_placed_with_less(tmp_path):
     segments, body and 2 L ahead) none comes within a body length of another."""
     from tank_helpers import mixed_fig13
 
-    from fishmotion import get_species
     from fishmotion.errors import FishmotionError
-    from fishmotion.tank.place import AHEAD_STEPS, FRONT_LENGTHS, GAP_LENGTHS, ROOM_LENGTHS, _forward
-    from fishmotion.tank.sense import segment_segment
+    from fishmotion.tank.place import AHEAD_STEPS, ROOM_LENGTHS, _forward
 
     path = mixed_fig13(tmp_path)
     loaded, short = 0, {}
@@ -570,7 +585,7 @@ def test_long_fish_short_of_water_ahead_are_placed_with_less(tmp_path):
         except FishmotionError:
             continue
         loaded += 1
-        length = np.array([get_species(n).length_m for n in sc.species_names])[sc.species]
+        length = _lengths_and_segments_apart(sc, seed)
         # the 6 points of the run ahead that place._draw measures, as a share of the run: the longest run of
         # AHEAD_STEPS whose points are all clear
         run = np.linspace(0.0, 1.0, 6)[None, :, None] * length[:, None, None] * _forward(sc.heading)[:, None, :]
@@ -583,12 +598,6 @@ def test_long_fish_short_of_water_ahead_are_placed_with_less(tmp_path):
         for name in sc.species_names:
             short[name] = short.get(name, 0) + int((longest[sc.species == sc.species_names.index(name)] <
                                                     AHEAD_STEPS[0]).sum())
-        f = _forward(sc.heading)
-        tails, fronts = sc.position - f * length[:, None], sc.position + f * FRONT_LENGTHS * length[:, None]
-        for a in range(sc.n_fish):
-            for b in range(a + 1, sc.n_fish):
-                d = segment_segment(*fronts[a], *tails[a], *fronts[b], *tails[b])
-                assert d >= GAP_LENGTHS * min(length[a], length[b]) - 1e-9, (seed, a, b, d)
     assert loaded == 8
     # the eels use the shorter runs (9 of 64), a few trout and goldfish redrawn beside them too (10 of 480): the
     # rest keep 5 L
@@ -602,10 +611,7 @@ def test_several_species_placed_at_random_keep_apart(tmp_path):
     random fish is looked at again each round, since a redrawn eel may crowd a short fish kept before it. By
     brute force over every pair of segments (body and the water ahead, `place._separate`): none nearer than
     the shorter one's gap, and nearly every seed loads."""
-    from fishmotion import get_species
     from fishmotion.errors import FishmotionError
-    from fishmotion.tank.place import FRONT_LENGTHS, GAP_LENGTHS, _forward
-    from fishmotion.tank.sense import segment_segment
 
     path = tmp_path / "mixed.toml"
     path.write_text("seed = 1\n[tank]\nsize = [3.0, 1.2, 1.5]\n"
@@ -620,11 +626,5 @@ def test_several_species_placed_at_random_keep_apart(tmp_path):
         except FishmotionError:
             continue
         loaded += 1
-        length = np.array([get_species(n).length_m for n in sc.species_names])[sc.species]
-        f = _forward(sc.heading)
-        tails, fronts = sc.position - f * length[:, None], sc.position + f * FRONT_LENGTHS * length[:, None]
-        for a in range(sc.n_fish):
-            for b in range(a + 1, sc.n_fish):
-                d = segment_segment(*fronts[a], *tails[a], *fronts[b], *tails[b])
-                assert d >= GAP_LENGTHS * min(length[a], length[b]) - 1e-9, (seed, a, b, d)
+        _lengths_and_segments_apart(sc, seed)
     assert loaded >= 5
