@@ -176,7 +176,6 @@ class Brain:
         self.tries = np.zeros(n, np.int64)  # starts at rest held at once, one after another (`MAX_TRIES`)
         self.hold_seen = np.full(n, -1, np.int64)  # the step of the last hold each fish's tries counted
         self.wait_until = np.zeros(n, np.int64)  # the step each fish waits at rest until (`WAIT_S`)
-        self.retrying = np.zeros(n, bool)  # its last start at rest was held at once, and none has run since
         self.rail = Rail(self.world, self.ids["brake"], self.rest_stage)
 
     def __call__(self, sim, dt) -> None:
@@ -218,13 +217,11 @@ class Brain:
         resting = nb.yield_rank[idx] >= 0
         worked = ~resting & ((sim.steps - self.started_at[idx]) * self.dt > HELD_AT_ONCE_S)
         self.tries[idx[worked]] = 0  # swimming again: its last start was not held at once
-        self.retrying[idx[worked]] = False
         held = self.hold_seen[idx] if self.rail.held_at is None else self.rail.held_at[idx]  # (none before a step)
         since = held - self.started_at[idx]  # steps from its start to its last hold
         held_once = resting & (held > self.hold_seen[idx]) & (since >= 0) & (since * self.dt <= HELD_AT_ONCE_S)
         self.hold_seen[idx] = held
         self.tries[idx[held_once]] = np.minimum(self.tries[idx[held_once]] + 1, MAX_TRIES)
-        self.retrying[idx[held_once]] = True
         at_rest = idx[resting]
         before, tries = st.take(at_rest), self.tries[at_rest]  # for `_one_at_a_time`
         # a fish at rest looks as far as it will once cruising: else it swims on, is blocked a moment later and
@@ -325,9 +322,10 @@ class Brain:
         a, b, _, _ = self._touching(sim, f)
         if len(a) == 0:
             return
-        # the one held at once on its last start waits, where only one was; else the one of lower rank
-        a_waits = np.where(self.retrying[f[a]] != self.retrying[f[b]], self.retrying[f[a]],
-                           self.rank[f[a]] < self.rank[f[b]])
+        # the one held at once on its last start (tries counted since) waits, where only one was; else the one of
+        # lower rank
+        held = tries[started] > 0
+        a_waits = np.where(held[a] != held[b], held[a], self.rank[f[a]] < self.rank[f[b]])
         lower = np.unique(np.where(a_waits, a, b))
         self.waited += len(lower)
         self._undo(sim, nb, ids, started[lower], before, tries)

@@ -27,7 +27,6 @@ BODY_POINTS = 5  # head tip to tail tip, for placement checks
 # that much, the rest of its species are drawn with the next, down to FRONT_LENGTHS (8 eels, 0.3 m long, in
 # paper-fig13's 3 m tank found room at 2 seeds of 8 with 5 L alone: 1.5 m ahead is half the tank)
 AHEAD_STEPS = (5.0, 3.5, 2.0)
-AHEAD_LENGTHS = AHEAD_STEPS[0]
 ROOM_LENGTHS = 0.5  # a placed body keeps this many body lengths from the world...
 GAP_LENGTHS = 1.0  # ...and from other bodies...
 FRONT_LENGTHS = 2.0  # ...and the water this far ahead of each from other bodies and their water ahead
@@ -473,14 +472,20 @@ def _check_room(world, randomly, origin):
                               f"{fit} fit kept a body length apart)")
 
 
+def _segments(position, heading, length):
+    """Ends (front, tail) (K, 3) of the segments of fish with heads at position (K, 3), headings (K,), lengths
+    (K,): the body and the water FRONT_LENGTHS ahead of it (no head-on start)."""
+    f = _forward(heading)
+    return position + f * (FRONT_LENGTHS * length[:, None]), position - f * length[:, None]
+
+
 def _first_clear(ids, position, heading, k, lengths, earlier, fronts, tails, mids, grid):
     """Of k poses (position (K·k, 3), heading (K·k,), fish by fish) drawn for each of fish ids (K,), the first whose
     segment keeps GAP_LENGTHS·L from those of the fish kept before it (`_crowded`; grid: of mids), else the first:
     (K, 3), (K,)."""
     n, m = len(mids), len(heading)
     length = np.repeat(lengths[ids], k)
-    f = _forward(heading)
-    tail, front = position - f * length[:, None], position + f * (FRONT_LENGTHS * length[:, None])
+    front, tail = _segments(position, heading, length)
     out = np.zeros(n + m, bool)
     # the candidates rank as their fish does: checked against the fish before it, not against its own place now
     _crowded(np.arange(n, n + m), np.concatenate([fronts, front]), np.concatenate([tails, tail]),
@@ -519,10 +524,8 @@ def _separate(world, rng, species, position, heading, lengths, fixed, origin, na
     crowded = np.zeros(n, bool)
     fronts, tails, mids = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
 
-    def segments(ids):  # the body and the water just ahead (no head-on start) of fish ids, as they are placed now
-        f = _forward(heading[ids])
-        tails[ids] = position[ids] - f * lengths[ids, None]
-        fronts[ids] = position[ids] + f * (FRONT_LENGTHS * lengths[ids, None])
+    def segments(ids):  # the segments of fish ids as they are placed now
+        fronts[ids], tails[ids] = _segments(position[ids], heading[ids], lengths[ids])
         mids[ids] = 0.5 * (fronts[ids] + tails[ids])
 
     segments(np.arange(n))
