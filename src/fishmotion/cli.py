@@ -141,11 +141,13 @@ def scenarios_cmd():
     """List the shipped tank scenarios: fish, tank size, obstacles, simulated seconds."""
     from .tank.scenario import read_scenario_file, scenario_names
 
-    click.echo(f"{'name':12} {'fish':>7} {'tank (m)':>14} {'obstacles':>9} {'seconds':>7}  description")
-    for name in scenario_names():
+    names = scenario_names()
+    wide = max(map(len, names + ("name",)))
+    click.echo(f"{'name':{wide}} {'fish':>7} {'tank (m)':>14} {'obstacles':>9} {'seconds':>7}  description")
+    for name in names:
         _, m = read_scenario_file(name)
         size = " × ".join(f"{v:g}" for v in m.tank.size)
-        click.echo(f"{name:12} {sum(g.count for g in m.fish):>7,} {size:>14} {len(m.obstacles):>9} "
+        click.echo(f"{name:{wide}} {sum(g.count for g in m.fish):>7,} {size:>14} {len(m.obstacles):>9} "
                    f"{m.run.seconds:>7g}  {m.description}")
 
 

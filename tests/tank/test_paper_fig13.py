@@ -1,4 +1,5 @@
-"""The paper's tanks for a simulated half minute or minute, over several seeds: nothing is ever violated.
+"""The paper's tanks for a simulated half minute or minute, over several seeds: nothing is ever violated; and the
+shipped two-species tank in paper-fig13's world.
 
 paper-fig13 (Fig. 13: 100 fish, 11 cubes, uneven sea bed) at its shipped seed for 60 s and at two more seeds for
 30 s, and paper-50 (50 fish, 10 obstacles) at seed 2 for 30 s: every step checked, zero violations. The seeds are
@@ -37,3 +38,43 @@ def test_paper_tanks_without_violations(name, seed, seconds):
     moving = sim.state.speed > 0.0
     assert moving.mean() > 0.4, summary(sim)
 
+
+
+def test_trout_and_goldfish_share_the_paper_tank():
+    """The shipped two-species tank (paper-fig13's world, 50 trout and 50 goldfish) at its seed for 30 s: every
+    step checked, zero violations, and no fish stays put: a fish is "still" at a sample (every 0.1 s) where it is
+    within its body length of where it was 5 s before, and no fish is still for 3 s on end (seeds 1-6: 20-25
+    fish still at some sample, the longest stretch of any 0.6-1.6 s; in a tank with eels, eels were still for
+    10-25 s). Fish of both species turn, and holds by the guard rail stay rare (7-15 in a run, at most 0.005 a
+    fish-second)."""
+    import numpy as np
+
+    from fishmotion.simulation import step_size
+
+    sc = load_scenario("trout-and-goldfish", seconds=30.0)
+    assert sc.n_fish == 100 and sorted(sc.species_names) == ["goldfish", "rainbow-trout"]
+    assert np.bincount(sc.species).tolist() == [50, 50]
+    sim = tank_simulation(sc)
+    dt, _ = step_size(30.0)
+    every, lag = int(round(0.1 / dt)), 50  # samples 0.1 s apart; 5 s back
+    length = sim.table.length_m[sc.species]
+    samples, turned = [], np.zeros(sc.n_fish, bool)
+    turns = [sim.library.id(k) for k in ("s-turn", "l-turn", "c-turn")]
+    for k in range(int(round(sc.seconds / dt))):
+        sim.step(dt)
+        turned |= np.isin(sim.state.motion, turns)
+        if (k + 1) % every == 0:
+            samples.append(sim.state.position.copy())
+    g = sim.guard
+    assert g.checked_steps == sim.steps and g.total == 0, summary(sim)
+    track = np.array(samples)
+    still = np.linalg.norm(track[lag:] - track[:-lag], axis=2) < length  # (samples, fish)
+    stretch, longest = np.zeros(sc.n_fish, int), np.zeros(sc.n_fish, int)
+    for row in still:  # samples on end each fish has been still
+        stretch = np.where(row, stretch + 1, 0)
+        longest = np.maximum(longest, stretch)
+    assert still.any()  # (the measure sees fish that pause or turn about)
+    assert longest.max() * 0.1 < 3.0, (longest.argmax(), longest.max() * 0.1, summary(sim))
+    for s in range(2):
+        assert turned[sc.species == s].mean() > 0.5, sc.species_names[s]
+    assert sim.brain.rail.held / (sc.n_fish * sim.state.time) < 0.01, summary(sim)

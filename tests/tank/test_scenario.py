@@ -32,6 +32,12 @@ def test_shipped_scenarios_load():
     assert np.ptp(fig13.world.seabed.heights) > 0.05  # uneven bed
     p50 = load_scenario("paper-50")
     assert p50.n_fish == 50 and len(p50.world.obstacles) == 10
+    two = load_scenario("trout-and-goldfish")  # paper-fig13's world, half its trout goldfish instead
+    assert two.n_fish == 100 and two.species_names == ("rainbow-trout", "goldfish")
+    assert np.bincount(two.species).tolist() == [50, 50]
+    assert [(o.center.tolist(), o.size.tolist()) for o in two.world.obstacles] == \
+        [(o.center.tolist(), o.size.tolist()) for o in fig13.world.obstacles]
+    assert np.array_equal(two.world.seabed.heights, fig13.world.seabed.heights)
 
 
 def test_random_placement_is_clear_and_fish_option_scales():
