@@ -284,3 +284,29 @@ def test_only_a_fish_leaving_a_still_stage_mid_beat_relaxes():
     enter(lib, state, np.array([0]), brake, rest)
     enter(lib, state, np.array([0]), lib.id("l-turn"), 0)
     assert state.relaxing.tolist() == [True, False, False]
+
+
+@pytest.mark.parametrize("name", ["rainbow-trout", "european-eel"])
+def test_a_bend_begun_slow_beats_at_the_normal_level_until_it_moves(name):
+    """The L-turn's bend asks I = 0.5 (the tail undulating slightly as the fish coasts round). Begun from rest,
+    the fish beats at the normal level while slower than 0.5·u_c (`propel._level_asked`), so its speed follows
+    du/dt = b(u_c² − u²), u = u_c·tanh(b·u_c·t) in L/s, within 1 %, not 0.5·u_c·tanh(0.5·b·u_c·t) (an eel would
+    take 17 s to 0.9 of 0.5·u_c). Entered at cruising speed, as a clip does, the bend beats at 0.5."""
+    from fishmotion.api import motion_setup
+
+    sp = get_species(name)
+    sim = motion_setup("l-turn", species=name)
+    st = sim.state
+    st.speed[:] = 0.0
+    b, uc, dt = sp.glide_drag, sp.cruise_speed_mps / sp.length_m, 1 / 200
+    checked = 0
+    while st.stage[0] == 0 and st.speed[0] < 0.45 * sp.cruise_speed_mps:
+        sim.step(dt)
+        t, u = st.time, st.speed[0] / sp.length_m
+        assert u == pytest.approx(uc * np.tanh(b * uc * t), rel=0.01, abs=1e-3 * uc)
+        checked += 1
+    assert st.stage[0] == 0 and checked * dt > 0.5  # it got to 0.45 u_c in the bend, after at least 0.5 s
+    assert u > 1.5 * 0.5 * uc * np.tanh(0.5 * b * uc * t)  # at I = 0.5 it would be much slower
+    rec = simulate_motion("l-turn", seconds=1.0, fps=200.0, species=name)
+    bend = rec.stack("stage")[:, 0] == 0
+    assert rec.stack("intensity")[bend, 0].min() == pytest.approx(0.5, abs=1e-9)

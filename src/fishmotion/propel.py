@@ -10,7 +10,8 @@ adds a constant deceleration and the fish stops at u = 0. A stage with ``reverse
 lets the fins go on to a slow backward speed (a fish at rest nose-on to a wall backs off); fin braking from there
 drives u back up to 0 at the same rate.
 
-I(t) is a square wave (Eq. 2, Fig. 4) whose level is set by the motion's stage: stages that make waves last whole
+I(t) is a square wave (Eq. 2, Fig. 4) whose level is set by the motion's stage (or 1 where a path stage asks
+less than 1 of a fish slower than that level would carry it: `_level_asked`): stages that make waves last whole
 tail beats (glide's "one normal wave" is a one-beat stage), and each edge ramps over a fifth of a tail beat so the
 body does not jump between poses. The level changes when the stage does, so short key steps of a turn get theirs.
 A fish leaving a held pose (``relaxing``, set by `fishmotion.play.enter`) first lets its frozen wave die down:
@@ -144,6 +145,18 @@ def _wave_step(relaxing, stage_time, phase, level, target, omega, dt, wave):
 
 
 @numba.njit(cache=True, inline="always")
+def _level_asked(target, follow, speed, cruise):
+    """The level a fish beats toward: its stage's, except on a path stage that asks less than normal (the L-turn's
+    bend, 0.5: the tail undulating slightly as the fish coasts round) while the fish is slower than that level
+    would carry it (I·u_c): then the normal level, as a gliding fish below its threshold beats again (Sec.
+    IV.2.3). A fish entering the bend at speed never drops below I·u_c there; one starting it from rest would
+    otherwise creep (an eel: 17 s to 0.9 of I·u_c at I = 0.5, against 3.3 s to reach I·u_c at I = 1)."""
+    if follow and 0.0 < target < 1.0 and speed < target * cruise:
+        return 1.0
+    return target
+
+
+@numba.njit(cache=True, inline="always")
 def _speed_after(speed, level, drag, fin_brake, fin_to, length, cruise, dt):
     """Speed (m/s) after dt: Euler on du/dt = b·((I·u_c)² − u·|u|) ∓ a_fin in body lengths per second, the fins
     driving u toward fin_to (m/s, ≤ 0) and stopping there."""
@@ -174,7 +187,8 @@ def _advance_kernel(dt, one_species, species, position, rotation, speed, phase, 
         om, ln, cr = omega[one_species], length[one_species], cruise[one_species]
         for f in range(n):
             stage_time[f], phase[f], intensity[f], relaxing[f] = _wave_step(
-                relaxing[f], stage_time[f], phase[f], intensity[f], target[f], om, dt, wave[f])
+                relaxing[f], stage_time[f], phase[f], intensity[f], _level_asked(target[f], follow[f], speed[f], cr),
+                om, dt, wave[f])
         for f in range(n):
             level = 0.0 if relaxing[f] else intensity[f]
             speed[f] = _speed_after(speed[f], level, drag[f], fin_brake[f], fin_to[f], ln, cr, dt * wave[f])
@@ -182,7 +196,8 @@ def _advance_kernel(dt, one_species, species, position, rotation, speed, phase, 
         for f in range(n):
             s = species[f]
             stage_time[f], phase[f], intensity[f], relaxing[f] = _wave_step(
-                relaxing[f], stage_time[f], phase[f], intensity[f], target[f], omega[s], dt, wave[f])
+                relaxing[f], stage_time[f], phase[f], intensity[f],
+                _level_asked(target[f], follow[f], speed[f], cruise[s]), omega[s], dt, wave[f])
             speed[f] = _speed_after(speed[f], 0.0 if relaxing[f] else intensity[f], drag[f], fin_brake[f],
                                     fin_to[f], length[s], cruise[s], dt * wave[f])
     for f in range(n):

@@ -622,8 +622,10 @@ def test_a_fish_in_a_pocket_gets_out(tank_run, monkeypatch, steep, spread):
     sim, track = tank_run(POCKET, seconds=6.0, behaviour="altitude_m = [0.37, 0.37]")
     x, y, z = track["position"][:, 0].T
     inside = (x > 0.4) & (x < 0.7) & (y < 0.38) & (z > 1.2)
-    if steep or spread:
-        assert not inside[-1] and inside.mean() < 0.5
+    if steep or spread:  # out of the strip for a second on end, and in it less than half the time (it may swim
+        # back through it later: with turns begun from rest no longer creeping, the spread case did, at 5.3-6.3 s)
+        edges = np.flatnonzero(np.diff(np.concatenate(([1], inside.astype(int), [1]))))
+        assert (edges[1::2] - edges[::2]).max(initial=0) * (1 / 200) >= 1.0 and inside.mean() < 0.5
     else:
         assert inside.all() and sim.brain.chosen["c-turn"] >= 6  # to and fro
     if steep and not spread:

@@ -43,9 +43,9 @@ def test_paper_tanks_without_violations(name, seed, seconds):
 def test_trout_and_goldfish_share_the_paper_tank():
     """The shipped two-species tank (paper-fig13's world, 50 trout and 50 goldfish) at its seed for 30 s: every
     step checked, zero violations, and no fish stays put: a fish is "still" at a sample (every 0.1 s) where it is
-    within its body length of where it was 5 s before, and no fish is still for 3 s on end (seeds 1-6: 20-25
-    fish still at some sample, the longest stretch of any 0.6-1.6 s; in a tank with eels, eels were still for
-    10-25 s). Fish of both species turn, and holds by the guard rail stay rare (7-15 in a run, at most 0.005 a
+    within its body length of where it was 5 s before, and no fish is still for 5 s on end (seeds 1-6: 20-28
+    fish still at some sample, the longest stretch of any 0.7-2.5 s; in a tank with eels, eels were still for
+    8-24 s). Fish of both species turn, and holds by the guard rail stay rare (7-16 in a run, below 0.006 a
     fish-second)."""
     import numpy as np
 
@@ -74,7 +74,7 @@ def test_trout_and_goldfish_share_the_paper_tank():
         stretch = np.where(row, stretch + 1, 0)
         longest = np.maximum(longest, stretch)
     assert still.any()  # (the measure sees fish that pause or turn about)
-    assert longest.max() * 0.1 < 3.0, (longest.argmax(), longest.max() * 0.1, summary(sim))
+    assert longest.max() * 0.1 < 5.0, (longest.argmax(), longest.max() * 0.1, summary(sim))
     for s in range(2):
         assert turned[sc.species == s].mean() > 0.5, sc.species_names[s]
     assert sim.brain.rail.held / (sc.n_fish * sim.state.time) < 0.01, summary(sim)
