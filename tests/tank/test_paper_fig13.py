@@ -1,5 +1,5 @@
 """The paper's tanks for a simulated half minute or minute, over several seeds: nothing is ever violated; and the
-shipped two-species tank in paper-fig13's world.
+shipped tanks of several species.
 
 paper-fig13 (Fig. 13: 100 fish, 11 cubes, uneven sea bed) at its shipped seed for 60 s and at two more seeds for
 30 s, and paper-50 (50 fish, 10 obstacles) at seed 2 for 30 s: every step checked, zero violations. The seeds are
@@ -40,20 +40,24 @@ def test_paper_tanks_without_violations(name, seed, seconds):
 
 
 
-def test_trout_and_goldfish_share_the_paper_tank():
-    """The shipped two-species tank (paper-fig13's world, 50 trout and 50 goldfish) at its seed for 30 s: every
-    step checked, zero violations, and no fish stays put: a fish is "still" at a sample (every 0.1 s) where it is
-    within its body length of where it was 5 s before, and no fish is still for 5 s on end (seeds 1-6: 20-28
-    fish still at some sample, the longest stretch of any 0.7-2.5 s; in a tank with eels, eels were still for
-    8-24 s). Fish of both species turn, and holds by the guard rail stay rare (7-16 in a run, below 0.006 a
-    fish-second)."""
+@pytest.mark.parametrize(("name", "counts"), [
+    ("trout-and-goldfish", {"rainbow-trout": 50, "goldfish": 50}),
+    ("three-species", {"rainbow-trout": 60, "european-eel": 12, "goldfish": 60}),
+])
+def test_shipped_mixed_tanks_keep_every_fish_moving(name, counts):
+    """The shipped tanks of several species at their seed for 30 s: every step checked, zero violations, and no
+    fish stays put: a fish is "still" at a sample (every 0.1 s) where it is within its body length of where it
+    was 5 s before, and no fish is still for 5 s on end. trout-and-goldfish (paper-fig13's world), seeds 1-6:
+    20-28 fish still at some sample, the longest stretch of any 0.7-2.5 s, 7-16 holds a run. three-species
+    (that world at twice the size, with eels), seeds 1-9: the longest stretch 0.7-2.2 s in seven, an eel's 6.2 s
+    (seed 6) and 13.8 s (seed 7, 69 holds) in the others, 0-7 holds a run elsewhere. (In paper-fig13's own tank
+    eels were still for 8-24 s.) Fish of every species turn, and holds by the guard rail stay rare."""
     import numpy as np
 
     from fishmotion.simulation import step_size
 
-    sc = load_scenario("trout-and-goldfish", seconds=30.0)
-    assert sc.n_fish == 100 and sorted(sc.species_names) == ["goldfish", "rainbow-trout"]
-    assert np.bincount(sc.species).tolist() == [50, 50]
+    sc = load_scenario(name, seconds=30.0)
+    assert dict(zip(sc.species_names, np.bincount(sc.species).tolist(), strict=True)) == counts
     sim = tank_simulation(sc)
     dt, _ = step_size(30.0)
     every, lag = int(round(0.1 / dt)), 50  # samples 0.1 s apart; 5 s back
@@ -75,6 +79,6 @@ def test_trout_and_goldfish_share_the_paper_tank():
         longest = np.maximum(longest, stretch)
     assert still.any()  # (the measure sees fish that pause or turn about)
     assert longest.max() * 0.1 < 5.0, (longest.argmax(), longest.max() * 0.1, summary(sim))
-    for s in range(2):
+    for s in range(len(counts)):
         assert turned[sc.species == s].mean() > 0.5, sc.species_names[s]
     assert sim.brain.rail.held / (sc.n_fish * sim.state.time) < 0.01, summary(sim)

@@ -38,6 +38,11 @@ def test_shipped_scenarios_load():
     assert [(o.center.tolist(), o.size.tolist()) for o in two.world.obstacles] == \
         [(o.center.tolist(), o.size.tolist()) for o in fig13.world.obstacles]
     assert np.array_equal(two.world.seabed.heights, fig13.world.seabed.heights)
+    big = load_scenario("three-species")  # paper-fig13's world with every length doubled
+    assert big.n_fish == 132 and big.species_names == ("rainbow-trout", "european-eel", "goldfish")
+    assert big.world.size.tolist() == (2 * fig13.world.size).tolist()
+    assert [(o.center.tolist(), o.size.tolist()) for o in big.world.obstacles] == \
+        [((2 * o.center).tolist(), (2 * o.size).tolist()) for o in fig13.world.obstacles]
 
 
 def test_random_placement_is_clear_and_fish_option_scales():
