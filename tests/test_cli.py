@@ -115,6 +115,8 @@ def test_scenarios_lists_every_shipped_scenario_as_its_file_says(capsys):
           "a still is saved as PNG"),
         (["demo", "--seconds", "0.5", "--still", "{dir}/s.png", "--out", "{dir}/x.png"],  # a sheet has no still
           "with a snapshot sheet (.png) out, leave it out"),
+        (["demo", "--seconds", "0.5", "--camera", "follow", "--out", "{dir}/x.png"],  # a sheet has its own views
+          "--camera: a sheet of snapshots (.png) has its own views; leave it out"),
         (["motion", "c-turn", "--side", "up", "--out", "{dir}/x.csv"],
           "side must be left or right (or 1 or -1), got 'up'"),
         (["motion", "l-turn", "--angle", "30", "--out", "{dir}/x.csv"],

@@ -180,7 +180,7 @@ def figure(name, out, species):
 @click.option("--fps", default=None, type=float,
               help="Frames per second (default: the scenario's run.fps; paper-fig13: 30).")
 @click.option("--size", default="1280x720", show_default=True, help="Picture size, WIDTHxHEIGHT pixels.")
-@click.option("--camera", default="front", show_default=True, help="front, top, follow[:K] or orbit.")
+@click.option("--camera", default=None, help="front, top, follow[:K] or orbit (a video's; default front).")
 @click.option("--seed", default=None, type=int, help="Random seed (default: the scenario's).")
 @click.option("--still", default=None, help="Also save the mid-run frame as this PNG.")
 def demo(scenario_arg, out, scenario, fish, seconds, fps, size, camera, seed, still):
@@ -194,7 +194,8 @@ def demo(scenario_arg, out, scenario, fish, seconds, fps, size, camera, seed, st
     from .simulation import frame_count
     from .tank import violations_line
 
-    parse_camera(camera)  # before the scenario is loaded and the renderer started
+    if camera is not None:
+        parse_camera(camera)  # before the scenario is loaded and the renderer started
     scenario = _one_scenario(scenario_arg, scenario)
     not_an_input(out, scenario)
     not_an_input(still, scenario)

@@ -18,9 +18,10 @@ DEMO_SUFFIXES = PICTURE_SUFFIXES  # video or a sheet of snapshots
 
 
 def run_demo(out="fishmotion-demo.mp4", scenario="paper-fig13", fish=None, seconds=None, fps=None,
-             size=(1280, 720), camera="front", seed=None, still=None, progress=None):
+             size=(1280, 720), camera=None, seed=None, still=None, progress=None):
     """Simulate ``scenario`` (for its run's seconds and fps where these are None: paper-fig13's 20 s at 30 fps) and
-    write it to ``out``; returns (simulation, writer, wall seconds, the `Scenario`)."""
+    write it to ``out``, a video seen from ``camera`` (default front); returns (simulation, writer, wall seconds,
+    the `Scenario`)."""
     from ..tank import load_scenario, tank_simulation
 
     suffix = Path(out).suffix.lower()
@@ -30,12 +31,14 @@ def run_demo(out="fishmotion-demo.mp4", scenario="paper-fig13", fish=None, secon
     if still and suffix == ".png":
         raise FishmotionError(f"{option('still')} saves a frame of a video: with a snapshot sheet (.png) out, "
                               "leave it out")
+    if camera is not None and suffix == ".png":
+        raise FishmotionError(f"{option('camera')}: a sheet of snapshots (.png) has its own views; leave it out")
     sc = load_scenario(scenario, fish=fish, seconds=seconds, seed=seed, fps=fps)
     sim = tank_simulation(sc)
     if suffix == ".png":
         options = {"size": size}
     else:
-        options = {"size": size, "camera": camera, "background": True}  # render and encode beside the simulation
+        options = {"size": size, "camera": camera or "front", "background": True}  # render and encode beside the simulation
         if still:
             options["still"] = still
     writer = exporter_for(out, **options)
