@@ -189,7 +189,12 @@ def test_flexible_eel_turns_tighter_than_trout():
         (["c-turn", "--side", "up"], "side must be left or right (or 1 or -1), got 'up'"),
         (["ascend", "--height", "-0.1"], "--height must be a distance in metres, above 0 and at most 100, got -0.1"),
         (["s-turn", "--offset", "0"], "--offset must be a distance in metres, above 0 and at most 100, got 0"),
-        (["l-turn", "--height", "0.1"], "--height applies to ascend and descend, not l-turn"),
+        (["brake", "--height", "0.1"], "--height applies to ascend, descend and the turns, not brake"),
+        # a turn climbs or dives at most a body length (the trout's 0.105 m) as it turns
+        (["l-turn", "--height", "0.2"], "--height for l-turn (climbed above 0, dived below) must be at most "
+                                        "0.105 m either way (1 body length), got 0.2"),
+        (["c-turn", "--height", "-0.11"], "must be at most 0.105 m either way (1 body length), got -0.11"),
+        (["s-turn", "--height", "nan"], "must be at most 0.105 m either way (1 body length), got nan"),
         (["s-turn", "--offset", "1e308"], "--offset must be a distance in metres, above 0 and at most 100, got 1e+308"),
         (["ascend", "--height", "1e200"], "--height must be a distance in metres, above 0 and at most 100, got 1e+200"),
         (["c-turn", "--angle", "nan"], "--angle for c-turn must be between 1 and 180 degrees, got nan"),
@@ -381,3 +386,33 @@ def test_brake_plays_its_key_frames_straight_then_bent_with_the_fins_spread():
     rest = np.flatnonzero(on & (stages == names.index("rest")))
     assert len(rest) > 50 and rec.stack("speed")[rest, 0].max() == 0.0
     np.testing.assert_allclose(gesture[rest], np.broadcast_to(key["stop"], (len(rest), 17)), atol=1.5)
+
+
+@pytest.mark.parametrize("motion,kw", [("c-turn", {"angle_deg": [120.0]}), ("l-turn", {"angle_deg": [90.0]}),
+                                       ("s-turn", {"offset_m": [0.1]})])
+@pytest.mark.parametrize("height", [0.06, -0.04])
+def test_a_climbing_or_diving_turn_is_the_level_turn_with_p2_and_p3_raised(motion, kw, height):
+    """A turn's height lifts P2 and P3 alone: the path leaves and ends level (first and last edges horizontal) and
+    its plan view, so the heading it ends at, is the level turn's."""
+    level, _, _ = _edges(motion, **kw)
+    e, p3, _ = _edges(motion, height_m=[height], **kw)
+    flat = _edges(motion, height_m=[0.0], **kw)[0]
+    assert np.array_equal(flat, level)  # no height is the level turn, to the bit
+    assert e[0][1] == 0.0 and e[2][1] == pytest.approx(0.0, abs=1e-15)  # level at both ends
+    assert e[1][1] == pytest.approx(height, abs=1e-15)  # the rise lies in the middle edge
+    assert np.allclose(e[:, [0, 2]], level[:, [0, 2]], atol=1e-15)
+    assert p3[1] == pytest.approx(height, abs=1e-15)
+
+
+@pytest.mark.parametrize("motion,angle", [("c-turn", 120.0), ("l-turn", 90.0), ("s-turn", None)])
+@pytest.mark.parametrize("height", [0.05, -0.05])
+def test_a_turn_given_a_height_climbs_or_dives_it_and_ends_level_at_the_level_turns_heading(motion, angle, height):
+    kw = {} if angle is None else {"angle": angle}
+    rec = run(motion, height=height, seconds=5, **kw)
+    level = run(motion, seconds=5, **kw)
+    y = rec.stack("position")[:, 0, 1]
+    assert y[-1] == pytest.approx(height, abs=1e-3)  # the path's end height, swum on level
+    pitch = rec.stack("pitch_deg")[:, 0]
+    assert pitch[-1] == pytest.approx(0.0, abs=0.5)
+    assert (np.sign(height) * pitch).max() > 3  # pitched toward it on the way
+    assert rec.stack("heading_deg")[-1, 0] == pytest.approx(level.stack("heading_deg")[-1, 0], abs=0.5)

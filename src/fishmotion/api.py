@@ -60,7 +60,8 @@ def motion_setup(name: str, species: str = "rainbow-trout", seed: int = 0, gestu
     """A Simulation of one fish at the origin, heading +X_w, upright, cruising, about to perform ``name``.
 
     params (MOTION_PARAMETERS): side "left" or "right" (or ±1); angle in degrees (c-turn, l-turn); offset and
-    height in metres (s-turn; ascend, descend). FishmotionError (one line) for any other, or a value not a number."""
+    height in metres (s-turn; ascend, descend, and a turn's climb (+) or dive (−)). FishmotionError (one line) for
+    any other, or a value not a number."""
     if gestures is not None and not isinstance(gestures, (str, os.PathLike)):
         raise FishmotionError(f"gestures must be a TOML file's path, got {gestures!r}")
     unknown = sorted(set(params) - set(MOTION_PARAMETERS))
@@ -84,7 +85,8 @@ def motion_setup(name: str, species: str = "rainbow-trout", seed: int = 0, gestu
     if "side" in params and not motion.sided:  # as an angle is refused where it does not apply
         sided = [n for n in MOTION_NAMES if shipped_motion(n).sided]
         raise FishmotionError(f"{option('side')} applies to {', '.join(sided[:-1])} and {sided[-1]}, not {name}")
-    check_params(name, sp.max_turn_deg, params.get("angle"), params.get("offset"), params.get("height"))
+    check_params(name, sp.max_turn_deg, params.get("angle"), params.get("offset"), params.get("height"),
+                 length_m=sp.length_m)
     overrides = {name: with_gestures_file(motion, gestures)} if gestures else None
     lib = default_library(overrides)
     table = SpeciesTable.of((sp,))
@@ -111,7 +113,8 @@ def simulate_motion(name: str, seconds: float = 3.0, fps: float = 30.0, species:
     seed sets where in its tail beat the fish starts; gestures: a TOML file replacing the motion's key frames.
     params: side "left" or "right" (or ±1; default left), angle in degrees (c-turn 1 to the species' limit,
     default 120; l-turn 45–120, default 90), offset (s-turn) and height (ascend, descend) in metres (default a
-    body length). FishmotionError (one line) for bad input; a FishmotionNote warning where the clip ends before
+    body length); a turn's height, climbed (+) or dived (−) as it turns (default none, at most a body length).
+    FishmotionError (one line) for bad input; a FishmotionNote warning where the clip ends before
     the motion does or runs longer than asked."""
     check_run(seconds, fps, seed)
     sim = motion_setup(name, species=species, seed=seed, gestures=gestures, **params)

@@ -96,7 +96,8 @@ def cli():
 @click.option("--offset", type=float, default=None,
               help="Sideways offset of an s-turn, metres (default: a body length).")
 @click.option("--height", type=float, default=None,
-              help="Height climbed or dived (ascend/descend), metres (default: a body length).")
+              help="Height climbed or dived, metres: ascend/descend (default: a body length); a c-, l- or "
+                   "s-turn climbs it as it turns, dives below 0 (default: level; at most a body length).")
 @click.option("--gestures", type=str, default=None, help="TOML file replacing the motion's key frames.")
 @click.option("--seed", default=0, show_default=True, type=int, help="Random seed (initial tail-beat phase).")
 @click.option("--size", default=None, help=SIZE_HELP)

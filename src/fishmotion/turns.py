@@ -12,6 +12,8 @@ forward) from the motion's parameters and the species' flexibility, then mapped 
   sideways with its heading unchanged. Ascend and descend (Fig. 9) are the same shape in the vertical plane;
   a sharp one runs 4/3 of its height forward (48° at its steepest) instead of 3 L + 2 h (our addition: the tank's
   way out of a pocket shorter than that).
+- A turn may climb or dive as it turns (our addition: the paper treats climbs as motions of their own): P2 and P3
+  are raised by the height, so the path leaves and ends level, and the heading changes as it would on the level.
 
 The body frame's origin (the head tip of the straight body) follows the curve by arc length (see
 `fishmotion.propel`); `arc_table` gives the arc length at uniform Bezier parameter for that inversion.
@@ -36,6 +38,9 @@ DEFAULT_ANGLE_DEG = {"c-turn": 120.0, "l-turn": 90.0}
 L_TURN_RANGE_DEG = (45.0, 120.0)  # an L-turn's angles (a C-turn's go from 1° to its species' max_turn_deg)
 STEEP_REACH = 4.0 / 3.0  # a sharp climb's forward run per metre climbed: its slope at the middle is 1.5·h/reach
 MAX_OFFSET_M = 100.0  # sideways offset of an S-turn, or height of a climb or dive
+# The most a turn climbs or dives, in body lengths: a 120° trout C-turn rising one length pitches to ~43°
+MAX_TURN_RISE_LENGTHS = 1.0
+TURN_MOTIONS = ("c-turn", "l-turn", "s-turn")
 
 
 def _rotate_about_up(v, angle):
@@ -48,8 +53,9 @@ def body_polygon(motion: str, length, turn_radius, side, angle_deg=None, offset_
     """Control points (K, 4, 3) in the body frame (forward, up, right), metres, P0 at the origin.
 
     length, turn_radius (K,) m; side (K,) +1 left / −1 right; angle_deg (K,) for c- and l-turns; offset_m (K,)
-    sideways offset of an s-turn (default one body length); height_m (K,) climb (+) or dive (−); sharp: an L-turn
-    with P1 = P2, a climb or dive of STEEP_REACH·h forward.
+    sideways offset of an s-turn (default one body length); height_m (K,) of an ascend or descend (default one
+    body length; its sign is the motion's), or of a turn: climbed (+) or dived (−) as it turns (default none);
+    sharp: an L-turn with P1 = P2, a climb or dive of STEEP_REACH·h forward.
     """
     k = len(length)
     fwd = np.tile([1.0, 0.0, 0.0], (k, 1))
@@ -86,6 +92,10 @@ def body_polygon(motion: str, length, turn_radius, side, angle_deg=None, offset_
         p[:, 3] = reach * fwd + h * across
     else:
         raise FishmotionError(f"motion {motion!r} has no path; path motions: {', '.join(PATH_MOTIONS)}")
+    if motion in TURN_MOTIONS and height_m is not None:  # a climbing or diving turn: level at both ends
+        rise = np.broadcast_to(np.asarray(height_m, float), (k,))[:, None] * up
+        p[:, 2] += rise
+        p[:, 3] += rise
     return p
 
 
@@ -174,8 +184,10 @@ def _arc_tables(paths, weights, refine, out):
 _arc_tables_serial, _arc_tables_parallel = serial_and_parallel(_arc_tables)
 
 
-def check_params(motion: str, max_turn_deg: float, angle_deg=None, offset_m=None, height_m=None) -> None:
-    """FishmotionError (one line) for parameters a motion cannot take."""
+def check_params(motion: str, max_turn_deg: float, angle_deg=None, offset_m=None, height_m=None,
+                 length_m=None) -> None:
+    """FishmotionError (one line) for parameters a motion cannot take; length_m: the body length, which bounds the
+    height a turn climbs or dives (MAX_TURN_RISE_LENGTHS; unbounded where None)."""
     if angle_deg is not None:
         if motion not in ("c-turn", "l-turn"):
             raise FishmotionError(f"{option('angle')} applies to c-turn and l-turn, not {motion}")
@@ -191,9 +203,16 @@ def check_params(motion: str, max_turn_deg: float, angle_deg=None, offset_m=None
         if not np.all(np.isfinite(o)) or np.any(o <= 0) or np.any(o > MAX_OFFSET_M):
             raise FishmotionError(f"{option('offset')} must be a distance in metres, above 0 and at most "
                                   f"{MAX_OFFSET_M:g}, got {offset_m}")
-    if height_m is not None:
+    if height_m is not None and motion in TURN_MOTIONS:
+        h = np.asarray(height_m, float)
+        limit = MAX_OFFSET_M if length_m is None else min(MAX_TURN_RISE_LENGTHS * length_m, MAX_OFFSET_M)
+        if not np.all(np.isfinite(h)) or np.any(np.abs(h) > limit):
+            raise FishmotionError(f"{option('height')} for {motion} (climbed above 0, dived below) must be at "
+                                  f"most {limit:g} m either way ({MAX_TURN_RISE_LENGTHS:g} body length), got "
+                                  f"{height_m}")
+    elif height_m is not None:
         if motion not in ("ascend", "descend"):
-            raise FishmotionError(f"{option('height')} applies to ascend and descend, not {motion}")
+            raise FishmotionError(f"{option('height')} applies to ascend, descend and the turns, not {motion}")
         h = np.asarray(height_m, float)
         if not np.all(np.isfinite(h)) or np.any(h <= 0) or np.any(h > MAX_OFFSET_M):
             raise FishmotionError(f"{option('height')} must be a distance in metres, above 0 and at most "

@@ -699,3 +699,41 @@ def test_a_sharp_climb_is_taken_swimming_not_from_rest(tank_run, monkeypatch, at
         sim.step(brain.dt)
     assert brain.taken[0] >= 0
     assert brain.candidates[brain.taken[0]].sharp == (not at_rest)
+
+
+def test_a_fish_below_its_height_turning_away_from_a_wall_climbs_as_it_turns(tmp_path):
+    """Where turns climb (behaviour.turns_climb), a fish blocked by the wall ahead while below its preferred
+    height takes a turn that climbs toward that height on the way (by TURN_RISE_LENGTHS at most), not a level turn
+    and a climb after it."""
+    from conftest import BASE
+
+    from fishmotion.tank.decide import TURN_RISE_LENGTHS
+
+    path = tmp_path / "wall.toml"
+    path.write_text(BASE + """altitude_m = [0.6, 0.65]
+turns_climb = true
+[[fish]]
+positions = [[2.75, 0.2, 0.75]]
+headings_deg = [0.0]
+""")
+    sim = tank_simulation(load_scenario(path, seconds=3.0))
+    lib, st = sim.library, sim.state
+    turns = {lib.id(m) for m in TURN_RISE_LENGTHS}
+    L = float(sim.table.length_m[0])
+    y0, started = st.position[0, 1], None
+    for _ in range(400):
+        sim.step(1.0 / 200.0)
+        if st.on_path[0] and st.motion[0] in turns:
+            started = st.path[0].copy(), lib.names[st.motion[0]]
+            break
+    assert started is not None, sim.brain.chosen
+    p, name = started
+    assert sim.brain.chosen["ascend"] == 0  # it did not climb first
+    # the bed lies at 0 here, so it is ~0.4 m below its height: the turn rises as far as that turn may
+    assert p[3, 1] - p[0, 1] == pytest.approx(TURN_RISE_LENGTHS[name] * L, rel=1e-9)
+    assert p[0, 1] == pytest.approx(y0, abs=0.01)
+    for _ in range(400):
+        sim.step(1.0 / 200.0)
+    assert st.position[0, 1] > y0 + 0.9 * TURN_RISE_LENGTHS[name] * L
+    assert st.position[0, 0] < 2.9
+    _no_violations(sim)

@@ -38,7 +38,8 @@ def run_demo(out="fishmotion-demo.mp4", scenario="paper-fig13", fish=None, secon
     if suffix == ".png":
         options = {"size": size}
     else:
-        options = {"size": size, "camera": camera or "front", "background": True}  # render and encode beside the simulation
+        # render and encode beside the simulation
+        options = {"size": size, "camera": camera or "front", "background": True}
         if still:
             options["still"] = still
     writer = exporter_for(out, **options)

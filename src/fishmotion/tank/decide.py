@@ -114,6 +114,11 @@ BATCH_S = 0.1
 # from where: a trout braking from cruise ran 1.4 L past where it swam on from
 FORGET_LENGTHS = 2.0
 HELD_AT_ONCE_S = 0.1  # a candidate held this soon after its start is refused there
+# A fish off its preferred height turns and climbs (or dives) toward it at once, by at most this many body lengths
+# (our addition: the paper climbs and dives in motions of their own). A C-turn's rise lies in its short middle
+# edge, so it pitches steepest: a trout's 120° C-turn rising 0.25 L pitches to 16°, an L-turn 0.5 L to 18°, an
+# S-turn 1 L to 16° (`turns.body_polygon`)
+TURN_RISE_LENGTHS = {"c-turn": 0.25, "l-turn": 0.5, "s-turn": 1.0}
 
 
 def _started(st, ids, before) -> np.ndarray:
@@ -505,18 +510,31 @@ class Brain:
         room_w = np.empty_like(cost)  # margins to the world and to fish per candidate, for a last resort
         room_f = np.empty_like(cost)
         plans = [self._params(cand, L) for cand in self.candidates]
+        # a fish at rest takes its way out level: its start is the delicate part (`Brain._one_at_a_time`)
+        error, climb, dive = self._height_wanted(sim, ids, look)
+        climb, dive = climb & ~resting, dive & ~resting
         for c, plan in enumerate(plans):  # once per candidate kind
             if "angle_deg" in plan:
                 plan["angle_deg"] = plan["angle_deg"] * turned[:, c]
+            rise = self._rise(self.candidates[c].motion, error, climb | dive, L) \
+                if self.candidates[c].motion in TURN_RISE_LENGTHS else None
+            if rise is not None:  # turning, it makes for its height too
+                plan["height_m"] = rise
         k, n_c = len(ids), len(self.candidates)
         paths = np.empty((n_c, k, 4, 3))
-        for motion, sharp in dict.fromkeys((c.motion, c.sharp) for c in self.candidates):  # one plan per kind
-            cs = [c for c, cand in enumerate(self.candidates) if (cand.motion, cand.sharp) == (motion, sharp)]
-            kw = {key: np.concatenate([plans[c][key] for c in cs]) for key in plans[cs[0]]}
-            side = np.repeat([self.candidates[c].side for c in cs], k)
-            paths[cs] = plan_paths(table, np.tile(st.species[ids], len(cs)), np.tile(st.position[ids], (len(cs), 1)),
-                                   np.tile(st.rotation[ids], (len(cs), 1, 1)), motion, side, sharp=sharp,
-                                   **kw).reshape(len(cs), k, 4, 3)
+
+        def plan(rows, which):  # paths[c, rows] of the candidates which, as plans[c] has them: one plan per kind
+            for motion, sharp in dict.fromkeys((self.candidates[c].motion, self.candidates[c].sharp) for c in which):
+                cs = [c for c in which if (self.candidates[c].motion, self.candidates[c].sharp) == (motion, sharp)]
+                kw = {key: np.concatenate([plans[c][key][rows] for c in cs]) for key in plans[cs[0]]}
+                side = np.repeat([self.candidates[c].side for c in cs], len(rows))
+                f = ids[rows]
+                paths[np.ix_(cs, rows)] = plan_paths(
+                    table, np.tile(st.species[f], len(cs)), np.tile(st.position[f], (len(cs), 1)),
+                    np.tile(st.rotation[f], (len(cs), 1, 1)), motion, side, sharp=sharp,
+                    **kw).reshape(len(cs), len(rows), 4, 3)
+
+        plan(np.arange(k), range(n_c))
         base = np.empty((k, n_c))
         for c, cand in enumerate(self.candidates):  # once per candidate kind
             base[:, c] = cand.cost - BED_BONUS * ((cand.motion == "ascend") & bed) - \
@@ -575,6 +593,16 @@ class Brain:
             if len(r) == 0:  # bounds grow along order: no later candidate qualifies either
                 break
             sweep_pairs(r, later[r, j])
+        # one that found nothing free turning toward its height tries its turns level, as it would not be off it
+        retry = np.flatnonzero(~np.isfinite(cost.min(axis=1)) & (climb | dive) & self.params.turns_climb)
+        if len(retry):
+            turning = [c for c, cand in enumerate(self.candidates) if cand.motion in TURN_RISE_LENGTHS]
+            for c in turning:
+                plans[c]["height_m"][retry] = 0.0
+            plan(retry, turning)
+            r, c = np.repeat(retry, len(turning)), np.tile(turning, len(retry))
+            open_ = np.isfinite(base[r, c])  # not barred
+            sweep_pairs(r[open_], c[open_])
         room_w[:], room_f[:] = w - need_w[:, None], f - need_f[:, None]
         best = cost.argmin(axis=1)
         found = np.isfinite(cost[np.arange(len(ids)), best])
@@ -661,49 +689,74 @@ class Brain:
                      need_f=width + BACK_FISH_M)
         return (w >= self.params.clearance_m) & (f - width >= BACK_FISH_M)
 
-    def _cruise(self, sim, nb, ids, look, need_w, need_f, u):
-        """Free fish: follow the sea bed, and now and then burst, glide or turn unprompted."""
-        st, p, lib = sim.state, self.params, sim.library
+    def _height_wanted(self, sim, ids, look):
+        """For fish ids (K,) looking look (K,) m ahead: (m below (+) or above (−) its preferred height over the
+        highest sea bed on that run (no nearer the surface than 2 L), whether it wants to climb, to dive). Only a
+        fish swimming level does: one pitched is on its way."""
+        st, p = sim.state, self.params
         L = sim.table.length_m[st.species[ids]]
-        interval = self.every * self.dt  # s between decisions
         pos = st.position[ids]
         probe = pos + st.forward[ids] * look[:, None]
         along = pos[:, None, :] + (probe - pos)[:, None, :] * np.linspace(0.0, 1.0, 4)[None, :, None]
         bed = self.world.seabed.height_at(along[..., 0], along[..., 2]).max(axis=1)
         target = np.minimum(bed + self.altitude[ids], self.world.size[1] - 2 * L)
         error = target - pos[:, 1]
-        climb = error > p.follow_bed_lengths * L
-        dive = error < -2 * p.follow_bed_lengths * L
         level = np.abs(st.forward[ids][:, 1]) < 0.2
+        return error, level & (error > p.follow_bed_lengths * L), level & (error < -2 * p.follow_bed_lengths * L)
+
+    def _rise(self, motion, error, wanted, L):
+        """(K,) m a turn motion climbs (+) or dives: toward the preferred height where wanted, by at most
+        TURN_RISE_LENGTHS; else none. None where turns do not climb (`turns_climb`)."""
+        if not self.params.turns_climb:
+            return None
+        most = TURN_RISE_LENGTHS[motion] * L
+        return np.where(wanted, np.clip(error, -most, most), 0.0)
+
+    def _cruise(self, sim, nb, ids, look, need_w, need_f, u):
+        """Free fish: follow the sea bed, and now and then burst, glide or turn unprompted."""
+        st, p, lib = sim.state, self.params, sim.library
+        L = sim.table.length_m[st.species[ids]]
+        interval = self.every * self.dt  # s between decisions
+        error, climb, dive = self._height_wanted(sim, ids, look)
         acted = np.zeros(len(ids), bool)
-        for name, sel in (("ascend", climb & level), ("descend", dive & level)):
-            if sel.any() and name in self.ids:
-                sub = ids[sel]
-                height = np.minimum(np.abs(error[sel]), 4 * L[sel])
-                cand = Candidate(name, 1.0, 0.0, height_lengths=1.0)
-                paths, kw = self._plan(sim, sub, cand, L[sel], height=height)
-                ok = self._free(sim, nb, sub, paths, 0.6 * look[sel], need_w[sel], need_f[sel])
-                if ok.any():
-                    self._start(sim, sub[ok], cand, {k: v[ok] for k, v in kw.items()}, paths=paths[ok])
-                    acted[np.flatnonzero(sel)[ok]] = True
-        # unprompted turns: a gentle C-turn to either side, only where its path is free
-        turn = ~acted & (u[:, 0] < p.spontaneous_turn_per_s * interval)
-        if turn.any() and "c-turn" in self.ids:
+
+        def climb_or_dive():
+            for name, sel in (("ascend", climb & ~acted), ("descend", dive & ~acted)):
+                if sel.any() and name in self.ids:
+                    sub = ids[sel]
+                    height = np.minimum(np.abs(error[sel]), 4 * L[sel])
+                    cand = Candidate(name, 1.0, 0.0, height_lengths=1.0)
+                    paths, kw = self._plan(sim, sub, cand, L[sel], height=height)
+                    ok = self._free(sim, nb, sub, paths, 0.6 * look[sel], need_w[sel], need_f[sel])
+                    if ok.any():
+                        self._start(sim, sub[ok], cand, {k: v[ok] for k, v in kw.items()}, paths=paths[ok])
+                        acted[np.flatnonzero(sel)[ok]] = True
+
+        def unprompted_turn():  # a gentle C-turn to either side, only where its path is free
+            turn = ~acted & (u[:, 0] < p.spontaneous_turn_per_s * interval)
+            if not turn.any() or "c-turn" not in self.ids:
+                return
             sub = ids[turn]
             angle = 30.0 + 60.0 * u[turn, 1]
             side = np.where(u[turn, 2] < 0.5, 1.0, -1.0)
+            rise = self._rise("c-turn", error[turn], climb[turn] | dive[turn], L[turn])
             for s in (1.0, -1.0):  # once per side
                 sel = side == s
                 if not sel.any():
                     continue
                 cand = Candidate("c-turn", s, 0.0, angle_deg=0.0)
+                kw = {"angle_deg": angle[sel]} if rise is None else {"angle_deg": angle[sel], "height_m": rise[sel]}
                 paths = plan_paths(sim.table, st.species[sub[sel]], st.position[sub[sel]], st.rotation[sub[sel]],
-                                   "c-turn", np.full(sel.sum(), s), angle_deg=angle[sel])
+                                   "c-turn", np.full(sel.sum(), s), **kw)
                 ok = self._free(sim, nb, sub[sel], paths, 0.6 * look[turn][sel], need_w[turn][sel],
                                 need_f[turn][sel])
                 if ok.any():
-                    self._start(sim, sub[sel][ok], cand, {"angle_deg": angle[sel][ok]}, paths=paths[ok])
+                    self._start(sim, sub[sel][ok], cand, {k: v[ok] for k, v in kw.items()}, paths=paths[ok])
                     acted[np.flatnonzero(turn)[np.flatnonzero(sel)[ok]]] = True
+
+        # where turns climb (`turns_climb`), a fish off its height that turns unprompted climbs or dives as it turns
+        for act in (unprompted_turn, climb_or_dive) if p.turns_climb else (climb_or_dive, unprompted_turn):
+            act()
         # burst-and-glide: a burst of tail beats, then gliding with a beat now and then, back to cruising later
         cruising = st.motion[ids] == self.ids["cruise"]
         burst_done = (st.motion[ids] == self.ids.get("burst", -1)) & (st.stage[ids] == lib.n_stages[
