@@ -417,6 +417,25 @@ def test_eels_trout_and_goldfish_at_rest_in_contact_get_apart(tmp_path):
     _no_violations(sim)
 
 
+def test_an_eel_whose_back_offs_are_held_at_once_waits_instead(tmp_path):
+    """The mixed tank (as above) with climbing turns (behaviour.turns_climb), seed 7, 20 s: an eel at rest, its tail
+    8 mm from another's, backed off, swam on and swam on, each start held at once, for 15 s (201 of the run's 253
+    holds). After MAX_BACKS_HELD back-offs held at once it waits instead: 111 holds."""
+    from fishmotion.simulation import step_size
+
+    src = mixed_fig13(tmp_path)
+    text = src.read_text()
+    assert text.count("[behaviour]\n") == 1
+    src.write_text(text.replace("[behaviour]\n", "[behaviour]\nturns_climb = true\n"))
+    sim = tank_simulation(load_scenario(src, seed=7))
+    dt, _ = step_size(30.0)
+    for _ in range(int(round(20.0 / dt))):
+        sim.step(dt)
+    assert sim.brain.rail.held < 150
+    assert sim.brain.waits >= 1
+    _no_violations(sim)
+
+
 def test_a_fish_held_bent_against_a_wall_swims_off(tank_run):
     """A fish held mid-beat, its tail 1.2 mm from a wall and its head 56 mm (as fish 14 of paper-fig13 seed 3 was,
     held 115 times from 25.6 s to the end of 30 s; here alone in an empty tank): resuming its frozen tail beat at

@@ -94,6 +94,10 @@ BACK_FISH_M = 0.005
 # next, where it can. (Counting last resorts only, two eels at rest 0.2 m apart, each free by the sweep of the one
 # that looks past the other, were held together every 0.05 s for 12 s)
 MAX_TRIES = 3
+# One whose last MAX_BACKS_HELD back-offs were each held at once (since it last swam on or waited) does not back off
+# again out of tries: it waits (`WAIT_S`) as one with no room behind does. Backing off, swimming on and swimming on,
+# each held at once, an eel whose tail lay 8 mm from another's at rest was held 201 times in 15 s
+MAX_BACKS_HELD = 2
 # One out of tries with no room behind it to back off, held by fish (not the world) on its last try, waits at rest
 # this long, longer by its rank's share of it (no two wait alike), its tries begun again: the fish it was held by
 # get away meanwhile (a back-off runs 1 s). Trying on, an eel at rest 0.16 m from a wall swung its tail into a
@@ -186,6 +190,8 @@ class Brain:
         self.hold_seen = np.full(n, -1, np.int64)  # the step of the last hold each fish's tries counted
         self.wait_until = np.zeros(n, np.int64)  # the step each fish waits at rest until (`WAIT_S`)
         self.backed = np.zeros(n, bool)  # backed off out of tries since it last swam on (`Brain._avoid`)
+        self.finned = np.zeros(n, bool)  # its last start was a back-off or a creep
+        self.backs_held = np.zeros(n, np.int64)  # its back-offs held at once since it last swam on or waited
         self.rail = Rail(self.world, self.ids["brake"], self.rest_stage)
 
     def __call__(self, sim, dt) -> None:
@@ -228,11 +234,13 @@ class Brain:
         worked = ~resting & ((sim.steps - self.started_at[idx]) * self.dt > HELD_AT_ONCE_S)
         self.tries[idx[worked]] = 0  # swimming again: its last start was not held at once
         self.backed[idx[worked]] = False
+        self.backs_held[idx[worked]] = 0
         held = self.hold_seen[idx] if self.rail.held_at is None else self.rail.held_at[idx]  # (none before a step)
         since = held - self.started_at[idx]  # steps from its start to its last hold
         held_once = resting & (held > self.hold_seen[idx]) & (since >= 0) & (since * self.dt <= HELD_AT_ONCE_S)
         self.hold_seen[idx] = held
         self.tries[idx[held_once]] = np.minimum(self.tries[idx[held_once]] + 1, MAX_TRIES)
+        self.backs_held[idx[held_once & self.finned[idx]]] += 1
         at_rest = idx[resting]
         before, tries = st.take(at_rest), self.tries[at_rest]  # for `_one_at_a_time`
         # a fish at rest looks as far as it will once cruising: else it swims on, is blocked a moment later and
@@ -411,6 +419,7 @@ class Brain:
         if len(ids):
             enter(sim.library, sim.state, ids, self.ids["brake"], self.creep_stage if creep else self.back_stage)
             self.started_at[ids] = sim.steps  # a start like any other: held at once, it counts as a try
+            self.finned[ids] = True
             self.taken[ids] = -1
             self.chosen[self.fin_moves[self.creep_stage if creep else self.back_stage]] += len(ids)
             self.tries[ids] = 0
@@ -473,6 +482,7 @@ class Brain:
         start_motion_of(sim.library, sim.table, st, ids, motion_id, *args, **kw)
         self.taken[ids] = -1  # (`_start` sets the candidate)
         self.started_at[ids] = sim.steps
+        self.finned[ids] = False
         self.nb.restarted(ids)
 
     def _begin(self, sim, ids, name):
@@ -653,7 +663,9 @@ class Brain:
             switch &= ~creep
             found &= ~creep
         if tight.any() and self.back_stage is not None:
-            back[tight] = self._room_to_move(sim, nb, ids[tight], L[tight])
+            # (not after MAX_BACKS_HELD back-offs each held at once: it waits)
+            back[tight] = self._room_to_move(sim, nb, ids[tight], L[tight]) & \
+                (self.backs_held[ids[tight]] < MAX_BACKS_HELD)
             last &= ~back
             switch &= ~back
             found &= ~back
@@ -663,6 +675,7 @@ class Brain:
             switch &= ~wait
             found &= ~wait
             self.tries[ids[wait]] = 0
+            self.backs_held[ids[wait]] = 0
             self.wait_until[ids[wait]] = sim.steps + np.round(WAIT_S * (1.0 + self.rank[ids[wait]] / len(self.rank)) /
                                                               self.dt).astype(np.int64)
             self.waits += int(wait.sum())
