@@ -725,7 +725,6 @@ def test_a_fish_below_its_height_turning_away_from_a_wall_climbs_as_it_turns(tmp
     height takes a turn that climbs toward that height on the way (by TURN_RISE_LENGTHS at most), not a level turn
     and a climb after it."""
     from conftest import BASE
-
     from fishmotion.tank.decide import TURN_RISE_LENGTHS
 
     path = tmp_path / "wall.toml"
