@@ -420,7 +420,7 @@ def test_eels_trout_and_goldfish_at_rest_in_contact_get_apart(tmp_path):
 def test_an_eel_whose_back_offs_are_held_at_once_waits_instead(tmp_path):
     """The mixed tank (as above) with climbing turns (behaviour.turns_climb), seed 7, 20 s: an eel at rest, its tail
     8 mm from another's, backed off, swam on and swam on, each start held at once, for 15 s (201 of the run's 253
-    holds). After MAX_BACKS_HELD back-offs held at once it waits instead: 111 holds."""
+    holds). After MAX_FIN_MOVES_HELD back-offs held at once it waits instead: 111 holds."""
     from fishmotion.simulation import step_size
 
     src = mixed_fig13(tmp_path)

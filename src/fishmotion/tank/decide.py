@@ -94,10 +94,11 @@ BACK_FISH_M = 0.005
 # next, where it can. (Counting last resorts only, two eels at rest 0.2 m apart, each free by the sweep of the one
 # that looks past the other, were held together every 0.05 s for 12 s)
 MAX_TRIES = 3
-# One whose last MAX_BACKS_HELD back-offs were each held at once (since it last swam on or waited) does not back off
-# again out of tries: it waits (`WAIT_S`) as one with no room behind does. Backing off, swimming on and swimming on,
-# each held at once, an eel whose tail lay 8 mm from another's at rest was held 201 times in 15 s
-MAX_BACKS_HELD = 2
+# One whose last MAX_FIN_MOVES_HELD back-offs or creeps were each held at once (since it last swam on or waited) does
+# not back off or creep again out of tries: it waits (`WAIT_S`) as one with no room to move does. Backing off (or
+# creeping), swimming on and swimming on, each held at once, an eel whose tail lay 8 mm from another's at rest was
+# held 201 times in 15 s (an eel 10 mm from a trout at rest, creeping, 130 times in 6 s)
+MAX_FIN_MOVES_HELD = 2
 # One out of tries with no room behind it to back off, held by fish (not the world) on its last try, waits at rest
 # this long, longer by its rank's share of it (no two wait alike), its tries begun again: the fish it was held by
 # get away meanwhile (a back-off runs 1 s). Trying on, an eel at rest 0.16 m from a wall swung its tail into a
@@ -118,10 +119,10 @@ BATCH_S = 0.1
 # from where: a trout braking from cruise ran 1.4 L past where it swam on from
 FORGET_LENGTHS = 2.0
 HELD_AT_ONCE_S = 0.1  # a candidate held this soon after its start is refused there
-# A fish off its preferred height turns and climbs (or dives) toward it at once, by at most this many body lengths
-# (our addition: the paper climbs and dives in motions of their own). A C-turn's rise lies in its short middle
-# edge, so it pitches steepest: a trout's 120° C-turn rising 0.25 L pitches to 16°, an L-turn 0.5 L to 18°, an
-# S-turn 1 L to 16° (`turns.body_polygon`)
+# Where turns climb (behaviour.turns_climb), a fish off its preferred height turns and climbs (or dives) toward it
+# at once, by at most this many body lengths (our addition: the paper climbs and dives in motions of their own).
+# A C-turn's rise lies in its short middle edge, so it pitches steepest: a trout's 120° C-turn rising 0.25 L
+# pitches to 16°, an L-turn 0.5 L to 18°, an S-turn 1 L to 16° (`turns.body_polygon`)
 TURN_RISE_LENGTHS = {"c-turn": 0.25, "l-turn": 0.5, "s-turn": 1.0}
 
 
@@ -191,7 +192,7 @@ class Brain:
         self.wait_until = np.zeros(n, np.int64)  # the step each fish waits at rest until (`WAIT_S`)
         self.backed = np.zeros(n, bool)  # backed off out of tries since it last swam on (`Brain._avoid`)
         self.finned = np.zeros(n, bool)  # its last start was a back-off or a creep
-        self.backs_held = np.zeros(n, np.int64)  # its back-offs held at once since it last swam on or waited
+        self.fin_moves_held = np.zeros(n, np.int64)  # its back-offs and creeps held at once since it swam or waited
         self.rail = Rail(self.world, self.ids["brake"], self.rest_stage)
 
     def __call__(self, sim, dt) -> None:
@@ -234,13 +235,13 @@ class Brain:
         worked = ~resting & ((sim.steps - self.started_at[idx]) * self.dt > HELD_AT_ONCE_S)
         self.tries[idx[worked]] = 0  # swimming again: its last start was not held at once
         self.backed[idx[worked]] = False
-        self.backs_held[idx[worked]] = 0
+        self.fin_moves_held[idx[worked]] = 0
         held = self.hold_seen[idx] if self.rail.held_at is None else self.rail.held_at[idx]  # (none before a step)
         since = held - self.started_at[idx]  # steps from its start to its last hold
         held_once = resting & (held > self.hold_seen[idx]) & (since >= 0) & (since * self.dt <= HELD_AT_ONCE_S)
         self.hold_seen[idx] = held
         self.tries[idx[held_once]] = np.minimum(self.tries[idx[held_once]] + 1, MAX_TRIES)
-        self.backs_held[idx[held_once & self.finned[idx]]] += 1
+        self.fin_moves_held[idx[held_once & self.finned[idx]]] += 1
         at_rest = idx[resting]
         before, tries = st.take(at_rest), self.tries[at_rest]  # for `_one_at_a_time`
         # a fish at rest looks as far as it will once cruising: else it swims on, is blocked a moment later and
@@ -520,16 +521,17 @@ class Brain:
         room_w = np.empty_like(cost)  # margins to the world and to fish per candidate, for a last resort
         room_f = np.empty_like(cost)
         plans = [self._params(cand, L) for cand in self.candidates]
-        # a fish at rest takes its way out level: its start is the delicate part (`Brain._one_at_a_time`)
-        error, climb, dive = self._height_wanted(sim, ids, look)
-        climb, dive = climb & ~resting, dive & ~resting
+        # where turns climb, a fish off its height makes for it as it turns; one at rest takes its way out level (its
+        # start is the delicate part: `Brain._one_at_a_time`)
+        off_height = np.zeros(len(ids), bool)
+        if self.params.turns_climb:
+            error, climb, dive = self._height_wanted(sim, ids, look)
+            off_height = (climb | dive) & ~resting
         for c, plan in enumerate(plans):  # once per candidate kind
             if "angle_deg" in plan:
                 plan["angle_deg"] = plan["angle_deg"] * turned[:, c]
-            rise = self._rise(self.candidates[c].motion, error, climb | dive, L) \
-                if self.candidates[c].motion in TURN_RISE_LENGTHS else None
-            if rise is not None:  # turning, it makes for its height too
-                plan["height_m"] = rise
+            if self.params.turns_climb and self.candidates[c].motion in TURN_RISE_LENGTHS:
+                plan["height_m"] = self._rise(self.candidates[c].motion, error, off_height, L)
         k, n_c = len(ids), len(self.candidates)
         paths = np.empty((n_c, k, 4, 3))
 
@@ -604,7 +606,7 @@ class Brain:
                 break
             sweep_pairs(r, later[r, j])
         # one that found nothing free turning toward its height tries its turns level, as it would not be off it
-        retry = np.flatnonzero(~np.isfinite(cost.min(axis=1)) & (climb | dive) & self.params.turns_climb)
+        retry = np.flatnonzero(~np.isfinite(cost.min(axis=1)) & off_height)
         if len(retry):
             turning = [c for c, cand in enumerate(self.candidates) if cand.motion in TURN_RISE_LENGTHS]
             for c in turning:
@@ -657,15 +659,16 @@ class Brain:
         by_fish = ~self.rail.held_by_world[ids] if self.rail.held_by_world is not None else np.zeros(len(ids), bool)
         out_of_tries = tight & resting & (self.tries[ids] >= MAX_TRIES) & by_fish & self.backed[ids]
         if out_of_tries.any() and self.creep_stage is not None:
-            creep[out_of_tries] = self._room_to_move(sim, nb, ids[out_of_tries], L[out_of_tries], ahead=True)
+            creep[out_of_tries] = self._room_to_move(sim, nb, ids[out_of_tries], L[out_of_tries], ahead=True) & \
+                (self.fin_moves_held[ids[out_of_tries]] < MAX_FIN_MOVES_HELD)
             tight &= ~creep
             last &= ~creep
             switch &= ~creep
             found &= ~creep
         if tight.any() and self.back_stage is not None:
-            # (not after MAX_BACKS_HELD back-offs each held at once: it waits)
+            # (not after MAX_FIN_MOVES_HELD fin moves each held at once: it waits)
             back[tight] = self._room_to_move(sim, nb, ids[tight], L[tight]) & \
-                (self.backs_held[ids[tight]] < MAX_BACKS_HELD)
+                (self.fin_moves_held[ids[tight]] < MAX_FIN_MOVES_HELD)
             last &= ~back
             switch &= ~back
             found &= ~back
@@ -675,7 +678,7 @@ class Brain:
             switch &= ~wait
             found &= ~wait
             self.tries[ids[wait]] = 0
-            self.backs_held[ids[wait]] = 0
+            self.fin_moves_held[ids[wait]] = 0
             self.wait_until[ids[wait]] = sim.steps + np.round(WAIT_S * (1.0 + self.rank[ids[wait]] / len(self.rank)) /
                                                               self.dt).astype(np.int64)
             self.waits += int(wait.sum())
