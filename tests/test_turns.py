@@ -189,7 +189,7 @@ def test_flexible_eel_turns_tighter_than_trout():
         (["c-turn", "--side", "up"], "side must be left or right (or 1 or -1), got 'up'"),
         (["ascend", "--height", "-0.1"], "--height must be a distance in metres, above 0 and at most 100, got -0.1"),
         (["s-turn", "--offset", "0"], "--offset must be a distance in metres, above 0 and at most 100, got 0"),
-        (["brake", "--height", "0.1"], "--height applies to ascend, descend and the turns, not brake"),
+        (["brake", "--height", "0.1"], "--height applies to ascend, descend, c-turn, l-turn and s-turn, not brake"),
         # a turn climbs or dives at most a body length (the trout's 0.105 m) as it turns
         (["l-turn", "--height", "0.2"], "--height for l-turn (climbed above 0, dived below) must be at most "
                                         "0.105 m either way (1 body length), got 0.2"),

@@ -195,7 +195,7 @@ def demo(scenario_arg, out, scenario, fish, seconds, fps, size, camera, seed, st
     from .simulation import frame_count
     from .tank import violations_line
 
-    if camera is not None:
+    if camera is not None and not out.lower().endswith(".png"):  # (a sheet refuses any camera: `run_demo`)
         parse_camera(camera)  # before the scenario is loaded and the renderer started
     scenario = _one_scenario(scenario_arg, scenario)
     not_an_input(out, scenario)

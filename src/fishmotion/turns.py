@@ -38,7 +38,8 @@ DEFAULT_ANGLE_DEG = {"c-turn": 120.0, "l-turn": 90.0}
 L_TURN_RANGE_DEG = (45.0, 120.0)  # an L-turn's angles (a C-turn's go from 1° to its species' max_turn_deg)
 STEEP_REACH = 4.0 / 3.0  # a sharp climb's forward run per metre climbed: its slope at the middle is 1.5·h/reach
 MAX_OFFSET_M = 100.0  # sideways offset of an S-turn, or height of a climb or dive
-# The most a turn climbs or dives, in body lengths: a 120° trout C-turn rising one length pitches to ~43°
+# The most a turn climbs or dives, in body lengths: rising one length, a trout's 120° C-turn pitches to 49°, an eel's
+# 180° to 73° (README, Turn paths)
 MAX_TURN_RISE_LENGTHS = 1.0
 TURN_MOTIONS = ("c-turn", "l-turn", "s-turn")
 
@@ -206,13 +207,14 @@ def check_params(motion: str, max_turn_deg: float, angle_deg=None, offset_m=None
     if height_m is not None and motion in TURN_MOTIONS:
         h = np.asarray(height_m, float)
         limit = MAX_OFFSET_M if length_m is None else min(MAX_TURN_RISE_LENGTHS * length_m, MAX_OFFSET_M)
+        of_body = "" if length_m is None else f" ({MAX_TURN_RISE_LENGTHS:g} body length)"
         if not np.all(np.isfinite(h)) or np.any(np.abs(h) > limit):
             raise FishmotionError(f"{option('height')} for {motion} (climbed above 0, dived below) must be at "
-                                  f"most {limit:g} m either way ({MAX_TURN_RISE_LENGTHS:g} body length), got "
-                                  f"{height_m}")
+                                  f"most {limit:g} m either way{of_body}, got {height_m}")
     elif height_m is not None:
         if motion not in ("ascend", "descend"):
-            raise FishmotionError(f"{option('height')} applies to ascend, descend and the turns, not {motion}")
+            raise FishmotionError(f"{option('height')} applies to ascend, descend, {', '.join(TURN_MOTIONS[:-1])} "
+                                  f"and {TURN_MOTIONS[-1]}, not {motion}")
         h = np.asarray(height_m, float)
         if not np.all(np.isfinite(h)) or np.any(h <= 0) or np.any(h > MAX_OFFSET_M):
             raise FishmotionError(f"{option('height')} must be a distance in metres, above 0 and at most "

@@ -94,8 +94,9 @@ BACK_FISH_M = 0.005
 # next, where it can. (Counting last resorts only, two eels at rest 0.2 m apart, each free by the sweep of the one
 # that looks past the other, were held together every 0.05 s for 12 s)
 MAX_TRIES = 3
-# One whose last MAX_FIN_MOVES_HELD back-offs or creeps were each held at once (since it last swam on or waited) does
-# not back off or creep again out of tries: it waits (`WAIT_S`) as one with no room to move does. Backing off (or
+# One that has had MAX_FIN_MOVES_HELD back-offs or creeps held at once since it last swam on or waited (others between
+# them or not, from `Brain._one_at_a_time` too) does not back off or creep again once out of tries and held by fish:
+# it waits (`WAIT_S`) as one with no room to move does. Backing off (or
 # creeping), swimming on and swimming on, each held at once, an eel whose tail lay 8 mm from another's at rest was
 # held 201 times in 15 s (an eel 10 mm from a trout at rest, creeping, 130 times in 6 s)
 MAX_FIN_MOVES_HELD = 2
@@ -121,8 +122,9 @@ FORGET_LENGTHS = 2.0
 HELD_AT_ONCE_S = 0.1  # a candidate held this soon after its start is refused there
 # Where turns climb (behaviour.turns_climb), a fish off its preferred height turns and climbs (or dives) toward it
 # at once, by at most this many body lengths (our addition: the paper climbs and dives in motions of their own).
-# A C-turn's rise lies in its short middle edge, so it pitches steepest: a trout's 120° C-turn rising 0.25 L
-# pitches to 16°, an L-turn 0.5 L to 18°, an S-turn 1 L to 16° (`turns.body_polygon`)
+# A C-turn's rise lies in its short middle edge, so it pitches steepest: the candidates' 135–180° C-turns rising
+# 0.25 L pitch a trout to 17–23°, an eel to 25–40°; the 90° L-turn 0.5 L 18°; the S-turns (offsets 1.5 and 3 L)
+# 1 L 13° and 8.5° (`turns.body_polygon`)
 TURN_RISE_LENGTHS = {"c-turn": 0.25, "l-turn": 0.5, "s-turn": 1.0}
 
 
@@ -535,18 +537,18 @@ class Brain:
         k, n_c = len(ids), len(self.candidates)
         paths = np.empty((n_c, k, 4, 3))
 
-        def plan(rows, which):  # paths[c, rows] of the candidates which, as plans[c] has them: one plan per kind
+        def plan_rows(rows, which):  # paths[c, rows] of the candidates which, as plans[c] has them: one plan per kind
             for motion, sharp in dict.fromkeys((self.candidates[c].motion, self.candidates[c].sharp) for c in which):
                 cs = [c for c in which if (self.candidates[c].motion, self.candidates[c].sharp) == (motion, sharp)]
                 kw = {key: np.concatenate([plans[c][key][rows] for c in cs]) for key in plans[cs[0]]}
                 side = np.repeat([self.candidates[c].side for c in cs], len(rows))
-                f = ids[rows]
+                fish = ids[rows]
                 paths[np.ix_(cs, rows)] = plan_paths(
-                    table, np.tile(st.species[f], len(cs)), np.tile(st.position[f], (len(cs), 1)),
-                    np.tile(st.rotation[f], (len(cs), 1, 1)), motion, side, sharp=sharp,
+                    table, np.tile(st.species[fish], len(cs)), np.tile(st.position[fish], (len(cs), 1)),
+                    np.tile(st.rotation[fish], (len(cs), 1, 1)), motion, side, sharp=sharp,
                     **kw).reshape(len(cs), len(rows), 4, 3)
 
-        plan(np.arange(k), range(n_c))
+        plan_rows(np.arange(k), range(n_c))
         base = np.empty((k, n_c))
         for c, cand in enumerate(self.candidates):  # once per candidate kind
             base[:, c] = cand.cost - BED_BONUS * ((cand.motion == "ascend") & bed) - \
@@ -605,16 +607,17 @@ class Brain:
             if len(r) == 0:  # bounds grow along order: no later candidate qualifies either
                 break
             sweep_pairs(r, later[r, j])
-        # one that found nothing free turning toward its height tries its turns level, as it would not be off it
+        # one that found nothing free turning toward its height takes its turns level instead, as one not off it
+        # would (their paths, margins and plans replace the climbing ones, for the last resorts too)
         retry = np.flatnonzero(~np.isfinite(cost.min(axis=1)) & off_height)
         if len(retry):
             turning = [c for c, cand in enumerate(self.candidates) if cand.motion in TURN_RISE_LENGTHS]
             for c in turning:
                 plans[c]["height_m"][retry] = 0.0
-            plan(retry, turning)
-            r, c = np.repeat(retry, len(turning)), np.tile(turning, len(retry))
-            open_ = np.isfinite(base[r, c])  # not barred
-            sweep_pairs(r[open_], c[open_])
+            plan_rows(retry, turning)
+            rows, cands = np.repeat(retry, len(turning)), np.tile(turning, len(retry))
+            open_ = np.isfinite(base[rows, cands])  # not barred
+            sweep_pairs(rows[open_], cands[open_])
         room_w[:], room_f[:] = w - need_w[:, None], f - need_f[:, None]
         best = cost.argmin(axis=1)
         found = np.isfinite(cost[np.arange(len(ids)), best])
@@ -658,17 +661,17 @@ class Brain:
         creep = np.zeros(len(ids), bool)
         by_fish = ~self.rail.held_by_world[ids] if self.rail.held_by_world is not None else np.zeros(len(ids), bool)
         out_of_tries = tight & resting & (self.tries[ids] >= MAX_TRIES) & by_fish & self.backed[ids]
+        # out of tries, held by fish, its last fin moves held at once: it waits (below) instead of moving so again
+        capped = resting & (self.tries[ids] >= MAX_TRIES) & by_fish & (self.fin_moves_held[ids] >= MAX_FIN_MOVES_HELD)
         if out_of_tries.any() and self.creep_stage is not None:
             creep[out_of_tries] = self._room_to_move(sim, nb, ids[out_of_tries], L[out_of_tries], ahead=True) & \
-                (self.fin_moves_held[ids[out_of_tries]] < MAX_FIN_MOVES_HELD)
+                ~capped[out_of_tries]
             tight &= ~creep
             last &= ~creep
             switch &= ~creep
             found &= ~creep
         if tight.any() and self.back_stage is not None:
-            # (not after MAX_FIN_MOVES_HELD fin moves each held at once: it waits)
-            back[tight] = self._room_to_move(sim, nb, ids[tight], L[tight]) & \
-                (self.fin_moves_held[ids[tight]] < MAX_FIN_MOVES_HELD)
+            back[tight] = self._room_to_move(sim, nb, ids[tight], L[tight]) & ~capped[tight]
             last &= ~back
             switch &= ~back
             found &= ~back
