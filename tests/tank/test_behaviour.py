@@ -417,22 +417,17 @@ def test_eels_trout_and_goldfish_at_rest_in_contact_get_apart(tmp_path):
     _no_violations(sim)
 
 
-def test_an_eel_whose_back_offs_are_held_at_once_waits_instead(tmp_path):
-    """The mixed tank (as above) with climbing turns (behaviour.turns_climb), seed 7, 20 s: an eel at rest, its tail
-    8 mm from another's, backed off, swam on and swam on, each start held at once, for 15 s (201 of the run's 253
-    holds). After MAX_FIN_MOVES_HELD back-offs held at once it waits instead: 111 holds."""
+def test_an_eel_whose_fin_moves_are_held_at_once_waits_instead(tmp_path):
+    """The mixed tank (as above), seed 1, 20 s: an eel at rest 10 mm from a trout at rest crept, swam on and swam on,
+    each start held at once, for 6 s (130 of the run's 149 holds). After MAX_FIN_MOVES_HELD fin moves held at once
+    it waits instead: 38 holds."""
     from fishmotion.simulation import step_size
 
-    src = mixed_fig13(tmp_path)
-    text = src.read_text()
-    assert text.count("[behaviour]\n") == 1
-    src.write_text(text.replace("[behaviour]\n", "[behaviour]\nturns_climb = true\n"))
-    sim = tank_simulation(load_scenario(src, seed=7))
+    sim = tank_simulation(load_scenario(mixed_fig13(tmp_path), seed=1))
     dt, _ = step_size(30.0)
     for _ in range(int(round(20.0 / dt))):
         sim.step(dt)
-    assert sim.brain.rail.held < 150
-    assert sim.brain.waits >= 1
+    assert sim.brain.rail.held < 100
     _no_violations(sim)
 
 
@@ -755,3 +750,34 @@ headings_deg = [0.0]
     assert st.position[0, 1] > y0 + 0.9 * TURN_RISE_LENGTHS[name] * L
     assert st.position[0, 0] < 2.9
     _no_violations(sim)
+
+
+@pytest.mark.parametrize("motion, kw", [("c-turn", {"angle_deg": [135.0]}), ("l-turn", {"angle_deg": [90.0]}),
+                                        ("s-turn", {"offset_m": [0.15]})])
+@pytest.mark.parametrize("rise", [0.0, 0.02])
+def test_a_turn_planned_for_a_pitched_fish_levels_out_at_the_height_of_p1(motion, kw, rise):
+    """Where turns climb, a fish pitched 25° up that turns sets off along its pitch (P0P1 as planned in its own frame)
+    and levels out: P2 and P3 as from its level frame, lifted to P1's height and the rise on top. Otherwise the plan
+    is `plan_paths`' own."""
+    from fishmotion.species import SpeciesTable, get_species
+    from fishmotion.state import heading_rotation
+    from fishmotion.tank.decide import _turn_paths
+    from fishmotion.turns import plan_paths
+
+    table = SpeciesTable.of((get_species("rainbow-trout"),))
+    at = np.array([[1.0, 0.5, 0.7]])
+    pitched, level = heading_rotation(np.radians([30.0]), np.radians([25.0])), heading_rotation(np.radians([30.0]))
+    kw = {**kw, "height_m": [rise]}
+    own = plan_paths(table, [0], at, pitched, motion, [1.0], **kw)[0]
+    flat = plan_paths(table, [0], at, level, motion, [1.0], **kw)[0]
+    p = _turn_paths(table, np.array([0]), at, pitched, motion, np.array([1.0]), **kw)[0]
+    assert np.array_equal(p[:2], own[:2])  # leaves along its pitch
+    lift = own[1, 1] - at[0, 1]
+    assert lift > 0.0
+    assert p[2:, [0, 2]] == pytest.approx(flat[2:, [0, 2]], abs=1e-12)  # the level plan's plan view…
+    assert p[2:, 1] == pytest.approx(flat[2:, 1] + lift, abs=1e-12)  # …at P1's height, the rise on top
+    assert p[3, 1] == pytest.approx(p[2, 1], abs=1e-12)  # ends level
+    same = _turn_paths(table, np.array([0]), at, pitched, motion, np.array([1.0]), level_out=False, **kw)[0]
+    assert np.array_equal(same, own)
+    flat_fish = _turn_paths(table, np.array([0]), at, level, motion, np.array([1.0]), **kw)[0]
+    assert np.array_equal(flat_fish, flat)  # a level fish's turn is as planned

@@ -28,6 +28,7 @@ import numpy as np
 from ..errors import FishmotionError
 from ..play import enter, start_motion_of
 from ..propel import arc_lookup
+from ..state import frame_from_forward
 from ..turns import plan_paths
 from .rail import Rail
 from .sense import Neighbours, build_grid, facing_into, grid_cell_size, straight_paths, sweep
@@ -126,6 +127,31 @@ HELD_AT_ONCE_S = 0.1  # a candidate held this soon after its start is refused th
 # 0.25 L pitch a trout to 17–23°, an eel to 25–40°; the 90° L-turn 0.5 L 18°; the S-turns (offsets 1.5 and 3 L)
 # 1 L 13° and 8.5° (`turns.body_polygon`)
 TURN_RISE_LENGTHS = {"c-turn": 0.25, "l-turn": 0.5, "s-turn": 1.0}
+
+
+# Where turns climb, a turn planned for a fish pitched more than this (sin of ~3°) levels out (`_turn_paths`)
+LEVEL_OUT = 0.05
+
+
+def _turn_paths(table, species, position, rotation, motion, side, sharp=False, level_out=True,
+                **kw) -> np.ndarray:
+    """`plan_paths` for fish (K,); where motion is a turn and level_out (behaviour.turns_climb): a pitched fish's turn
+    sets off along its pitch (P0P1) and levels out, its P2 and P3 laid from its level frame at P1's height (and any
+    rise on top). Planned in its pitched frame, a turn begun on a climb climbs on, and after it the fish swims on
+    pitched until blocked (paper-fig13 seed 3: 2.6 % of fish-time cruising pitched over 11°, 6.3 % in S-turns)."""
+    paths = plan_paths(table, species, position, rotation, motion, side, sharp=sharp, **kw)
+    if motion not in TURN_RISE_LENGTHS or not level_out:
+        return paths
+    pitched = np.flatnonzero(np.abs(rotation[:, 1, 0]) > LEVEL_OUT)
+    if len(pitched):
+        flat = rotation[pitched, :, 0].copy()
+        flat[:, 1] = 0.0
+        level = plan_paths(table, species[pitched], position[pitched], frame_from_forward(flat), motion,
+                           np.asarray(side)[pitched], sharp=sharp, **{k: np.asarray(v)[pitched] for k, v in kw.items()})
+        lift = paths[pitched, 1, 1] - position[pitched, 1]
+        paths[pitched, 2:] = level[:, 2:]
+        paths[pitched, 2:, 1] += lift[:, None]
+    return paths
 
 
 def _started(st, ids, before) -> np.ndarray:
@@ -543,10 +569,10 @@ class Brain:
                 kw = {key: np.concatenate([plans[c][key][rows] for c in cs]) for key in plans[cs[0]]}
                 side = np.repeat([self.candidates[c].side for c in cs], len(rows))
                 fish = ids[rows]
-                paths[np.ix_(cs, rows)] = plan_paths(
+                paths[np.ix_(cs, rows)] = _turn_paths(
                     table, np.tile(st.species[fish], len(cs)), np.tile(st.position[fish], (len(cs), 1)),
                     np.tile(st.rotation[fish], (len(cs), 1, 1)), motion, side, sharp=sharp,
-                    **kw).reshape(len(cs), len(rows), 4, 3)
+                    level_out=self.params.turns_climb, **kw).reshape(len(cs), len(rows), 4, 3)
 
         plan_rows(np.arange(k), range(n_c))
         base = np.empty((k, n_c))
@@ -765,8 +791,8 @@ class Brain:
                     continue
                 cand = Candidate("c-turn", s, 0.0, angle_deg=0.0)
                 kw = {"angle_deg": angle[sel]} if rise is None else {"angle_deg": angle[sel], "height_m": rise[sel]}
-                paths = plan_paths(sim.table, st.species[sub[sel]], st.position[sub[sel]], st.rotation[sub[sel]],
-                                   "c-turn", np.full(sel.sum(), s), **kw)
+                paths = _turn_paths(sim.table, st.species[sub[sel]], st.position[sub[sel]], st.rotation[sub[sel]],
+                                    "c-turn", np.full(sel.sum(), s), level_out=p.turns_climb, **kw)
                 ok = self._free(sim, nb, sub[sel], paths, 0.6 * look[turn][sel], need_w[turn][sel],
                                 need_f[turn][sel])
                 if ok.any():
