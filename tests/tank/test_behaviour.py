@@ -401,18 +401,24 @@ def test_out_of_tries_with_no_room_behind_a_fish_held_by_fish_waits(tank_run):
     assert (st.motion[0], st.stage[0]) != rest  # tried again
 
 
+def _mixed_tank_run(folder, seed, seconds=20.0):
+    """The mixed tank (`mixed_fig13`) run for seconds at 30 fps's step."""
+    from fishmotion.simulation import step_size
+
+    sim = tank_simulation(load_scenario(mixed_fig13(folder), seed=seed))
+    dt, _ = step_size(30.0)
+    for _ in range(int(round(seconds / dt))):
+        sim.step(dt)
+    return sim
+
+
 def test_eels_trout_and_goldfish_at_rest_in_contact_get_apart(tmp_path):
     """30 trout, 8 eels and 30 goldfish in paper-fig13's world, seed 7, 20 s: a goldfish's head against an
     eel's tail, a trout's against another eel's, each pair held at every start for the rest of the run (317 holds
     in 20 s, 303 of them by fish). Swimming on counted as a try, the touching pair found on the guard's bodies
     and one of them waiting, no backing into a fish, a fish with no way out waiting WAIT_S: 54 holds. No
     violation either way."""
-    from fishmotion.simulation import step_size
-
-    sim = tank_simulation(load_scenario(mixed_fig13(tmp_path), seed=7))
-    dt, _ = step_size(30.0)
-    for _ in range(int(round(20.0 / dt))):
-        sim.step(dt)
+    sim = _mixed_tank_run(tmp_path, seed=7)
     assert sim.brain.rail.held < 150
     _no_violations(sim)
 
@@ -421,12 +427,7 @@ def test_an_eel_whose_fin_moves_are_held_at_once_waits_instead(tmp_path):
     """The mixed tank (as above), seed 1, 20 s: an eel at rest 10 mm from a trout at rest crept, swam on and swam on,
     each start held at once, for 6 s (130 of the run's 149 holds). After MAX_FIN_MOVES_HELD fin moves held at once
     it waits instead: 38 holds."""
-    from fishmotion.simulation import step_size
-
-    sim = tank_simulation(load_scenario(mixed_fig13(tmp_path), seed=1))
-    dt, _ = step_size(30.0)
-    for _ in range(int(round(20.0 / dt))):
-        sim.step(dt)
+    sim = _mixed_tank_run(tmp_path, seed=1)
     assert sim.brain.rail.held < 100
     _no_violations(sim)
 
