@@ -218,6 +218,42 @@ def test_three_fish_at_rest_head_to_tail_by_a_wall_go_one_at_a_time(tank_run):
     _no_violations(sim)
 
 
+def test_a_start_undone_leaves_the_fish_as_it_was_but_backed(tank_run):
+    """Fish at rest start motions (a cruise, a turn, a back-off) and have them undone (`Brain._undo`, as
+    `_one_at_a_time` does): their state and the brain's record of them (tries, start step, fin move, candidate,
+    where they swam on from) are as before, to the bit; only `backed` stays (out of tries again, such a fish waits)."""
+    from dataclasses import fields
+
+    from fishmotion.tank.decide import AsBefore
+
+    def at_rest(sim):
+        put_at_rest(sim, [[0.5, 0.6, 0.5], [1.0, 0.6, 0.5], [1.5, 0.6, 0.5]], [0.0, 90.0, 180.0])
+
+    sim, _ = tank_run(parked(3), seconds=0.5, setup=at_rest)
+    brain, st = sim.brain, sim.state
+    ids = np.arange(3)
+    brain.tries[:] = [2, 1, 3]
+    brain.finned[:] = [True, False, True]
+    brain.taken[:] = [4, -1, 2]
+    brain.straight_from[:] = st.position + 0.01
+    state = {f.name: np.copy(getattr(st, f.name)) for f in fields(st)}
+    kept = {name: getattr(brain, name).copy() for name in ("tries", "started_at", "finned", "taken", "straight_from")}
+    before = AsBefore.of(st, brain, ids)
+    brain._start_motion(sim, ids[:1], brain.ids["cruise"])
+    brain.straight_from[0] = st.position[0]
+    brain._start(sim, ids[1:2], brain.candidates[0], {"offset_m": np.array([0.15])})
+    brain._back_off(sim, ids[2:])
+    brain.backed[2] = True
+    started = np.flatnonzero(np.any([getattr(st, name) != state[name] for name in ("motion", "stage")], axis=0))
+    assert list(started) == [0, 1, 2]
+    brain._undo(sim, brain.nb, ids, started, before)
+    for name, value in state.items():
+        assert np.array_equal(getattr(st, name), value), name
+    for name, value in kept.items():
+        assert np.array_equal(getattr(brain, name), value), name
+    assert brain.backed[2]
+
+
 def test_of_two_fish_in_contact_the_one_facing_into_the_other_is_found():
     """Head of fish 0 at the middle of fish 1's side, fish 1's head far from fish 0's body: fish 0 faces into 1.
     Side by side, heads level (a tie): the one of lower rank. Farther apart than the contact distances: neither."""

@@ -155,9 +155,34 @@ def _turn_paths(table, species, position, rotation, motion, side, sharp=False, l
 
 
 def _started(st, ids, before) -> np.ndarray:
-    """Indices into fish ids (K,) of those that started a motion since before (a `take` of them)."""
-    return np.flatnonzero((st.motion[ids] != before.motion) | (st.stage[ids] != before.stage) |
-                          (st.on_path[ids] != before.on_path))
+    """Indices into fish ids (K,) of those that started a motion since before (their `AsBefore`)."""
+    b = before.state
+    return np.flatnonzero((st.motion[ids] != b.motion) | (st.stage[ids] != b.stage) | (st.on_path[ids] != b.on_path))
+
+
+@dataclass
+class AsBefore:
+    """Fish as they were before this decision's starts: their state (a `FishState.take`) and what the brain keeps
+    of each that a start changes, so that a start undone (`Brain._undo`) leaves no trace but one: the fish waits
+    as it was (left with its start's step and kind, a fish that waited would count its next hold as a start held
+    at once, and one that had backed off would lose the count of its fin moves held)."""
+
+    # Not `backed`: a back-off out of tries that another fish's turn undid still counts, and out of tries again the
+    # fish waits (restoring it, the mixed tank's seeds 1-10 held 604 times in 20 s, not 552: seed 3's goldfish
+    # backed off and was undone over and over, 133 -> 244; seed 8 89 -> 27)
+    KEPT = ("tries", "started_at", "finned", "taken", "straight_from")
+    state: object
+    brain: dict
+
+    @classmethod
+    def of(cls, st, brain, ids) -> AsBefore:
+        return cls(st.take(ids), {name: getattr(brain, name)[ids] for name in cls.KEPT})
+
+    def restore(self, st, brain, ids, rows) -> None:
+        """Fish ids[rows] put back as they were (ids: the fish this was taken of)."""
+        st.put(ids[rows], self.state.take(rows))
+        for name, kept in self.brain.items():
+            getattr(brain, name)[ids[rows]] = kept[rows]
 
 
 @dataclass
@@ -271,7 +296,7 @@ class Brain:
         self.tries[idx[held_once]] = np.minimum(self.tries[idx[held_once]] + 1, MAX_TRIES)
         self.fin_moves_held[idx[held_once & self.finned[idx]]] += 1
         at_rest = idx[resting]
-        before, tries = st.take(at_rest), self.tries[at_rest]  # for `_one_at_a_time`
+        before = AsBefore.of(st, self, at_rest)  # for `_one_at_a_time` and `_touching_wait`
         # a fish at rest looks as far as it will once cruising: else it swims on, is blocked a moment later and
         # brakes again (six 30 s runs: 34 fish ended within a body length of where they were 5 s before when it
         # looked as at half cruising speed, 19 so)
@@ -331,8 +356,8 @@ class Brain:
             # a fish that swam on from rest and at once started something else (a climb, a burst) chose that alone
             self.chosen["cruise"] -= int((st.motion[idx[resume]] != self.ids["cruise"]).sum())
         if len(at_rest) > 1:
-            self._one_at_a_time(sim, nb, at_rest, before, tries)
-            self._touching_wait(sim, nb, at_rest, before, tries)
+            self._one_at_a_time(sim, nb, at_rest, before)
+            self._touching_wait(sim, nb, at_rest, before)
 
     def _touching(self, sim, f):
         """The pairs of fish f (K,) whose bodies lie within CONTACT_M of each other as the guard measured them
@@ -354,8 +379,8 @@ class Brain:
         at = gap.reshape(len(rows), -1).argmin(axis=1)
         return a, b, at // gap.shape[2], at % gap.shape[2]
 
-    def _touching_wait(self, sim, nb, ids, before, tries):
-        """Of two fish at rest (ids (K,), as they were: before, a `take` of them, and their tries) whose bodies
+    def _touching_wait(self, sim, nb, ids, before):
+        """Of two fish at rest (ids (K,), as they were: before, their `AsBefore`) whose bodies
         lie within CONTACT_M of each other (as the guard measured them last) that have both started a motion
         now, one waits — the one held at once on its last start, where only one was (so two held in turn take
         turns), else the one of lower rank: each start first moves the body a little toward what it lies against
@@ -372,25 +397,24 @@ class Brain:
             return
         # the one held at once on its last start (tries counted since) waits, where only one was; else the one of
         # lower rank
-        held = tries[started] > 0
+        held = before.brain["tries"][started] > 0
         a_waits = np.where(held[a] != held[b], held[a], self.rank[f[a]] < self.rank[f[b]])
         lower = np.unique(np.where(a_waits, a, b))
         self.waited += len(lower)
-        self._undo(sim, nb, ids, started[lower], before, tries)
+        self._undo(sim, nb, ids, started[lower], before)
 
-    def _undo(self, sim, nb, ids, rows, before, tries):
-        """The starts of fish ids[rows] undone: they wait, as they were before (a `take` of ids) with their tries."""
+    def _undo(self, sim, nb, ids, rows, before):
+        """The starts of fish ids[rows] undone: they wait, as they were before (the `AsBefore` of ids)."""
         st = sim.state
         kinds, counts = np.unique(np.stack([st.motion[ids[rows]], st.stage[ids[rows]]]), axis=1, return_counts=True)
         for (motion, stage), count in zip(kinds.T, counts, strict=True):  # once per motion started
             fin_move = self.fin_moves.get(stage) if motion == self.ids["brake"] else None
             self.chosen[fin_move or sim.library.names[motion]] -= int(count)
-        st.put(ids[rows], before.take(rows))
-        self.tries[ids[rows]] = tries[rows]
+        before.restore(st, self, ids, rows)
         nb.restarted(ids[rows])
 
-    def _one_at_a_time(self, sim, nb, ids, before, tries):
-        """Of two fish at rest (ids (K,), as they were: before, a `take` of them, and their tries) in contact that
+    def _one_at_a_time(self, sim, nb, ids, before):
+        """Of two fish at rest (ids (K,), as they were: before, their `AsBefore`) in contact that
         have both started a motion now, one goes first. Each chose its way with the other predicted still, and
         started together both were held again at once, over and over (a pair head to tail in paper-fig13 made
         345 of a 60 s run's 495 holds so). Where the one in front swims straight on, it goes and the one facing
@@ -435,7 +459,7 @@ class Brain:
         ahead[front[~straight & ~backs_here]] = True
         waits &= ~backs
         ahead &= ~(backs | waits)
-        self._undo(sim, nb, ids, started[waits | backs | ahead], before, tries)
+        self._undo(sim, nb, ids, started[waits | backs | ahead], before)
         self._back_off(sim, f[backs])
         if ahead.any():
             self._start_motion(sim, f[ahead], self.ids["cruise"])
