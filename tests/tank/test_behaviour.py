@@ -73,6 +73,26 @@ headings_deg = [0.0]
     _no_violations(sim)
 
 
+@pytest.mark.parametrize("y, altitude, motion", [(0.2, 0.6, "ascend"), (0.9, 0.1, "descend")])
+def test_a_fish_off_its_height_with_no_room_for_the_whole_climb_climbs_a_step(tank_run, y, altitude, motion):
+    """A trout 0.4 m below (0.8 m above) its preferred height, 0.9 m from the wall ahead: its climb (dive) of 4 L
+    runs 11 L forward and more, into the wall; it climbs (dives) a step of CLIMB_STEP_LENGTHS instead, at once."""
+    from fishmotion.tank.decide import CLIMB_STEP_LENGTHS
+
+    sim, track = tank_run(f"""
+[[fish]]
+positions = [[2.1, {y}, 0.75]]
+headings_deg = [0.0]
+""", seconds=0.2, behaviour=f"altitude_m = [{altitude}, {altitude}]")
+    st = sim.state
+    L = sim.table.length_m[st.species[0]]
+    assert sim.brain.chosen[motion] == 1 and sim.library.names[st.motion[0]] == motion
+    rise = st.path[0, 3, 1] - st.path[0, 0, 1]
+    assert abs(rise) == pytest.approx(CLIMB_STEP_LENGTHS * L, rel=1e-9)
+    assert np.sign(rise) == (1 if motion == "ascend" else -1)
+    _no_violations(sim)
+
+
 @pytest.mark.parametrize("interval, batches", [(0.05, 1), (0.4, 4)])
 def test_every_fish_decides_once_per_interval_in_batches(monkeypatch, interval, batches):
     """Decisions come in batches BATCH_S apart (one where the interval is shorter), and each fish still decides

@@ -129,6 +129,15 @@ HELD_AT_ONCE_S = 0.1  # a candidate held this soon after its start is refused th
 TURN_RISE_LENGTHS = {"c-turn": 0.25, "l-turn": 0.5, "s-turn": 1.0}
 
 
+# A cruising fish off its preferred height climbs (or dives) toward it by at most CLIMB_LENGTHS (its path runs
+# 3 L + 2 h forward, then the look-ahead's 0.6 after it: 11 L and more for 4 L); where the world leaves no room
+# for that, by at most CLIMB_STEP_LENGTHS (5 L forward). Without the step, of the climbs and dives wanted in 30 s
+# of paper-fig13 (seed 1) 98 % were refused by the world and 1.7 % started (2,543 climbs wanted, 61 started; 4,815
+# dives, 63), and the fish lay 25.0 cm from their heights on average (seeds 1-3; with it 20.9)
+CLIMB_LENGTHS = 4.0
+CLIMB_STEP_LENGTHS = 1.0
+
+
 # Where turns climb, a turn planned for a fish pitched more than this (sin of ~3°) levels out (`_turn_paths`)
 LEVEL_OUT = 0.05
 
@@ -790,16 +799,21 @@ class Brain:
         acted = np.zeros(len(ids), bool)
 
         def climb_or_dive():
-            for name, sel in (("ascend", climb & ~acted), ("descend", dive & ~acted)):
-                if sel.any() and name in self.ids:
-                    sub = ids[sel]
-                    height = np.minimum(np.abs(error[sel]), 4 * L[sel])
-                    cand = Candidate(name, 1.0, 0.0, height_lengths=1.0)
-                    paths, kw = self._plan(sim, sub, cand, L[sel], height=height)
-                    ok = self._free(sim, nb, sub, paths, 0.6 * look[sel], need_w[sel], need_f[sel])
-                    if ok.any():
-                        self._start(sim, sub[ok], cand, {k: v[ok] for k, v in kw.items()}, paths=paths[ok])
-                        acted[np.flatnonzero(sel)[ok]] = True
+            for most in (CLIMB_LENGTHS, CLIMB_STEP_LENGTHS):  # the whole way, else (refused) a step of it
+                for name, sel in (("ascend", climb & ~acted), ("descend", dive & ~acted)):
+                    if most < CLIMB_LENGTHS:  # (nearer than a step: refused already)
+                        sel = sel & (np.abs(error) > most * L)
+                    if sel.any() and name in self.ids:
+                        climb_or_dive_by(name, sel, np.minimum(np.abs(error[sel]), most * L[sel]))
+
+        def climb_or_dive_by(name, sel, height):
+            sub = ids[sel]
+            cand = Candidate(name, 1.0, 0.0, height_lengths=1.0)
+            paths, kw = self._plan(sim, sub, cand, L[sel], height=height)
+            ok = self._free(sim, nb, sub, paths, 0.6 * look[sel], need_w[sel], need_f[sel])
+            if ok.any():
+                self._start(sim, sub[ok], cand, {k: v[ok] for k, v in kw.items()}, paths=paths[ok])
+                acted[np.flatnonzero(sel)[ok]] = True
 
         def unprompted_turn():  # a gentle C-turn to either side, only where its path is free
             turn = ~acted & (u[:, 0] < p.spontaneous_turn_per_s * interval)
