@@ -48,3 +48,13 @@ def mixed_fig13(folder) -> Path:
         f'[[fish]]\nspecies = "{name}"\ncount = {count}\n'
         for name, count in (("rainbow-trout", 30), ("european-eel", 8), ("goldfish", 30))))
     return path
+
+
+def shipped_with(folder, name: str, behaviour: str) -> Path:
+    """A scenario file in folder: the shipped scenario name with the [behaviour] lines behaviour added."""
+    from fishmotion.tank.scenario import _scenarios_dir
+
+    text = (_scenarios_dir() / f"{name}.toml").read_text()
+    path = Path(folder) / f"{name}.toml"
+    path.write_text(text.replace("[behaviour]", "[behaviour]\n" + behaviour, 1))
+    return path

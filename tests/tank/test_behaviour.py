@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from tank_helpers import mixed_fig13, parked, put, put_at_rest
+from tank_helpers import mixed_fig13, parked, put, put_at_rest, shipped_with
 
 from fishmotion.tank import load_scenario, tank_simulation
 
@@ -578,13 +578,15 @@ def test_a_motion_begun_again_is_counted_as_replanned_not_as_chosen(tmp_path):
     (112 turns in 8 s, 7.0 a fish-second, 80 of them C-turns; 44 were such restarts). It now keeps the one it is
     on. A candidate begun again where it is free (the one the fish is on, from where it is) is counted as
     replanned: counted from the state pass by pass, starts and restarts agree with the brain's counts, in that
-    pair and in 30 fish of paper-fig13, where some replan."""
+    pair and in 30 fish of paper-fig13, where some replan. Level turns (turns_climb = false): a climbing turn's
+    rise follows the fish's height, so its shape alone does not say which candidate it was."""
     from fishmotion.tank import load_scenario, tank_simulation
 
     path = tmp_path / "pair.toml"
-    path.write_text("[tank]\nsize = [2.0, 1.0, 1.0]\n[[fish]]\npositions = [[1.0, 0.5, 0.5], [1.0, 0.5, 0.56]]\n"
-                    "headings_deg = [0, 0]\n")
-    for scenario, fish, seconds in ((path, None, 8.0), ("paper-fig13", 30, 3.0)):
+    path.write_text("[tank]\nsize = [2.0, 1.0, 1.0]\n[behaviour]\nturns_climb = false\n[[fish]]\n"
+                    "positions = [[1.0, 0.5, 0.5], [1.0, 0.5, 0.56]]\nheadings_deg = [0, 0]\n")
+    fig13 = shipped_with(tmp_path, "paper-fig13", "turns_climb = false")
+    for scenario, fish, seconds in ((path, None, 8.0), (fig13, 30, 3.0)):
         sim = tank_simulation(load_scenario(scenario, fish=fish, seconds=seconds))
         started, restarted = _starts_and_restarts(sim, seconds)
         chosen = sum(sim.brain.chosen[k] for k in ("c-turn", "l-turn", "s-turn"))
@@ -772,16 +774,17 @@ def test_a_sharp_climb_is_taken_swimming_not_from_rest(tank_run, monkeypatch, at
     assert brain.candidates[brain.taken[0]].sharp == (not at_rest)
 
 
-def test_a_fish_below_its_height_turning_away_from_a_wall_climbs_as_it_turns(tmp_path):
-    """Where turns climb (behaviour.turns_climb), a fish blocked by the wall ahead while below its preferred
-    height takes a turn that climbs toward that height on the way (by TURN_RISE_LENGTHS at most), not a level turn
-    and a climb after it."""
+@pytest.mark.parametrize("climbs", [True, False])
+def test_a_fish_below_its_height_turning_away_from_a_wall_climbs_as_it_turns(tmp_path, climbs):
+    """Where turns climb (behaviour.turns_climb, the default), a fish blocked by the wall ahead while below its
+    preferred height takes a turn that climbs toward that height on the way (by TURN_RISE_LENGTHS at most), not a
+    level turn and a climb after it. With turns_climb = false the turn is level."""
     from conftest import BASE
     from fishmotion.tank.decide import TURN_RISE_LENGTHS
 
     path = tmp_path / "wall.toml"
-    path.write_text(BASE + """altitude_m = [0.6, 0.65]
-turns_climb = true
+    path.write_text(BASE + f"""altitude_m = [0.6, 0.65]
+turns_climb = {str(climbs).lower()}
 [[fish]]
 positions = [[2.75, 0.2, 0.75]]
 headings_deg = [0.0]
@@ -800,11 +803,13 @@ headings_deg = [0.0]
     p, name = started
     assert sim.brain.chosen["ascend"] == 0  # it did not climb first
     # the bed lies at 0 here, so it is ~0.4 m below its height: the turn rises as far as that turn may
-    assert p[3, 1] - p[0, 1] == pytest.approx(TURN_RISE_LENGTHS[name] * L, rel=1e-9)
+    rise = TURN_RISE_LENGTHS[name] * L if climbs else 0.0
+    assert p[3, 1] - p[0, 1] == pytest.approx(rise, rel=1e-9, abs=1e-12)
     assert p[0, 1] == pytest.approx(y0, abs=0.01)
     for _ in range(400):
         sim.step(1.0 / 200.0)
-    assert st.position[0, 1] > y0 + 0.9 * TURN_RISE_LENGTHS[name] * L
+    if climbs:
+        assert st.position[0, 1] > y0 + 0.9 * rise
     assert st.position[0, 0] < 2.9
     _no_violations(sim)
 

@@ -157,9 +157,9 @@ class BehaviourModel(_Model):
     altitude_m: tuple[Height, Height] = (0.1, 0.5)  # preferred height above the sea bed, drawn per fish
     # climb or dive when the preferred height is this many L away
     follow_bed_lengths: Annotated[Pos, Field(le=100)] = 1.0
-    # a fish off its preferred height climbs or dives toward it as it turns (`decide.TURN_RISE_LENGTHS`); off by
-    # default, docs/tank.md says why
-    turns_climb: bool = False
+    # a fish off its preferred height climbs or dives toward it as it turns (`decide.TURN_RISE_LENGTHS`; our
+    # addition, docs/tank.md measures it); false: turns are level, as the paper's
+    turns_climb: bool = True
 
     @model_validator(mode="after")
     def _check(self):
