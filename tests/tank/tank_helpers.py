@@ -55,6 +55,7 @@ def shipped_with(folder, name: str, behaviour: str) -> Path:
     from fishmotion.tank.scenario import _scenarios_dir
 
     text = (_scenarios_dir() / f"{name}.toml").read_text()
+    assert "[behaviour]" in text, name
     path = Path(folder) / f"{name}.toml"
     path.write_text(text.replace("[behaviour]", "[behaviour]\n" + behaviour, 1))
     return path

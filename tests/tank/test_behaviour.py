@@ -74,21 +74,24 @@ headings_deg = [0.0]
 
 
 @pytest.mark.parametrize("y, altitude, motion", [(0.2, 0.6, "ascend"), (0.9, 0.1, "descend")])
-def test_a_fish_off_its_height_with_no_room_for_the_whole_climb_climbs_a_step(tank_run, y, altitude, motion):
-    """A trout 0.4 m below (0.8 m above) its preferred height, 0.9 m from the wall ahead: its climb (dive) of 4 L
-    runs 11 L forward and more, into the wall; it climbs (dives) a step of CLIMB_STEP_LENGTHS instead, at once."""
-    from fishmotion.tank.decide import CLIMB_STEP_LENGTHS
+@pytest.mark.parametrize("x", [2.1, 0.3])
+def test_a_fish_off_its_height_with_no_room_for_the_whole_climb_climbs_a_step(tank_run, x, y, altitude, motion):
+    """A trout 0.4 m below (0.8 m above) its preferred height, 0.9 m from the wall ahead: its climb of 0.4 m
+    (dive of 4 L) runs 11 L forward and more, into the wall; it climbs (dives) a step of CLIMB_STEP_LENGTHS
+    instead, at once. With the room (2.7 m from the wall) it climbs the whole way (dives 4 L)."""
+    from fishmotion.tank.decide import CLIMB_LENGTHS, CLIMB_STEP_LENGTHS
 
     sim, track = tank_run(f"""
 [[fish]]
-positions = [[2.1, {y}, 0.75]]
+positions = [[{x}, {y}, 0.75]]
 headings_deg = [0.0]
 """, seconds=0.2, behaviour=f"altitude_m = [{altitude}, {altitude}]")
     st = sim.state
     L = sim.table.length_m[st.species[0]]
     assert sim.brain.chosen[motion] == 1 and sim.library.names[st.motion[0]] == motion
     rise = st.path[0, 3, 1] - st.path[0, 0, 1]
-    assert abs(rise) == pytest.approx(CLIMB_STEP_LENGTHS * L, rel=1e-9)
+    whole = min(abs(altitude - y), CLIMB_LENGTHS * L)
+    assert abs(rise) == pytest.approx(CLIMB_STEP_LENGTHS * L if x > 1.0 else whole, rel=1e-9)
     assert np.sign(rise) == (1 if motion == "ascend" else -1)
     _no_violations(sim)
 
@@ -239,39 +242,49 @@ def test_three_fish_at_rest_head_to_tail_by_a_wall_go_one_at_a_time(tank_run):
 
 
 def test_a_start_undone_leaves_the_fish_as_it_was_but_backed(tank_run):
-    """Fish at rest start motions (a cruise, a turn, a back-off) and have them undone (`Brain._undo`, as
-    `_one_at_a_time` does): their state and the brain's record of them (tries, start step, fin move, candidate,
-    where they swam on from) are as before, to the bit; only `backed` stays (out of tries again, such a fish waits)."""
+    """Fish at rest start motions (a cruise, a turn, a back-off) and have some of them undone (`Brain._undo`, as
+    `_one_at_a_time` does): the undone fish's state, the brain's every record of them and the motions counted are as
+    before, to the bit, but `backed` (out of tries again, such a fish does not count as fresh); the fish whose start
+    was not undone keeps it."""
     from dataclasses import fields
 
     from fishmotion.tank.decide import AsBefore
 
     def at_rest(sim):
-        put_at_rest(sim, [[0.5, 0.6, 0.5], [1.0, 0.6, 0.5], [1.5, 0.6, 0.5]], [0.0, 90.0, 180.0])
+        put_at_rest(sim, [[0.5, 0.6, 0.5], [1.0, 0.6, 0.5], [1.5, 0.6, 0.5], [2.0, 0.6, 0.5]], [0.0, 90.0, 180.0, 0.0])
 
-    sim, _ = tank_run(parked(3), seconds=0.5, setup=at_rest)
+    sim, _ = tank_run(parked(4), seconds=0.005, setup=at_rest)  # one step: the brain set up
+    put_at_rest(sim, sim.state.position.copy(), [0.0, 90.0, 180.0, 0.0])
     brain, st = sim.brain, sim.state
-    ids = np.arange(3)
-    brain.tries[:] = [2, 1, 3]
-    brain.finned[:] = [True, False, True]
-    brain.taken[:] = [4, -1, 2]
+    ids = np.array([3, 1, 2, 0])  # the fish at rest, in the order a decision lists them
+    brain.tries[:] = [2, 1, 3, 1]
+    brain.finned[:] = [True, False, True, False]
+    brain.taken[:] = [4, -1, 2, 5]
     brain.straight_from[:] = st.position + 0.01
     state = {f.name: np.copy(getattr(st, f.name)) for f in fields(st)}
-    kept = {name: getattr(brain, name).copy() for name in ("tries", "started_at", "finned", "taken", "straight_from")}
+    per_fish = {name: np.copy(value) for name, value in vars(brain).items()
+                if isinstance(value, np.ndarray) and len(value) == st.n and name not in ("slot", "rank", "altitude")}
+    chosen = dict(brain.chosen)
     before = AsBefore.of(st, brain, ids)
-    brain._start_motion(sim, ids[:1], brain.ids["cruise"])
-    brain.straight_from[0] = st.position[0]
-    brain._start(sim, ids[1:2], brain.candidates[0], {"offset_m": np.array([0.15])})
-    brain._back_off(sim, ids[2:])
+    brain._start_motion(sim, np.array([0, 3]), brain.ids["cruise"])  # swims on, as `_decide` counts it
+    brain.straight_from[[0, 3]] = st.position[[0, 3]]
+    brain.chosen["cruise"] += 2
+    brain._start(sim, np.array([1]), brain.candidates[0], {"offset_m": np.array([0.15])})
+    brain._back_off(sim, np.array([2]))
     brain.backed[2] = True
-    started = np.flatnonzero(np.any([getattr(st, name) != state[name] for name in ("motion", "stage")], axis=0))
-    assert list(started) == [0, 1, 2]
-    brain._undo(sim, brain.nb, ids, started, before)
-    for name, value in state.items():
-        assert np.array_equal(getattr(st, name), value), name
-    for name, value in kept.items():
-        assert np.array_equal(getattr(brain, name), value), name
+    rows = np.array([1, 2, 3])  # fish 1, 2 and 0 undone; fish 3 swims on
+    brain._undo(sim, brain.nb, ids, rows, before)
+    undone = ids[rows]
+    for name, value in state.items():  # (the time is the simulation's)
+        assert np.array_equal(getattr(st, name)[undone] if np.ndim(value) else getattr(st, name),
+                              value[undone] if np.ndim(value) else value), name
+    for name, value in per_fish.items():
+        if name != "backed":
+            assert np.array_equal(getattr(brain, name)[undone], value[undone]), name
     assert brain.backed[2]
+    assert sim.library.names[st.motion[3]] == "cruise" and brain.started_at[3] == sim.steps
+    chosen["cruise"] = chosen.get("cruise", 0) + 1
+    assert {k: v for k, v in brain.chosen.items() if v} == {k: v for k, v in chosen.items() if v}
 
 
 def test_of_two_fish_in_contact_the_one_facing_into_the_other_is_found():
@@ -472,8 +485,8 @@ def test_eels_trout_and_goldfish_at_rest_in_contact_get_apart(tmp_path):
     """30 trout, 8 eels and 30 goldfish in paper-fig13's world, seed 7, 20 s: a goldfish's head against an
     eel's tail, a trout's against another eel's, each pair held at every start for the rest of the run (317 holds
     in 20 s, 303 of them by fish). Swimming on counted as a try, the touching pair found on the guard's bodies
-    and one of them waiting, no backing into a fish, a fish with no way out waiting WAIT_S: 54 holds. No
-    violation either way."""
+    and one of them waiting, no backing into a fish, a fish with no way out waiting WAIT_S: 54 holds (50 with
+    climbing turns and the climbing step). No violation either way."""
     sim = _mixed_tank_run(tmp_path, seed=7)
     assert sim.brain.rail.held < 150
     _no_violations(sim)
@@ -482,7 +495,7 @@ def test_eels_trout_and_goldfish_at_rest_in_contact_get_apart(tmp_path):
 def test_an_eel_whose_fin_moves_are_held_at_once_waits_instead(tmp_path):
     """The mixed tank (as above), seed 1, 20 s: an eel at rest 10 mm from a trout at rest crept, swam on and swam on,
     each start held at once, for 6 s (130 of the run's 149 holds). After MAX_FIN_MOVES_HELD fin moves held at once
-    it waits instead: 38 holds."""
+    it waits instead: 38 holds (26 with climbing turns and the climbing step)."""
     sim = _mixed_tank_run(tmp_path, seed=1)
     assert sim.brain.rail.held < 100
     _no_violations(sim)
@@ -588,6 +601,7 @@ def test_a_motion_begun_again_is_counted_as_replanned_not_as_chosen(tmp_path):
     fig13 = shipped_with(tmp_path, "paper-fig13", "turns_climb = false")
     for scenario, fish, seconds in ((path, None, 8.0), (fig13, 30, 3.0)):
         sim = tank_simulation(load_scenario(scenario, fish=fish, seconds=seconds))
+        assert not sim.brain.params.turns_climb
         started, restarted = _starts_and_restarts(sim, seconds)
         chosen = sum(sim.brain.chosen[k] for k in ("c-turn", "l-turn", "s-turn"))
         assert (chosen, sim.brain.replanned) == (started, restarted), scenario
@@ -778,13 +792,13 @@ def test_a_sharp_climb_is_taken_swimming_not_from_rest(tank_run, monkeypatch, at
 def test_a_fish_below_its_height_turning_away_from_a_wall_climbs_as_it_turns(tmp_path, climbs):
     """Where turns climb (behaviour.turns_climb, the default), a fish blocked by the wall ahead while below its
     preferred height takes a turn that climbs toward that height on the way (by TURN_RISE_LENGTHS at most), not a
-    level turn and a climb after it. With turns_climb = false the turn is level."""
+    level turn and a climb after it (the default, so not written). With turns_climb = false the turn is level."""
     from conftest import BASE
     from fishmotion.tank.decide import TURN_RISE_LENGTHS
 
     path = tmp_path / "wall.toml"
     path.write_text(BASE + f"""altitude_m = [0.6, 0.65]
-turns_climb = {str(climbs).lower()}
+{'' if climbs else 'turns_climb = false'}
 [[fish]]
 positions = [[2.75, 0.2, 0.75]]
 headings_deg = [0.0]

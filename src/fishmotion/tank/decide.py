@@ -130,10 +130,11 @@ TURN_RISE_LENGTHS = {"c-turn": 0.25, "l-turn": 0.5, "s-turn": 1.0}
 
 
 # A cruising fish off its preferred height climbs (or dives) toward it by at most CLIMB_LENGTHS (its path runs
-# 3 L + 2 h forward, then the look-ahead's 0.6 after it: 11 L and more for 4 L); where the world leaves no room
-# for that, by at most CLIMB_STEP_LENGTHS (5 L forward). Without the step, of the climbs and dives wanted in 30 s
-# of paper-fig13 (seed 1) 98 % were refused by the world and 1.7 % started (2,543 climbs wanted, 61 started; 4,815
-# dives, 63), and the fish lay 25.0 cm from their heights on average (seeds 1-3; with it 20.9)
+# 3 L + 2 h forward, then the look-ahead's 0.6 after it: 11 L and more for 4 L); where that is not free (the world
+# or other fish in the way), by at most CLIMB_STEP_LENGTHS (5 L forward). Without the step, of the climbs and dives
+# wanted in 30 s of paper-fig13 (seed 1, level turns) 98 % were refused by the world and 1.7 % started (2,543
+# climbs wanted, 61 started; 4,815 dives, 63), and the fish lay 25.0 cm from their heights on average (seeds 1-3;
+# with it 20.9)
 CLIMB_LENGTHS = 4.0
 CLIMB_STEP_LENGTHS = 1.0
 
@@ -177,8 +178,9 @@ class AsBefore:
     at once, and one that had backed off would lose the count of its fin moves held)."""
 
     # Not `backed`: a back-off out of tries that another fish's turn undid still counts, and out of tries again the
-    # fish waits (restoring it, the mixed tank's seeds 1-10 held 604 times in 20 s, not 552: seed 3's goldfish
-    # backed off and was undone over and over, 133 -> 244; seed 8 89 -> 27)
+    # fish creeps or waits (`_avoid`) rather than backing off afresh (restoring it, the mixed tank's seeds 1-10 held
+    # 604 times in 20 s, not 552, with level turns: seed 3's goldfish backed off and was undone over and over,
+    # 133 -> 244, seed 8 89 -> 27; with climbing turns and the climbing step 878, not 799)
     KEPT = ("tries", "started_at", "finned", "taken", "straight_from")
     state: object
     brain: dict
