@@ -287,6 +287,45 @@ def test_a_start_undone_leaves_the_fish_as_it_was_but_backed(tank_run):
     assert {k: v for k, v in brain.chosen.items() if v} == {k: v for k, v in chosen.items() if v}
 
 
+@pytest.mark.parametrize("head_x, gap_mm, stage, held", [
+    (0.99, 0.4, "back", False), (0.99, 0.4, "creep", True), (1.03, 0.4, "back", True), (1.03, 0.4, "creep", True),
+    (1.0, 1.4, "back", False), (1.0, 1.4, "creep", False)])
+def test_a_fin_move_the_rail_would_hold_at_once_is_foreseen(tank_run, head_x, gap_mm, stage, held):
+    """Two trout at rest side by side, heading +x, the second's head at head_x (the first's at 1.0), their bodies
+    gap_mm apart. `Brain._fin_move_held` foresees whether the rail holds the first fish at once as it backs off
+    or creeps: it does as foreseen, in each case."""
+
+    def side_by_side(sim, dz=0.025):
+        put_at_rest(sim, [[1.0, 0.6, 0.75], [head_x, 0.6, 0.75 + dz]], [0.0, 0.0])
+
+    sim, _ = tank_run(parked(2), seconds=0.005, setup=side_by_side)  # one step: the brain set up
+    dz = 0.025
+    for _ in range(4):  # the second fish moved across until the bodies lie gap_mm apart, as the guard measures
+        side_by_side(sim, dz)
+        sim.guard(sim, 1 / 200)
+        dz -= sim.guard.body_gap[0] - gap_mm / 1000
+    assert sim.guard.body_gap[0] == pytest.approx(gap_mm / 1000, abs=1e-6)
+    brain = sim.brain
+    creep = stage == "creep"
+    foreseen = brain._fin_move_held(sim, np.array([0]), brain.creep_stage if creep else brain.back_stage)
+    assert bool(foreseen[0]) is held
+    holds = brain.rail.held
+    brain._back_off(sim, np.array([0]), creep=creep)
+    sim.step(1 / 200)
+    assert bool(brain.rail.held_at[0] == sim.steps - 1) == held and (brain.rail.held > holds) == held
+
+
+@pytest.mark.parametrize("seed, most", [(8, 250), (4, 220)])
+def test_a_fish_whose_head_lies_against_a_flank_creeps_on_rather_than_backing_into_it(tmp_path, seed, most):
+    """The mixed tank (below), 20 s. Seed 8: a goldfish whose head's side lay 0.5 mm from an eel's flank backed
+    off at every decision, held at once each time, 295 of the run's 321 holds; not backing off where that would be
+    held, 178; creeping on instead, 194. Seed 4 (eels among eels): 164; not backing off where held, 277;
+    creeping on instead, 164."""
+    sim = _mixed_tank_run(tmp_path, seed=seed)
+    assert sim.brain.rail.held < most
+    _no_violations(sim)
+
+
 def test_of_two_fish_in_contact_the_one_facing_into_the_other_is_found():
     """Head of fish 0 at the middle of fish 1's side, fish 1's head far from fish 0's body: fish 0 faces into 1.
     Side by side, heads level (a tie): the one of lower rank. Farther apart than the contact distances: neither."""

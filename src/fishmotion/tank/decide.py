@@ -30,7 +30,7 @@ from ..play import enter, start_motion_of
 from ..propel import arc_lookup
 from ..state import frame_from_forward
 from ..turns import plan_paths
-from .rail import Rail
+from .rail import Rail, nearing_fish, step_tried
 from .sense import Neighbours, build_grid, facing_into, grid_cell_size, straight_paths, sweep
 
 
@@ -431,7 +431,9 @@ class Brain:
         345 of a 60 s run's 495 holds so). Where the one in front swims straight on, it goes and the one facing
         into it waits. Where it turns, it would swing its tail into the other's head: the one facing into it backs
         off first, where the water behind it is clear (and no third fish faces into it), and the one in front
-        waits; else the one facing waits, and the one in front swims straight on instead, out of contact."""
+        waits; where the rail would hold its back-off at once (`_fin_move_held`), it creeps on instead, where the
+        rail would not hold that; else the one facing waits, and the one in front swims straight on instead, out
+        of contact."""
         st = sim.state
         started = _started(st, ids, before)
         if len(started) < 2:
@@ -459,19 +461,29 @@ class Brain:
         faced = np.zeros(len(f), bool)
         faced[front] = True
         backs_here = ~straight & ~faced[facing]  # of facing: may back off
+        creeps_here = np.zeros(len(facing), bool)  # or creep on, where backing off would be held at once
         if self.back_stage is None:
             backs_here[:] = False
         elif backs_here.any():
-            backs_here[backs_here] = self._room_to_move(sim, nb, f[facing[backs_here]], length[facing[backs_here]])
-        backs, waits, ahead = np.zeros(len(f), bool), np.zeros(len(f), bool), np.zeros(len(f), bool)
+            may = np.flatnonzero(backs_here)
+            room = self._room_to_move(sim, nb, f[facing[may]], length[facing[may]])
+            held = room & self._fin_move_held(sim, f[facing[may]], self.back_stage)
+            backs_here[may] = room & ~held
+            if self.creep_stage is not None and held.any():
+                creeps_here[may[held]] = ~self._fin_move_held(sim, f[facing[may[held]]], self.creep_stage)
+        moves_here = backs_here | creeps_here
+        backs, creeps = np.zeros(len(f), bool), np.zeros(len(f), bool)
+        waits, ahead = np.zeros(len(f), bool), np.zeros(len(f), bool)
         backs[facing[backs_here]] = True
-        waits[facing[~backs_here]] = True
-        waits[front[backs_here]] = True
-        ahead[front[~straight & ~backs_here]] = True
-        waits &= ~backs
-        ahead &= ~(backs | waits)
-        self._undo(sim, nb, ids, started[waits | backs | ahead], before)
+        creeps[facing[creeps_here]] = True
+        waits[facing[~moves_here]] = True
+        waits[front[moves_here]] = True
+        ahead[front[~straight & ~moves_here]] = True
+        waits &= ~(backs | creeps)
+        ahead &= ~(backs | creeps | waits)
+        self._undo(sim, nb, ids, started[waits | backs | creeps | ahead], before)
         self._back_off(sim, f[backs])
+        self._back_off(sim, f[creeps], creep=True)
         if ahead.any():
             self._start_motion(sim, f[ahead], self.ids["cruise"])
             self.chosen["cruise"] += int(ahead.sum())
@@ -753,6 +765,19 @@ class Brain:
         self.backed[ids[back & (self.tries[ids] >= MAX_TRIES)]] = True
         self._back_off(sim, ids[back])
         self._back_off(sim, ids[creep], creep=True)
+
+    def _fin_move_held(self, sim, ids, stage) -> np.ndarray:
+        """(K,) bool: would the guard rail hold fish ids (K,) at once, backing off or creeping (the brake's stage
+        stage), as its body came nearer another's (`rail.nearing_fish`)? A head whose side lies against another
+        body does not back out of it: the body behind the head, wider, moves into the contact (a goldfish's head
+        0.5 mm from an eel's flank came 0.005 mm nearer at the first step of backing; held at once at every
+        decision, it made 295 of the mixed tank's 321 holds in 20 s at seed 8); creeping on, it kept its gap."""
+        guard = getattr(sim, "guard", None)
+        if guard is None or guard.points is None:
+            return np.zeros(len(ids), bool)
+        trial = sim.state.take(ids)
+        enter(sim.library, trial, np.arange(len(ids)), self.ids["brake"], stage)
+        return nearing_fish(guard, sim.state.species, ids, step_tried(sim, trial, self.dt))
 
     def _room_to_move(self, sim, nb, ids, L, ahead=False):
         """(K,) bool: BACK_LENGTHS·L behind the tails of fish ids (K,) (straight bodies), or ahead of their heads,

@@ -73,6 +73,19 @@ SENSE_FISH_M = 0.0005
 TRIAL_REACH = REACH_MARGIN  # margin on the measured step reach: motions started from other poses and speeds
 
 
+def step_tried(sim, trial, dt) -> np.ndarray:
+    """Midline points (K, 17, 3) of the fish of trial (a `FishState.take`, moved by it) after their next step."""
+    propel(sim.table, trial, play(sim.library, sim.table, trial, sim.cruise_id), dt)
+    return pose_now(sim.table, sim.library, trial)
+
+
+def nearing_fish(guard, species, ids, points) -> np.ndarray:
+    """(K,) bool: would fish ids (K,) with midline points points (K, 17, 3), every other fish as checked last, lie
+    nearer another body than SENSE_FISH_M and nearer than now — held by the rail's trial step?"""
+    g = guard.gaps_if(species, ids, points)
+    return (g < SENSE_FISH_M) & (g < guard.body_gap[ids])
+
+
 @numba.njit(cache=True)
 def _windows(ids, go, position, forward, backing, length, on_path, path, arc, path_s, paths, span, extension):
     """Control points (K, 4, 3), Bezier span (K, 2) and straight extension (K,) of the next go (K,) m of fish ids.
@@ -252,16 +265,13 @@ class Rail:
         if len(ids) == 0:
             return
         self.tried += len(ids)
-        trial = st.take(ids)
-        propel(sim.table, trial, play(sim.library, sim.table, trial, sim.cruise_id), dt)
-        points = pose_now(sim.table, sim.library, trial)
+        points = step_tried(sim, st.take(ids), dt)
         c = guard.world_clearance_of(points)
         near_world = (c < SENSE_WORLD_M) & (c < guard.body_clearance[ids])
         moving = np.ones(len(ids), bool)
         while moving.any():
             m = np.flatnonzero(moving)
-            g = guard.gaps_if(st.species, ids[m], points[m])
-            near_fish = (g < SENSE_FISH_M) & (g < guard.body_gap[ids[m]])
+            near_fish = nearing_fish(guard, st.species, ids[m], points[m])
             hold = near_world[m] | near_fish
             if not hold.any():
                 break
