@@ -315,12 +315,12 @@ def test_a_fin_move_the_rail_would_hold_at_once_is_foreseen(tank_run, head_x, ga
     assert bool(brain.rail.held_at[0] == sim.steps - 1) == held and (brain.rail.held > holds) == held
 
 
-@pytest.mark.parametrize("seed, most", [(8, 250), (4, 220)])
+@pytest.mark.parametrize("seed, most", [(8, 160), (4, 150)])
 def test_a_fish_whose_head_lies_against_a_flank_creeps_on_rather_than_backing_into_it(tmp_path, seed, most):
     """The mixed tank (below), 20 s. Seed 8: a goldfish whose head's side lay 0.5 mm from an eel's flank backed
-    off at every decision, held at once each time, 295 of the run's 321 holds; not backing off where that would be
-    held, 178; creeping on instead, 194. Seed 4 (eels among eels): 164; not backing off where held, 277;
-    creeping on instead, 164."""
+    off at every decision, held at once each time, 295 of the run's 321 holds. A fish backs off (or creeps) only
+    where the rail would not hold that at once: 123 (194 where only `_one_at_a_time` foresaw it, creeping on
+    instead). Seed 4 (eels among eels): 164 before, 125 now (164 so)."""
     sim = _mixed_tank_run(tmp_path, seed=seed)
     assert sim.brain.rail.held < most
     _no_violations(sim)

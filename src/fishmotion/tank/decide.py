@@ -737,14 +737,14 @@ class Brain:
         # out of tries, held by fish, its last fin moves held at once: it waits (below) instead of moving so again
         capped = resting & (self.tries[ids] >= MAX_TRIES) & by_fish & (self.fin_moves_held[ids] >= MAX_FIN_MOVES_HELD)
         if out_of_tries.any() and self.creep_stage is not None:
-            creep[out_of_tries] = self._room_to_move(sim, nb, ids[out_of_tries], L[out_of_tries], ahead=True) & \
+            creep[out_of_tries] = self._free_to_fin(sim, nb, ids[out_of_tries], L[out_of_tries], creep=True) & \
                 ~capped[out_of_tries]
             tight &= ~creep
             last &= ~creep
             switch &= ~creep
             found &= ~creep
         if tight.any() and self.back_stage is not None:
-            back[tight] = self._room_to_move(sim, nb, ids[tight], L[tight]) & ~capped[tight]
+            back[tight] = self._free_to_fin(sim, nb, ids[tight], L[tight]) & ~capped[tight]
             last &= ~back
             switch &= ~back
             found &= ~back
@@ -765,6 +765,14 @@ class Brain:
         self.backed[ids[back & (self.tries[ids] >= MAX_TRIES)]] = True
         self._back_off(sim, ids[back])
         self._back_off(sim, ids[creep], creep=True)
+
+    def _free_to_fin(self, sim, nb, ids, L, creep=False) -> np.ndarray:
+        """(K,) bool: may fish ids (K,) of lengths L back off (creep on): room behind them (ahead), and a first
+        step the rail would not hold at once (`_fin_move_held`)?"""
+        free = self._room_to_move(sim, nb, ids, L, ahead=creep)
+        if free.any():
+            free[free] = ~self._fin_move_held(sim, ids[free], self.creep_stage if creep else self.back_stage)
+        return free
 
     def _fin_move_held(self, sim, ids, stage) -> np.ndarray:
         """(K,) bool: would the guard rail hold fish ids (K,) at once, backing off or creeping (the brake's stage
