@@ -37,12 +37,12 @@ def put_at_rest(sim, positions, headings_deg) -> None:
     st.on_path[:] = False
 
 
-def mixed_fig13(folder) -> Path:
+def mixed_fig13(folder, behaviour: str = "") -> Path:
     """A scenario file in folder: paper-fig13's tank and world with 30 trout, 8 eels and 30 goldfish placed at
-    random (a mixed tank in which long eels and short fish meet)."""
+    random (a mixed tank in which long eels and short fish meet); behaviour: [behaviour] lines added."""
     from fishmotion.tank.scenario import _scenarios_dir
 
-    fig13 = (_scenarios_dir() / "paper-fig13.toml").read_text()
+    fig13 = (_scenarios_dir() / "paper-fig13.toml").read_text().replace("[behaviour]", "[behaviour]\n" + behaviour, 1)
     path = Path(folder) / "mixed.toml"
     path.write_text(fig13[:fig13.index("[[fish]]")] + "".join(
         f'[[fish]]\nspecies = "{name}"\ncount = {count}\n'

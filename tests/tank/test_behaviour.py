@@ -258,7 +258,6 @@ def test_a_start_undone_leaves_the_fish_as_it_was_but_backed(tank_run):
     brain, st = sim.brain, sim.state
     ids = np.array([3, 1, 2, 0])  # the fish at rest, in the order a decision lists them
     brain.tries[:] = [2, 1, 3, 1]
-    brain.finned[:] = [True, False, True, False]
     brain.taken[:] = [4, -1, 2, 5]
     brain.straight_from[:] = st.position + 0.01
     state = {f.name: np.copy(getattr(st, f.name)) for f in fields(st)}
@@ -319,7 +318,7 @@ def test_a_fin_move_the_rail_would_hold_at_once_is_foreseen(tank_run, head_x, ga
 def test_a_fish_whose_head_lies_against_a_flank_creeps_on_rather_than_backing_into_it(tmp_path, seed, most):
     """The mixed tank (below), 20 s. Seed 8: a goldfish whose head's side lay 0.5 mm from an eel's flank backed
     off at every decision, held at once each time, 295 of the run's 321 holds. A fish backs off (or creeps) only
-    where the rail would not hold that at once: 123 (194 where only `_one_at_a_time` foresaw it, creeping on
+    where the rail would not hold that at once: 102 (194 where only `_one_at_a_time` foresaw it, creeping on
     instead). Seed 4 (eels among eels): 164 before, 125 now (164 so)."""
     sim = _mixed_tank_run(tmp_path, seed=seed)
     assert sim.brain.rail.held < most
@@ -509,11 +508,11 @@ def test_out_of_tries_with_no_room_behind_a_fish_held_by_fish_waits(tank_run):
     assert (st.motion[0], st.stage[0]) != rest  # tried again
 
 
-def _mixed_tank_run(folder, seed, seconds=20.0):
-    """The mixed tank (`mixed_fig13`) run for seconds at 30 fps's step."""
+def _mixed_tank_run(folder, seed, seconds=20.0, behaviour=""):
+    """The mixed tank (`mixed_fig13`, with behaviour's lines) run for seconds at 30 fps's step."""
     from fishmotion.simulation import step_size
 
-    sim = tank_simulation(load_scenario(mixed_fig13(folder), seed=seed))
+    sim = tank_simulation(load_scenario(mixed_fig13(folder, behaviour), seed=seed))
     dt, _ = step_size(30.0)
     for _ in range(int(round(seconds / dt))):
         sim.step(dt)
@@ -532,10 +531,11 @@ def test_eels_trout_and_goldfish_at_rest_in_contact_get_apart(tmp_path):
 
 
 def test_an_eel_whose_fin_moves_are_held_at_once_waits_instead(tmp_path):
-    """The mixed tank (as above), seed 1, 20 s: an eel at rest 10 mm from a trout at rest crept, swam on and swam on,
-    each start held at once, for 6 s (130 of the run's 149 holds). After MAX_FIN_MOVES_HELD fin moves held at once
-    it waits instead: 38 holds (26 with climbing turns and the climbing step)."""
-    sim = _mixed_tank_run(tmp_path, seed=1)
+    """The mixed tank (as above) with level turns, seed 1, 20 s: an eel at rest 10 mm from a trout at rest crept,
+    swam on and swam on, each start held at once, for 6 s (130 of the run's 149 holds). It waited instead once two
+    fin moves had been held at once (38 holds); now it backs off or creeps only where the rail would not hold that
+    at once (`Brain._free_to_fin`), and waits otherwise: 34 (26 with climbing turns)."""
+    sim = _mixed_tank_run(tmp_path, seed=1, behaviour="turns_climb = false")
     assert sim.brain.rail.held < 100
     _no_violations(sim)
 

@@ -95,12 +95,6 @@ BACK_FISH_M = 0.005
 # next, where it can. (Counting last resorts only, two eels at rest 0.2 m apart, each free by the sweep of the one
 # that looks past the other, were held together every 0.05 s for 12 s)
 MAX_TRIES = 3
-# One that has had MAX_FIN_MOVES_HELD back-offs or creeps held at once since it last swam on or waited (others between
-# them or not, from `Brain._one_at_a_time` too) does not back off or creep again once out of tries and held by fish:
-# it waits (`WAIT_S`) as one with no room to move does. Backing off (or
-# creeping), swimming on and swimming on, each held at once, an eel whose tail lay 8 mm from another's at rest was
-# held 201 times in 15 s (an eel 10 mm from a trout at rest, creeping, 130 times in 6 s)
-MAX_FIN_MOVES_HELD = 2
 # One out of tries with no room behind it to back off, held by fish (not the world) on its last try, waits at rest
 # this long, longer by its rank's share of it (no two wait alike), its tries begun again: the fish it was held by
 # get away meanwhile (a back-off runs 1 s). Trying on, an eel at rest 0.16 m from a wall swung its tail into a
@@ -174,14 +168,13 @@ def _started(st, ids, before) -> np.ndarray:
 class AsBefore:
     """Fish as they were before this decision's starts: their state (a `FishState.take`) and what the brain keeps
     of each that a start changes, so that a start undone (`Brain._undo`) leaves no trace but one: the fish waits
-    as it was (left with its start's step and kind, a fish that waited would count its next hold as a start held
-    at once, and one that had backed off would lose the count of its fin moves held)."""
+    as it was (left with its start's step, a fish that waited would count its next hold as a start held at once)."""
 
     # Not `backed`: a back-off out of tries that another fish's turn undid still counts, and out of tries again the
     # fish creeps or waits (`_avoid`) rather than backing off afresh (restoring it, the mixed tank's seeds 1-10 held
     # 604 times in 20 s, not 552, with level turns: seed 3's goldfish backed off and was undone over and over,
     # 133 -> 244, seed 8 89 -> 27; with climbing turns and the climbing step 878, not 799)
-    KEPT = ("tries", "started_at", "finned", "taken", "straight_from")
+    KEPT = ("tries", "started_at", "taken", "straight_from")
     state: object
     brain: dict
 
@@ -255,8 +248,6 @@ class Brain:
         self.hold_seen = np.full(n, -1, np.int64)  # the step of the last hold each fish's tries counted
         self.wait_until = np.zeros(n, np.int64)  # the step each fish waits at rest until (`WAIT_S`)
         self.backed = np.zeros(n, bool)  # backed off out of tries since it last swam on (`Brain._avoid`)
-        self.finned = np.zeros(n, bool)  # its last start was a back-off or a creep
-        self.fin_moves_held = np.zeros(n, np.int64)  # its back-offs and creeps held at once since it swam or waited
         self.rail = Rail(self.world, self.ids["brake"], self.rest_stage)
 
     def __call__(self, sim, dt) -> None:
@@ -299,13 +290,11 @@ class Brain:
         worked = ~resting & ((sim.steps - self.started_at[idx]) * self.dt > HELD_AT_ONCE_S)
         self.tries[idx[worked]] = 0  # swimming again: its last start was not held at once
         self.backed[idx[worked]] = False
-        self.fin_moves_held[idx[worked]] = 0
         held = self.hold_seen[idx] if self.rail.held_at is None else self.rail.held_at[idx]  # (none before a step)
         since = held - self.started_at[idx]  # steps from its start to its last hold
         held_once = resting & (held > self.hold_seen[idx]) & (since >= 0) & (since * self.dt <= HELD_AT_ONCE_S)
         self.hold_seen[idx] = held
         self.tries[idx[held_once]] = np.minimum(self.tries[idx[held_once]] + 1, MAX_TRIES)
-        self.fin_moves_held[idx[held_once & self.finned[idx]]] += 1
         at_rest = idx[resting]
         before = AsBefore.of(st, self, at_rest)  # for `_one_at_a_time` and `_touching_wait`
         # a fish at rest looks as far as it will once cruising: else it swims on, is blocked a moment later and
@@ -495,7 +484,6 @@ class Brain:
         if len(ids):
             enter(sim.library, sim.state, ids, self.ids["brake"], self.creep_stage if creep else self.back_stage)
             self.started_at[ids] = sim.steps  # a start like any other: held at once, it counts as a try
-            self.finned[ids] = True
             self.taken[ids] = -1
             self.chosen[self.fin_moves[self.creep_stage if creep else self.back_stage]] += len(ids)
             self.tries[ids] = 0
@@ -558,7 +546,6 @@ class Brain:
         start_motion_of(sim.library, sim.table, st, ids, motion_id, *args, **kw)
         self.taken[ids] = -1  # (`_start` sets the candidate)
         self.started_at[ids] = sim.steps
-        self.finned[ids] = False
         self.nb.restarted(ids)
 
     def _begin(self, sim, ids, name):
@@ -734,17 +721,14 @@ class Brain:
         creep = np.zeros(len(ids), bool)
         by_fish = ~self.rail.held_by_world[ids] if self.rail.held_by_world is not None else np.zeros(len(ids), bool)
         out_of_tries = tight & resting & (self.tries[ids] >= MAX_TRIES) & by_fish & self.backed[ids]
-        # out of tries, held by fish, its last fin moves held at once: it waits (below) instead of moving so again
-        capped = resting & (self.tries[ids] >= MAX_TRIES) & by_fish & (self.fin_moves_held[ids] >= MAX_FIN_MOVES_HELD)
         if out_of_tries.any() and self.creep_stage is not None:
-            creep[out_of_tries] = self._free_to_fin(sim, nb, ids[out_of_tries], L[out_of_tries], creep=True) & \
-                ~capped[out_of_tries]
+            creep[out_of_tries] = self._free_to_fin(sim, nb, ids[out_of_tries], L[out_of_tries], creep=True)
             tight &= ~creep
             last &= ~creep
             switch &= ~creep
             found &= ~creep
         if tight.any() and self.back_stage is not None:
-            back[tight] = self._free_to_fin(sim, nb, ids[tight], L[tight]) & ~capped[tight]
+            back[tight] = self._free_to_fin(sim, nb, ids[tight], L[tight])
             last &= ~back
             switch &= ~back
             found &= ~back
@@ -754,7 +738,6 @@ class Brain:
             switch &= ~wait
             found &= ~wait
             self.tries[ids[wait]] = 0
-            self.fin_moves_held[ids[wait]] = 0
             self.wait_until[ids[wait]] = sim.steps + np.round(WAIT_S * (1.0 + self.rank[ids[wait]] / len(self.rank)) /
                                                               self.dt).astype(np.int64)
             self.waits += int(wait.sum())
