@@ -33,7 +33,8 @@ from .state import ARC_SAMPLES
 
 PARALLEL_ARC_PATHS = 64  # paths from which arc tables are made on every core
 
-PATH_MOTIONS = ("c-turn", "l-turn", "s-turn", "ascend", "descend")
+TURN_MOTIONS = ("c-turn", "l-turn", "s-turn")
+PATH_MOTIONS = (*TURN_MOTIONS, "ascend", "descend")
 DEFAULT_ANGLE_DEG = {"c-turn": 120.0, "l-turn": 90.0}
 L_TURN_RANGE_DEG = (45.0, 120.0)  # an L-turn's angles (a C-turn's go from 1° to its species' max_turn_deg)
 STEEP_REACH = 4.0 / 3.0  # a sharp climb's forward run per metre climbed: its slope at the middle is 1.5·h/reach
@@ -41,7 +42,6 @@ MAX_OFFSET_M = 100.0  # sideways offset of an S-turn, or height of a climb or di
 # The most a turn climbs or dives, in body lengths: rising one length, a trout's 120° C-turn pitches to 49°, an eel's
 # 180° to 73° (README, Turn paths)
 MAX_TURN_RISE_LENGTHS = 1.0
-TURN_MOTIONS = ("c-turn", "l-turn", "s-turn")
 
 
 def _rotate_about_up(v, angle):
