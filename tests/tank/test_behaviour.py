@@ -314,6 +314,65 @@ def test_a_fin_move_the_rail_would_hold_at_once_is_foreseen(tank_run, head_x, ga
     assert bool(brain.rail.held_at[0] == sim.steps - 1) == held and (brain.rail.held > holds) == held
 
 
+@pytest.mark.parametrize("gap_mm, stage, held", [(1.05, "back", True), (1.05, "creep", False), (5.0, "back", False)])
+def test_a_fin_move_the_rail_would_hold_at_once_by_the_world_is_foreseen(tank_run, gap_mm, stage, held):
+    """A trout at rest heading +x, its tail gap_mm from the wall at x = 0. `Brain._fin_move_held` foresees whether
+    the rail holds it at once as it backs off (toward the wall) or creeps (away): it does as foreseen, in each
+    case — backing off from 1.05 mm it is held (its first step comes within the rail's 1 mm), from 5 mm not."""
+
+    def by_the_wall(sim, x=0.13):
+        put_at_rest(sim, [[x, 0.6, 0.75]], [0.0])
+
+    sim, _ = tank_run(parked(1), seconds=0.005, setup=by_the_wall)  # one step: the brain set up
+    x = 0.13
+    for _ in range(4):  # moved along x until its body lies gap_mm from the wall, as the guard measures it
+        by_the_wall(sim, x)
+        sim.guard(sim, 1 / 200)
+        x -= sim.guard.body_clearance[0] - gap_mm / 1000
+    assert sim.guard.body_clearance[0] == pytest.approx(gap_mm / 1000, abs=1e-6)
+    brain = sim.brain
+    creep = stage == "creep"
+    foreseen = brain._fin_move_held(sim, np.array([0]), brain.creep_stage if creep else brain.back_stage)
+    assert bool(foreseen[0]) is held
+    holds = brain.rail.held
+    brain._back_off(sim, np.array([0]), creep=creep)
+    sim.step(1 / 200)
+    assert bool(brain.rail.held_at[0] == sim.steps - 1) == held and (brain.rail.held > holds) == held
+    assert brain.rail.held_for["world"] == int(held)
+
+
+@pytest.mark.parametrize("tries", [2, 3])
+def test_out_of_tries_by_the_world_with_no_back_off_free_a_fish_creeps_on(tank_run, tries):
+    """A trout at rest heading +x, its tail 1.05 mm from the wall at x = 0 (backing off, it would be held at once),
+    its last MAX_TRIES starts held at once by the world: it creeps forward on its fins, its pose held. With a try
+    left it takes a candidate instead (an eel held pitched over a cube's edge, its tail 1.3 mm from the cube, was
+    held at once on every start and back-off from 19.8 s to the end of a 30 s run)."""
+    from fishmotion.tank.decide import MAX_TRIES
+
+    def by_the_wall(sim, x=0.13):
+        put_at_rest(sim, [[x, 0.6, 0.75]], [0.0])
+
+    sim, _ = tank_run(parked(1), seconds=0.005, setup=by_the_wall)  # one step: the brain set up
+    x = 0.13
+    for _ in range(4):  # moved along x until its body lies 1.05 mm from the wall, as the guard measures it
+        by_the_wall(sim, x)
+        sim.guard(sim, 1 / 200)
+        x -= sim.guard.body_clearance[0] - 1.05e-3
+    brain, lib, st = sim.brain, sim.library, sim.state
+    assert brain._fin_move_held(sim, np.array([0]), brain.back_stage)[0]
+    brain.tries[0] = tries if tries < MAX_TRIES else MAX_TRIES
+    brain.rail.held_by_world[0] = True
+    brain.slot[0] = sim.steps % brain.every  # it decides at the next step
+    turns = sum(brain.chosen[k] for k in ("c-turn", "l-turn", "s-turn"))
+    sim.step(1 / 200)
+    creeping = st.motion[0] == lib.id("brake") and st.stage[0] == brain.creep_stage
+    assert creeping == (tries >= MAX_TRIES)
+    if creeping:
+        assert brain.chosen["creep"] == 1 and brain.tries[0] == 0
+    else:  # a candidate started (an S-turn: its first step held again by the wall, one more try)
+        assert sum(brain.chosen[k] for k in ("c-turn", "l-turn", "s-turn")) == turns + 1 and brain.chosen["creep"] == 0
+
+
 @pytest.mark.parametrize("seed, most", [(8, 160), (4, 150)])
 def test_a_fish_whose_head_lies_against_a_flank_creeps_on_rather_than_backing_into_it(tmp_path, seed, most):
     """The mixed tank (below), 20 s. Seed 8: a goldfish whose head's side lay 0.5 mm from an eel's flank backed
@@ -478,6 +537,31 @@ def test_swimming_on_from_rest_held_at_once_is_a_try(tank_run, tries):
         assert brain.tries[0] == tries + 1 and st.motion[0] != lib.id("brake")
     else:
         assert st.motion[0] == lib.id("brake") and st.stage[0] == brain.back_stage
+
+
+@pytest.mark.parametrize("by_world", [True, False])
+def test_swimming_on_from_rest_held_at_once_by_the_world_is_not_tried_again_there(tank_run, by_world):
+    """A trout at rest in open water, at its preferred height, swims on. Held at once by the world (its real body
+    came nearer than the sweep's), swimming on there is refused as though the sweep had found the way blocked: at
+    its next decision it takes another way (an eel held pitched over a cube's edge swam on, held at once, again and
+    again for 7 s). Held by a fish, it swims on again (a try, `MAX_TRIES`)."""
+    from fishmotion.tank.decide import SWAM_ON
+
+    def at_rest(sim):
+        put_at_rest(sim, [[1.5, 0.6, 0.75]], [0.0])
+        sim.brain.setup(sim, 1 / 200)
+        sim.brain.altitude[0] = 0.6 - float(sim.scene.seabed.height_at(np.array([1.5]), np.array([0.75]))[0])
+        sim.brain.slot[0] = 0  # it decides at the first step
+
+    sim, _ = tank_run(parked(1), seconds=0.005, setup=at_rest)
+    brain, lib, st = sim.brain, sim.library, sim.state
+    assert lib.names[st.motion[0]] == "cruise" and brain.taken[0] == SWAM_ON
+    brain.rail._hold(sim, np.array([0]), np.array([by_world]), np.array([not by_world]))  # held at once
+    for _ in range(brain.every):  # to its next decision
+        sim.step(brain.dt)
+    assert brain.no_straight[0] == by_world
+    assert (lib.names[st.motion[0]] == "cruise") != by_world
+    assert brain.tries[0] == 1
 
 
 def test_out_of_tries_with_no_room_behind_a_fish_held_by_fish_waits(tank_run):

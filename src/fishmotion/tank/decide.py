@@ -30,7 +30,7 @@ from ..play import enter, start_motion_of
 from ..propel import arc_lookup
 from ..state import frame_from_forward
 from ..turns import plan_paths
-from .rail import Rail, nearing_fish, step_tried
+from .rail import Rail, nearing_fish, nearing_world, step_tried
 from .sense import Neighbours, build_grid, facing_into, grid_cell_size, straight_paths, sweep
 
 
@@ -115,6 +115,7 @@ BATCH_S = 0.1
 # from where: a trout braking from cruise ran 1.4 L past where it swam on from
 FORGET_LENGTHS = 2.0
 HELD_AT_ONCE_S = 0.1  # a candidate held this soon after its start is refused there
+SWAM_ON = -2  # Brain.taken of a fish that swam on from rest (no candidate: −1)
 # Where turns climb (behaviour.turns_climb), a fish off its preferred height turns and climbs (or dives) toward it
 # at once, by at most this many body lengths (our addition: the paper climbs and dives in motions of their own).
 # A C-turn's rise lies in its short middle edge, so it pitches steepest: the candidates' 135–180° C-turns rising
@@ -232,7 +233,7 @@ class Brain:
         self.candidate_motion = np.array([self.ids[c.motion] for c in self.candidates])
         assert len(self.candidates) < 63  # `refused` holds one bit per candidate
         self.sharp = np.array([c.sharp for c in self.candidates])
-        self.taken = np.full(n, -1, np.int64)  # the candidate each fish's motion was started as (−1: none)
+        self.taken = np.full(n, -1, np.int64)  # the candidate each fish's motion was started as (−1: none; SWAM_ON)
         self.started_at = np.zeros(n, np.int64)  # step each fish's motion was started at
         self.refused = np.zeros(n, np.int64)  # bit c: each fish was held near the world on candidate c at rest
         self.refused_at = np.zeros((n, 3))  # where the first of those was (forgotten FORGET_LENGTHS from there)
@@ -295,6 +296,10 @@ class Brain:
         held_once = resting & (held > self.hold_seen[idx]) & (since >= 0) & (since * self.dt <= HELD_AT_ONCE_S)
         self.hold_seen[idx] = held
         self.tries[idx[held_once]] = np.minimum(self.tries[idx[held_once]] + 1, MAX_TRIES)
+        # swimming on from rest and held at once by the world is blocked there, as if the sweep had found it so (an
+        # eel held pitched 4 mm from a cube swam on and was held at once, and backed off and was held, for 7 s)
+        if self.rail.held_by_world is not None:
+            self.no_straight[idx] |= held_once & (self.taken[idx] == SWAM_ON) & self.rail.held_by_world[idx]
         at_rest = idx[resting]
         before = AsBefore.of(st, self, at_rest)  # for `_one_at_a_time` and `_touching_wait`
         # a fish at rest looks as far as it will once cruising: else it swims on, is blocked a moment later and
@@ -340,6 +345,7 @@ class Brain:
             (self.tries[idx] < MAX_TRIES)
         if resume.any():
             self._start_motion(sim, idx[resume], self.ids["cruise"])
+            self.taken[idx[resume]] = SWAM_ON
             self.straight_from[idx[resume]] = st.position[idx[resume]]
             self.chosen["cruise"] += int(resume.sum())
         blocked = ~clear | (resting & ~resume)
@@ -732,6 +738,16 @@ class Brain:
             last &= ~back
             switch &= ~back
             found &= ~back
+        # out of tries held by the world, no back-off free (it would back into the world, or be held at once): it
+        # creeps forward, its pose held, where that is free, its tail following its body out of the contact (an eel
+        # held pitched over a cube's edge, its tail 1.3 mm from the cube, was held at once on every start, swimming
+        # on, turning, backing off, from 19.8 s to the end of a 30 s three-species run)
+        walled = tight & ~back & resting & (self.tries[ids] >= MAX_TRIES) & ~by_fish
+        if walled.any() and self.creep_stage is not None:
+            creep[walled] = self._free_to_fin(sim, nb, ids[walled], L[walled], creep=True)
+            last &= ~creep
+            switch &= ~creep
+            found &= ~creep
         wait = resting & ~back & ~creep & (self.tries[ids] >= MAX_TRIES) & by_fish
         if wait.any():
             last &= ~wait
@@ -759,16 +775,19 @@ class Brain:
 
     def _fin_move_held(self, sim, ids, stage) -> np.ndarray:
         """(K,) bool: would the guard rail hold fish ids (K,) at once, backing off or creeping (the brake's stage
-        stage), as its body came nearer another's (`rail.nearing_fish`)? A head whose side lies against another
-        body does not back out of it: the body behind the head, wider, moves into the contact (a goldfish's head
-        0.5 mm from an eel's flank came 0.005 mm nearer at the first step of backing; held at once at every
-        decision, it made 295 of the mixed tank's 321 holds in 20 s at seed 8); creeping on, it kept its gap."""
+        stage), as its body came nearer another's (`rail.nearing_fish`) or the world (`rail.nearing_world`: an eel
+        held pitched 3 mm from a cube backed off 70 times in 7 s, each held at once)? A head whose side lies
+        against another body does not back out of it: the body behind the head, wider, moves into the contact (a
+        goldfish's head 0.5 mm from an eel's flank came 0.005 mm nearer at the first step of backing; held at once
+        at every decision, it made 295 of the mixed tank's 321 holds in 20 s at seed 8); creeping on, it kept its
+        gap."""
         guard = getattr(sim, "guard", None)
         if guard is None or guard.points is None:
             return np.zeros(len(ids), bool)
         trial = sim.state.take(ids)
         enter(sim.library, trial, np.arange(len(ids)), self.ids["brake"], stage)
-        return nearing_fish(guard, sim.state.species, ids, step_tried(sim, trial, self.dt))
+        points = step_tried(sim, trial, self.dt)
+        return nearing_fish(guard, sim.state.species, ids, points) | nearing_world(guard, ids, points)
 
     def _room_to_move(self, sim, nb, ids, L, ahead=False):
         """(K,) bool: BACK_LENGTHS·L behind the tails of fish ids (K,) (straight bodies), or ahead of their heads,

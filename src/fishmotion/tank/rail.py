@@ -79,6 +79,13 @@ def step_tried(sim, trial, dt) -> np.ndarray:
     return pose_now(sim.table, sim.library, trial)
 
 
+def nearing_world(guard, ids, points) -> np.ndarray:
+    """(K,) bool: would fish ids (K,) with midline points points (K, 17, 3) lie nearer the world than SENSE_WORLD_M
+    and nearer than now — held by the rail's trial step?"""
+    c = guard.world_clearance_of(points)
+    return (c < SENSE_WORLD_M) & (c < guard.body_clearance[ids])
+
+
 def nearing_fish(guard, species, ids, points) -> np.ndarray:
     """(K,) bool: would fish ids (K,) with midline points points (K, 17, 3), every other fish as checked last, lie
     nearer another body than SENSE_FISH_M and nearer than now — held by the rail's trial step?"""
@@ -266,8 +273,7 @@ class Rail:
             return
         self.tried += len(ids)
         points = step_tried(sim, st.take(ids), dt)
-        c = guard.world_clearance_of(points)
-        near_world = (c < SENSE_WORLD_M) & (c < guard.body_clearance[ids])
+        near_world = nearing_world(guard, ids, points)
         moving = np.ones(len(ids), bool)
         while moving.any():
             m = np.flatnonzero(moving)
