@@ -262,7 +262,8 @@ def test_a_start_undone_leaves_the_fish_as_it_was_but_backed(tank_run):
     brain.straight_from[:] = st.position + 0.01
     state = {f.name: np.copy(getattr(st, f.name)) for f in fields(st)}
     per_fish = {name: np.copy(value) for name, value in vars(brain).items()
-                if isinstance(value, np.ndarray) and len(value) == st.n and name not in ("slot", "rank", "altitude")}
+                if isinstance(value, np.ndarray) and len(value) == st.n
+                and name not in ("slot", "rank", "altitude", "placed_altitude")}
     chosen = dict(brain.chosen)
     before = AsBefore.of(st, brain, ids)
     brain._start_motion(sim, np.array([0, 3]), brain.ids["cruise"])  # swims on, as `_decide` counts it
@@ -304,6 +305,12 @@ def test_a_fin_move_the_rail_would_hold_at_once_is_foreseen(tank_run, head_x, ga
         sim.guard(sim, 1 / 200)
         dz -= sim.guard.body_gap[0] - gap_mm / 1000
     assert sim.guard.body_gap[0] == pytest.approx(gap_mm / 1000, abs=1e-6)
+    _fin_move_as_foreseen(sim, stage, held)
+
+
+def _fin_move_as_foreseen(sim, stage, held):
+    """Fish 0 at rest: `Brain._fin_move_held` foresees a hold of its back-off (or creep) as held says, and the
+    rail then holds it at its first step as foreseen."""
     brain = sim.brain
     creep = stage == "creep"
     foreseen = brain._fin_move_held(sim, np.array([0]), brain.creep_stage if creep else brain.back_stage)
@@ -312,6 +319,23 @@ def test_a_fin_move_the_rail_would_hold_at_once_is_foreseen(tank_run, head_x, ga
     brain._back_off(sim, np.array([0]), creep=creep)
     sim.step(1 / 200)
     assert bool(brain.rail.held_at[0] == sim.steps - 1) == held and (brain.rail.held > holds) == held
+
+
+def _trout_at_rest_by_the_wall(tank_run, gap_m):
+    """A trout at rest heading +x, its tail gap_m from the wall at x = 0 as the guard measures it, after a first
+    step (the brain set up)."""
+
+    def by_the_wall(sim, x=0.13):
+        put_at_rest(sim, [[x, 0.6, 0.75]], [0.0])
+
+    sim, _ = tank_run(parked(1), seconds=0.005, setup=by_the_wall)
+    x = 0.13
+    for _ in range(4):  # moved along x until its body lies gap_m from the wall
+        by_the_wall(sim, x)
+        sim.guard(sim, 1 / 200)
+        x -= sim.guard.body_clearance[0] - gap_m
+    assert sim.guard.body_clearance[0] == pytest.approx(gap_m, abs=1e-6)
+    return sim
 
 
 @pytest.mark.parametrize("gap_mm, stage, held", [(1.05, "back", True), (1.05, "creep", False), (5.0, "back", False)])
@@ -319,26 +343,9 @@ def test_a_fin_move_the_rail_would_hold_at_once_by_the_world_is_foreseen(tank_ru
     """A trout at rest heading +x, its tail gap_mm from the wall at x = 0. `Brain._fin_move_held` foresees whether
     the rail holds it at once as it backs off (toward the wall) or creeps (away): it does as foreseen, in each
     case — backing off from 1.05 mm it is held (its first step comes within the rail's 1 mm), from 5 mm not."""
-
-    def by_the_wall(sim, x=0.13):
-        put_at_rest(sim, [[x, 0.6, 0.75]], [0.0])
-
-    sim, _ = tank_run(parked(1), seconds=0.005, setup=by_the_wall)  # one step: the brain set up
-    x = 0.13
-    for _ in range(4):  # moved along x until its body lies gap_mm from the wall, as the guard measures it
-        by_the_wall(sim, x)
-        sim.guard(sim, 1 / 200)
-        x -= sim.guard.body_clearance[0] - gap_mm / 1000
-    assert sim.guard.body_clearance[0] == pytest.approx(gap_mm / 1000, abs=1e-6)
-    brain = sim.brain
-    creep = stage == "creep"
-    foreseen = brain._fin_move_held(sim, np.array([0]), brain.creep_stage if creep else brain.back_stage)
-    assert bool(foreseen[0]) is held
-    holds = brain.rail.held
-    brain._back_off(sim, np.array([0]), creep=creep)
-    sim.step(1 / 200)
-    assert bool(brain.rail.held_at[0] == sim.steps - 1) == held and (brain.rail.held > holds) == held
-    assert brain.rail.held_for["world"] == int(held)
+    sim = _trout_at_rest_by_the_wall(tank_run, gap_mm / 1000)
+    _fin_move_as_foreseen(sim, stage, held)
+    assert sim.brain.rail.held_for["world"] == int(held)
 
 
 @pytest.mark.parametrize("tries", [2, 3])
@@ -349,15 +356,7 @@ def test_out_of_tries_by_the_world_with_no_back_off_free_a_fish_creeps_on(tank_r
     held at once on every start and back-off from 19.8 s to the end of a 30 s run)."""
     from fishmotion.tank.decide import MAX_TRIES
 
-    def by_the_wall(sim, x=0.13):
-        put_at_rest(sim, [[x, 0.6, 0.75]], [0.0])
-
-    sim, _ = tank_run(parked(1), seconds=0.005, setup=by_the_wall)  # one step: the brain set up
-    x = 0.13
-    for _ in range(4):  # moved along x until its body lies 1.05 mm from the wall, as the guard measures it
-        by_the_wall(sim, x)
-        sim.guard(sim, 1 / 200)
-        x -= sim.guard.body_clearance[0] - 1.05e-3
+    sim = _trout_at_rest_by_the_wall(tank_run, 1.05e-3)
     brain, lib, st = sim.brain, sim.library, sim.state
     assert brain._fin_move_held(sim, np.array([0]), brain.back_stage)[0]
     brain.tries[0] = tries if tries < MAX_TRIES else MAX_TRIES
@@ -537,6 +536,32 @@ def test_swimming_on_from_rest_held_at_once_is_a_try(tank_run, tries):
         assert brain.tries[0] == tries + 1 and st.motion[0] != lib.id("brake")
     else:
         assert st.motion[0] == lib.id("brake") and st.stage[0] == brain.back_stage
+
+
+@pytest.mark.parametrize("wall_m", [0.14, 0.05])
+def test_a_fish_at_rest_beside_a_wall_with_room_swims_on_along_it(tank_run, wall_m):
+    """An eel at rest, its head wall_m from the wall at x = 3 and heading along it, a little away (its tail 4 cm
+    nearer than its head). The straight run ahead asks its tail 6 cm more for the beat (TAIL_SWING), which it
+    lacks where it lies now; where its body has the room it asks of the world (14 cm) that does not block the way
+    ahead, swept again from a body length on, and it swims on. (An eel so placed in three-species backed off 2 cm
+    at a time for 30 s.) With its body nearer than it asks (5 cm), it takes its own ways out."""
+    from fishmotion.tank.decide import SWAM_ON
+
+    def at_rest(sim):
+        put_at_rest(sim, [[3.0 - wall_m, 0.6, 0.8]], [-97.5])
+        sim.brain.setup(sim, 1 / 200)
+        sim.brain.altitude[0] = 0.6 - float(sim.scene.seabed.height_at(np.array([3.0 - wall_m]), np.array([0.8]))[0])
+        sim.brain.slot[0] = 1  # it decides at the second step, once the guard has measured it
+
+    sim, _ = tank_run("""
+[[fish]]
+species = "european-eel"
+positions = [[1.5, 0.6, 0.8]]
+""", seconds=0.01, setup=at_rest)
+    brain, lib, st = sim.brain, sim.library, sim.state
+    need_w = brain.params.clearance_lengths * sim.table.length_m[0] + brain.params.clearance_m
+    assert (sim.guard.body_clearance[0] >= need_w) == (wall_m > 0.1)
+    assert (lib.names[st.motion[0]] == "cruise" and brain.taken[0] == SWAM_ON) == (wall_m > 0.1)
 
 
 @pytest.mark.parametrize("by_world", [True, False])

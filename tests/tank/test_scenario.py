@@ -64,6 +64,49 @@ def test_placement_reports_its_rounds():
     np.testing.assert_array_equal(sc.position, load_scenario("paper-fig13", fish=200, seed=1).position)
 
 
+def test_fish_placed_at_random_start_at_the_heights_they_prefer():
+    """Random fish are placed at a height above the bed drawn from behaviour.altitude_m, as much of it as each
+    species can reach (2 body lengths below the surface over the bed's lowest point), and prefer that height: no
+    fish starts climbing or diving toward a height drawn apart from where it was placed. three-species' eels
+    (0.3 m) reach 2.4 - 0.6 - 0.08 = 1.72 m of its 0.2-1.8; its trout and goldfish all of it."""
+    from fishmotion.tank import tank_simulation
+
+    sc = load_scenario("three-species", seed=2)
+    length = np.array([0.105, 0.3, 0.08])[sc.species]  # trout, eel, goldfish
+    lo, hi = sc.world.preferred_heights(sc.model.behaviour.altitude_m, length)
+    assert lo == 0.2 and np.allclose(np.unique(hi), [1.72, 1.8])
+    assert np.allclose(hi[sc.species == 1], 2.4 - 2 * 0.3 - 0.08)
+    bed = sc.world.seabed.height_at(sc.position[:, 0], sc.position[:, 2])
+    above = sc.position[:, 1] - bed
+    assert np.all(above >= lo - 1e-12) and np.all(above <= hi + 1e-12)
+    assert np.all(sc.position[:, 1] <= sc.world.size[1] - 2 * length + 1e-12)
+    assert np.ptp(above[sc.species == 1]) > 0.5  # the eels spread over their range, not at one height
+    np.testing.assert_array_equal(sc.altitude, above)
+    sim = tank_simulation(sc)
+    sim.step(1 / 200)
+    np.testing.assert_array_equal(sim.brain.altitude, above)
+
+
+def test_given_fish_and_a_band_with_no_room_draw_their_preferred_heights(tmp_path):
+    """A fish at a given position has its preferred height drawn from the band (nan in Scenario.altitude). Where
+    the band has no room for every random fish (150 trout asked to swim 0.3 m above the bed: one layer), they
+    are placed through the whole water column instead, and draw theirs too."""
+    from fishmotion.tank import tank_simulation
+
+    given = tmp_path / "given.toml"
+    given.write_text(GOOD.replace("count = 5", "positions = [[2.0, 0.6, 0.7], [2.5, 0.9, 1.0]]")
+                     + "[behaviour]\naltitude_m = [0.2, 0.4]\n")
+    crowded = tmp_path / "crowded.toml"
+    crowded.write_text(GOOD.replace("count = 5", "count = 150") + "[behaviour]\naltitude_m = [0.3, 0.3]\n")
+    for path, band in ((given, (0.2, 0.4)), (crowded, (0.3, 0.3))):
+        sc = load_scenario(path)
+        assert np.isnan(sc.altitude).all()
+        sim = tank_simulation(sc)
+        sim.step(1 / 200)
+        assert np.all((sim.brain.altitude >= band[0]) & (sim.brain.altitude <= band[1]))
+    assert np.ptp(sc.position[:, 1]) > 0.5  # the crowded ones: through the column
+
+
 def _segment_distance(a0, a1, b0, b1, samples=201):
     """Distance between segments a0-a1 and b0-b1 (3,) each, by dense sampling of the first against the second:
     never below the exact value."""

@@ -53,7 +53,7 @@ def tank_simulation(scenario: Scenario | str | os.PathLike) -> Simulation:
         speed=table.cruise_speed_mps[scenario.species].copy(),
         phase=rng.uniform(0.0, 2 * np.pi, scenario.n_fish),
     )
-    brain = Brain(scenario.world, scenario.model.behaviour, scenario.seed)
+    brain = Brain(scenario.world, scenario.model.behaviour, scenario.seed, placed_altitude=scenario.altitude)
     guard = Guard.of(scenario.world, table, lib, scenario.model.guarantees.overlap_tolerance_m)
     sim = Simulation(table, lib, state, behaviour=brain, scene=scenario.world, after_step=guard)
     sim.brain, sim.guard = brain, guard

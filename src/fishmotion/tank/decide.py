@@ -197,6 +197,7 @@ class Brain:
     world: object
     params: object  # BehaviourModel
     seed: int
+    placed_altitude: np.ndarray = None  # (N,) m preferred heights above the bed chosen by the placement (nan: none)
     fish_clearance: float = 0.0
     rng: np.random.Generator = None
     chosen: Counter = field(default_factory=Counter)  # motions started, by kind
@@ -223,8 +224,10 @@ class Brain:
         offsets = np.round(np.arange(batches) * self.every / batches).astype(np.int64)
         self.slot = offsets[self.rng.integers(0, batches, n)]
         self.rank = self.rng.permutation(n).astype(float)  # who goes first of two fish at rest in each other's way
-        lo, hi = self.params.altitude_m
+        lo, hi = self.world.preferred_heights(self.params.altitude_m, sim.table.length_m[sim.state.species])
         self.altitude = self.rng.uniform(lo, hi, n)  # (lo ≤ hi: the scenario refuses a reversed range)
+        if self.placed_altitude is not None:  # fish placed at random start at the heights they prefer
+            self.altitude = np.where(np.isnan(self.placed_altitude), self.altitude, self.placed_altitude)
         self.width = np.array([max(max(s.half_width), max(s.half_height)) for s in sim.table.species]) * \
             sim.table.length_m
         lib = sim.library
@@ -320,7 +323,13 @@ class Brain:
         # the world too near only where the body lies now (a tail against the wall behind it) does not block the
         # way ahead: the run is swept again from a body length on, once the body has left where it lies (an eel
         # given 9 mm from the wall behind it braked at once in open water); the rail watches that first length
-        behind = np.flatnonzero(~on & ~resting & (ahead_w < need_w) & (look > L))  # (at rest: its own ways out)
+        # (at rest too, where its body has the room it asks of the world now, as the guard measured it: an eel at
+        # rest 14 cm from a wall, parallel to it, asked 6 cm more at its tail for the beat, and backed off 2 cm at
+        # a time for 30 s; one whose body lies nearer takes its own ways out)
+        guard = getattr(sim, "guard", None)
+        roomy = ~resting if guard is None or guard.body_clearance is None else \
+            ~resting | (guard.body_clearance[idx] >= need_w)
+        behind = np.flatnonzero(~on & roomy & (ahead_w < need_w) & (look > L))
         if len(behind):
             ahead_w[behind] = sweep(self.world, straight_paths(st.position[idx[behind]] + st.forward[idx[behind]] *
                                                                L[behind, None], st.forward[idx[behind]],

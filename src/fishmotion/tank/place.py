@@ -203,10 +203,24 @@ def _overlapping(points, swing, ends_a, ends_b, radius, wide, known, drawn, mids
 _overlapping_serial, _overlapping_parallel = serial_and_parallel(_overlapping)
 
 
-def place_fish(world, groups, names, seed, origin, progress=None, *, tolerance):
-    """(species (N,) int into ``names``, position (N, 3) m, heading (N,) rad) for the scenario's fish groups;
-    ``progress(placed, total)`` after each round of random placement, if given. Given fish may not overlap
-    deeper than ``tolerance`` m (guarantees.overlap_tolerance_m)."""
+def place_fish(world, groups, names, seed, origin, progress=None, *, tolerance, altitude=None):
+    """(species (N,) int into ``names``, position (N, 3) m, heading (N,) rad, banded) for the scenario's fish
+    groups; ``progress(placed, total)`` after each round of random placement, if given. Given fish may not
+    overlap deeper than ``tolerance`` m (guarantees.overlap_tolerance_m).
+
+    altitude (low, high) m: random fish are placed at a height drawn from that range above the sea bed (no
+    higher than 2 body lengths below the surface, where `decide.Brain` aims them), so that they start at the
+    heights they prefer (banded True); where that leaves no room for them all, through the whole water column
+    (banded False)."""
+    if altitude is not None:
+        try:
+            return (*_place(world, groups, names, seed, origin, progress, tolerance, altitude), True)
+        except FishmotionError:  # the band is too crowded (or too near obstacles) for them all
+            pass
+    return (*_place(world, groups, names, seed, origin, progress, tolerance, None), False)
+
+
+def _place(world, groups, names, seed, origin, progress, tolerance, band):
     rng = np.random.default_rng(seed)
     # before any pose is drawn: a hundred million fish would take gigabytes and seconds to be refused
     randomly = [g for g in groups if g.positions is None]
@@ -220,7 +234,7 @@ def place_fish(world, groups, names, seed, origin, progress=None, *, tolerance):
             fixed.append(np.ones(len(p), bool))
             given.append((g_index, g, p, h))
         else:
-            p, h = _draw(world, rng, g.count, length, g.species, f"scenario {origin}: fish[{g_index}]")
+            p, h = _draw(world, rng, g.count, length, g.species, f"scenario {origin}: fish[{g_index}]", band=band)
             fixed.append(np.zeros(len(p), bool))
         species.append(np.full(len(p), sp, np.int64))
         position.append(p)
@@ -236,7 +250,7 @@ def place_fish(world, groups, names, seed, origin, progress=None, *, tolerance):
     heading = np.concatenate(heading)
     lengths = np.array([get_species(n).length_m for n in names])[species]
     return (*_separate(world, rng, species, position, heading, lengths, np.concatenate(fixed), origin, names,
-                       progress=progress),)
+                       progress=progress, band=band),)
 
 
 def check_given(world, groups, origin, *, tolerance):
@@ -416,11 +430,12 @@ def _check_given(world, p, h, name, where):
                               f"{step_m(name) * 1000:.2g} mm for a step); move it or turn it")
 
 
-def _draw(world, rng, count, length, name, where, rounds=60, relaxed=0, partial=False):
+def _draw(world, rng, count, length, name, where, rounds=60, relaxed=0, partial=False, band=None):
     """``count`` random poses of fish of species ``name`` whose straight bodies, and the water straight ahead, have
     ROOM_LENGTHS·L of water around them: AHEAD_STEPS[relaxed]·L ahead, then (for those ``rounds`` rounds of draws
     did not find) each shorter run of AHEAD_STEPS in turn. partial: where fewer are found (but some), those found
-    repeat to make up the count."""
+    repeat to make up the count. band (low, high) m: heads at a height drawn from it above the sea bed, no higher
+    than 2 L below the surface (else anywhere from the bed to the surface)."""
     got_p, got_h = np.zeros((0, 3)), np.zeros(0)
     top = world.size[1]
     for ahead_lengths in AHEAD_STEPS[relaxed:]:
@@ -430,7 +445,10 @@ def _draw(world, rng, count, length, name, where, rounds=60, relaxed=0, partial=
                 break
             m = max(2 * need, 64)
             p = rng.uniform([0, 0, 0], world.size, (m, 3))
-            p[:, 1] = rng.uniform(world.seabed.height_at(p[:, 0], p[:, 2]), top)
+            bed = world.seabed.height_at(p[:, 0], p[:, 2])
+            # (as many draws either way: the stream of the draws after it is the same)
+            p[:, 1] = rng.uniform(bed, top) if band is None else \
+                np.minimum(bed + rng.uniform(*world.preferred_heights(band, length), m), top - 2.0 * length)
             h = rng.uniform(-np.pi, np.pi, m)
             body, f = _body(p, h, np.full(m, length))
             ahead = p[:, None, :] + f[:, None, :] * np.linspace(0.0, ahead_lengths * length, 6)[None, :, None]
@@ -498,7 +516,7 @@ def _first_clear(ids, position, heading, k, lengths, earlier, fronts, tails, mid
 
 
 def _separate(world, rng, species, position, heading, lengths, fixed, origin, names, stall=STALL_ROUNDS,
-              progress=None):
+              progress=None, band=None):
     """Redraw randomly placed fish whose bodies come within GAP_LENGTHS·L of another's, round after round while
     the fewest left to place keeps falling; after ``stall`` rounds without a new fewest the species still crowded
     are redrawn with the next shorter run of clear water ahead (AHEAD_STEPS); after the shortest, each fish still
@@ -560,7 +578,7 @@ def _separate(world, rng, species, position, heading, lengths, fixed, origin, na
             idx = redo[species[redo] == sp]
             k = max(1, min(SEARCH_DRAWS, SEARCH_POSES // len(redo))) if searching else 1
             p, h = _draw(world, rng, k * len(idx), lengths[idx[0]], names[sp], f"scenario {origin}: fish",
-                         relaxed=relaxed[sp], partial=searching)
+                         relaxed=relaxed[sp], partial=searching, band=band)
             if searching:
                 p, h = _first_clear(idx, p, h, k, lengths, earlier, fronts, tails, mids, grid)
             position[idx], heading[idx] = p, h

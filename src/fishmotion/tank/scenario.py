@@ -223,10 +223,12 @@ class Scenario:
 
     ``world`` the `World`; ``species`` (N,) int indexes ``species_names``; ``position`` (N, 3) m the body frames'
     origins (the straight bodies' head tips); ``heading`` (N,) rad; ``model`` the validated `ScenarioModel`;
-    ``seconds``, ``fps``, ``seed`` the run's.
+    ``seconds``, ``fps``, ``seed`` the run's; ``altitude`` (N,) m each fish's preferred height above the sea bed
+    where the placement chose it (the height it was placed at), nan where its position was given.
     """
 
-    def __init__(self, name, model, world, species_names_, species, position, heading, seconds, fps, seed):
+    def __init__(self, name, model, world, species_names_, species, position, heading, seconds, fps, seed,
+                 altitude=None):
         self.name = name
         self.model = model
         self.world = world
@@ -237,6 +239,7 @@ class Scenario:
         self.seconds = seconds
         self.fps = fps
         self.seed = seed
+        self.altitude = np.full(len(species), np.nan) if altitude is None else altitude
 
     @property
     def n_fish(self) -> int:
@@ -518,10 +521,16 @@ def load_scenario(name_or_path="paper-fig13", fish: int | None = None, seconds: 
         groups = [g.model_copy(update={"count": c, "positions": None, "headings_deg": None})
                   for g, c in zip(groups, counts, strict=True)]
     names = tuple(dict.fromkeys(g.species for g in groups))
-    species, position, heading = place_fish(world, groups, names, seed, origin, progress,
-                                            tolerance=model.guarantees.overlap_tolerance_m)
+    species, position, heading, banded = place_fish(world, groups, names, seed, origin, progress,
+                                                    tolerance=model.guarantees.overlap_tolerance_m,
+                                                    altitude=model.behaviour.altitude_m)
     if len(species) == 0:
         raise FishmotionError(f"scenario {origin}: fish: no fish to simulate")
+    # a fish placed at random in the altitude band prefers the height above the bed it was placed at; a given one
+    # (or one placed through the whole water column: the band had no room for all) has its own drawn by the brain
+    random = np.concatenate([np.full(len(g.positions) if g.positions is not None else g.count,
+                                     g.positions is None and banded) for g in groups])
+    altitude = np.where(random, position[:, 1] - world.seabed.height_at(position[:, 0], position[:, 2]), np.nan)
     return Scenario(Path(origin).name.removesuffix(".toml"), model, world, names, species, position, heading,
                     model.run.seconds if seconds is None else float(seconds),
-                    model.run.fps if fps is None else float(fps), seed)
+                    model.run.fps if fps is None else float(fps), seed, altitude)

@@ -150,6 +150,16 @@ class World:
         _clearance_many(p, self, out, what)
         return out, what
 
+    def preferred_heights(self, altitude_m, length) -> tuple[float, np.ndarray]:
+        """(low, high (K,)) m above the sea bed that fish of lengths length (K,) m prefer, of altitude_m (low,
+        high): the part of it they can reach over the bed's lowest point, no higher than 2 body lengths below
+        the surface, where `decide.Brain` aims them (all of it where none is: they swim as high as they may).
+        Clipping each fish's height there instead, the eels of a tank too shallow for their range all took the
+        one height 2 L below the surface, and lay in each other's way."""
+        lo, hi = altitude_m
+        reach = self.size[1] - 2.0 * np.asarray(length, float) - float(self.seabed.heights.min())
+        return lo, np.maximum(lo, np.minimum(hi, reach))
+
     def inside_obstacle(self, points) -> np.ndarray:
         """(M,) index of the obstacle each point (M, 3) lies inside, −1 for none."""
         p = np.asarray(points, float).reshape(-1, 3)
