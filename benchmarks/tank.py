@@ -5,9 +5,9 @@
 
 A tank step is the whole recipe — sense, decide (candidate paths swept against world and neighbours), play,
 propel, and the guarantee checks — with poses computed only at recorded frames (30 fps), timed after the first
-3 s (--settle): freshly placed fish all make their first decision at once, then climb or dive to their
-preferred heights, and only then meet each other as they will go on doing (large-10k: 67 steps/s timed
-after 1 s, 51–55 after 3, 6 and 9 s, in one process). Rows: 100 fish in paper-fig13
+3 s (--settle): freshly placed fish all make their first decision at once, and only then meet each other as
+they will go on doing (large-10k, fish placed at their preferred heights: 101, 75, 66 and 73 steps/s over the
+legs to 1, 3, 6 and 10 s, in one process). Rows: 100 fish in paper-fig13
 (11 cubes); 1k fish in large-10k's tank (44 obstacles, a tenth of its density); 10k in large-10k; 100k in
 large-100k (100 obstacles); the large ones decide ten times a second (their scenario's decision_interval_s).
 Mesa runs its BoidFlockers example (2-D, vision 10, default rules) at the density of its defaults (100 boids
@@ -37,9 +37,9 @@ ROWS = (  # fish, scenario, simulated seconds measured
     (100_000, "large-100k", 0.1),
 )
 
-# simulated seconds run before timing: freshly placed fish all decide at once, then climb or dive to their
-# preferred heights (large-10k: 8,000 climbs and dives in the first 0.5 s, ~1,000 a half second later on); the
-# step costs a quarter more once they meet each other (sessions before the ninth timed after 1 s)
+# simulated seconds run before timing: freshly placed fish all decide at once; the step costs a quarter more once
+# they meet each other (sessions before the ninth timed after 1 s; until the twenty-fifth, placed through the
+# water column, the fish also climbed or dived to their heights first: 8,000 of 10k in large-10k's first 0.5 s)
 SETTLE_S = 3.0
 
 MESA = r"""
