@@ -320,12 +320,12 @@ def tank(scenario_arg, scenario, out, fish, seconds, fps, seed, size, camera):
     if Path(out).suffix.lower() in VIDEO_SUFFIXES:  # drawn and encoded in a process of its own, as the demo's
         options["background"] = True
     sink = exporter_for(out, **options)  # a bad --out is refused before placement
-    with progress_bar("placing", "fish") as placed:
-        sc = load_scenario(scenario, fish=fish, seconds=seconds, seed=seed, fps=fps, progress=placed)
-    check_disk_room(sink, out, sc.n_fish, frame_count(sc.seconds, sc.fps))
-    sim = tank_simulation(sc)
-    t0 = time.perf_counter()
-    with _notes():
+    with _notes():  # (placement too notes: fish placed away from their heights)
+        with progress_bar("placing", "fish") as placed:
+            sc = load_scenario(scenario, fish=fish, seconds=seconds, seed=seed, fps=fps, progress=placed)
+        check_disk_room(sink, out, sc.n_fish, frame_count(sc.seconds, sc.fps))
+        sim = tank_simulation(sc)
+        t0 = time.perf_counter()
         with progress_bar(f"tank {sc.name}") as progress, _writing(out):
             info = sim.run(sc.seconds, sc.fps, [sink], progress=progress, title=f"tank {sc.name}")
         written = _frames_written(out, info.n_frames, sc.fps, tank=True)

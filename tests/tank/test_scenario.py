@@ -87,7 +87,7 @@ def test_fish_placed_at_random_start_at_the_heights_they_prefer():
     np.testing.assert_array_equal(sim.brain.altitude, above)
 
 
-def test_given_fish_and_a_band_with_no_room_draw_their_preferred_heights(tmp_path):
+def test_given_fish_and_a_band_with_no_room_draw_their_preferred_heights(tmp_path, capsys):
     """A fish at a given position has its preferred height drawn from the band (nan in Scenario.altitude). Where
     the band has no room for every random fish (150 trout asked to swim 0.3 m above the bed: one layer), they
     are placed through the whole water column instead, and draw theirs too."""
@@ -98,13 +98,25 @@ def test_given_fish_and_a_band_with_no_room_draw_their_preferred_heights(tmp_pat
                      + "[behaviour]\naltitude_m = [0.2, 0.4]\n")
     crowded = tmp_path / "crowded.toml"
     crowded.write_text(GOOD.replace("count = 5", "count = 150") + "[behaviour]\naltitude_m = [0.3, 0.3]\n")
+    import warnings
+
+    from fishmotion.errors import FishmotionNote
+
     for path, band in ((given, (0.2, 0.4)), (crowded, (0.3, 0.3))):
-        sc = load_scenario(path)
+        with warnings.catch_warnings(record=True) as noted:
+            warnings.simplefilter("always", FishmotionNote)
+            sc = load_scenario(path)
+        # said where it happens: "...: placed through the water column, they climb or dive to their heights first"
+        assert [str(w.message).split(": ", 2)[-1].startswith("no room for every fish placed at random")
+                for w in noted] == ([True] if path == crowded else [])
         assert np.isnan(sc.altitude).all()
         sim = tank_simulation(sc)
         sim.step(1 / 200)
         assert np.all((sim.brain.altitude >= band[0]) & (sim.brain.altitude <= band[1]))
     assert np.ptp(sc.position[:, 1]) > 0.5  # the crowded ones: through the column
+    assert main(["tank", str(crowded), "--out", str(tmp_path / "run.csv"), "--seconds", "0.05"]) == 0
+    err = capsys.readouterr().err
+    assert "\nnote: scenario " in err and "crowded.toml: behaviour.altitude_m: no room for every fish" in err
 
 
 def _segment_distance(a0, a1, b0, b1, samples=201):

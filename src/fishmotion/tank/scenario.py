@@ -14,6 +14,7 @@ import datetime
 import json
 import math
 import tomllib
+import warnings
 from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal
@@ -21,7 +22,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from ..errors import FishmotionError, option, printable, read_user_text
+from ..errors import FishmotionError, FishmotionNote, option, printable, read_user_text
 from ..simulation import check_run, is_whole, run_problem
 from ..species import get_species, species_names
 from .sense import MAX_CELLS
@@ -526,6 +527,10 @@ def load_scenario(name_or_path="paper-fig13", fish: int | None = None, seconds: 
                                                     altitude=model.behaviour.altitude_m)
     if len(species) == 0:
         raise FishmotionError(f"scenario {origin}: fish: no fish to simulate")
+    if not banded and any(g.positions is None for g in groups):
+        warnings.warn(f"scenario {origin}: behaviour.altitude_m: no room for every fish placed at random at its "
+                      "preferred height: placed through the water column, they climb or dive to their heights "
+                      "first", FishmotionNote, stacklevel=2)
     # a fish placed at random in the altitude band prefers the height above the bed it was placed at; a given one
     # (or one placed through the whole water column: the band had no room for all) has its own drawn by the brain
     random = np.concatenate([np.full(len(g.positions) if g.positions is not None else g.count,
