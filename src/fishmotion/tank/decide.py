@@ -734,19 +734,20 @@ class Brain:
         # start 244 times from 28 s to 40 s: swimming on, its first tail beat swung into the eel; backing off, it
         # backed into it)
         creep = np.zeros(len(ids), bool)
+
+        def instead(moves):  # the fish that back off, creep or wait start no candidate
+            for starts in (last, switch, found):
+                starts &= ~moves
+
         by_fish = ~self.rail.held_by_world[ids] if self.rail.held_by_world is not None else np.zeros(len(ids), bool)
         out_of_tries = tight & resting & (self.tries[ids] >= MAX_TRIES) & by_fish & self.backed[ids]
         if out_of_tries.any() and self.creep_stage is not None:
             creep[out_of_tries] = self._free_to_fin(sim, nb, ids[out_of_tries], L[out_of_tries], creep=True)
             tight &= ~creep
-            last &= ~creep
-            switch &= ~creep
-            found &= ~creep
+            instead(creep)
         if tight.any() and self.back_stage is not None:
             back[tight] = self._free_to_fin(sim, nb, ids[tight], L[tight])
-            last &= ~back
-            switch &= ~back
-            found &= ~back
+            instead(back)
         # out of tries held by the world, no back-off free (it would back into the world, or be held at once): it
         # creeps forward, its pose held, where that is free, its tail following its body out of the contact (an eel
         # held pitched over a cube's edge, its tail 1.3 mm from the cube, was held at once on every start, swimming
@@ -754,14 +755,10 @@ class Brain:
         walled = tight & ~back & resting & (self.tries[ids] >= MAX_TRIES) & ~by_fish
         if walled.any() and self.creep_stage is not None:
             creep[walled] = self._free_to_fin(sim, nb, ids[walled], L[walled], creep=True)
-            last &= ~creep
-            switch &= ~creep
-            found &= ~creep
+            instead(creep)
         wait = resting & ~back & ~creep & (self.tries[ids] >= MAX_TRIES) & by_fish
         if wait.any():
-            last &= ~wait
-            switch &= ~wait
-            found &= ~wait
+            instead(wait)
             self.tries[ids[wait]] = 0
             self.wait_until[ids[wait]] = sim.steps + np.round(WAIT_S * (1.0 + self.rank[ids[wait]] / len(self.rank)) /
                                                               self.dt).astype(np.int64)
@@ -823,7 +820,7 @@ class Brain:
         probe = pos + st.forward[ids] * look[:, None]
         along = pos[:, None, :] + (probe - pos)[:, None, :] * np.linspace(0.0, 1.0, 4)[None, :, None]
         bed = self.world.seabed.height_at(along[..., 0], along[..., 2]).max(axis=1)
-        target = np.minimum(bed + self.altitude[ids], self.world.size[1] - 2 * L)
+        target = np.minimum(bed + self.altitude[ids], self.world.ceiling(L))
         error = target - pos[:, 1]
         level = np.abs(st.forward[ids][:, 1]) < 0.2
         return error, level & (error > p.follow_bed_lengths * L), level & (error < -2 * p.follow_bed_lengths * L)

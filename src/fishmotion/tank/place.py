@@ -448,7 +448,7 @@ def _draw(world, rng, count, length, name, where, rounds=60, relaxed=0, partial=
             bed = world.seabed.height_at(p[:, 0], p[:, 2])
             # (as many draws either way: the stream of the draws after it is the same)
             p[:, 1] = rng.uniform(bed, top) if band is None else \
-                np.minimum(bed + rng.uniform(*world.preferred_heights(band, length), m), top - 2.0 * length)
+                np.minimum(bed + rng.uniform(*world.preferred_heights(band, length), m), world.ceiling(length))
             h = rng.uniform(-np.pi, np.pi, m)
             body, f = _body(p, h, np.full(m, length))
             ahead = p[:, None, :] + f[:, None, :] * np.linspace(0.0, ahead_lengths * length, 6)[None, :, None]

@@ -437,7 +437,7 @@ def _check_altitude(model: ScenarioModel, world: World, origin: str) -> None:
     if "altitude_m" not in model.behaviour.model_fields_set:
         return
     shortest = min((get_species(g.species) for g in model.fish), key=lambda s: s.length_m)
-    reach = max(0.0, world.size[1] - 2 * shortest.length_m - float(world.seabed.heights.min()))
+    reach = max(0.0, float(world.reach(shortest.length_m)))
     lo, hi = model.behaviour.altitude_m
     if lo > reach:
         raise FishmotionError(f"scenario {origin}: behaviour.altitude_m: [{lo:g}, {hi:g}] m above the sea bed is "

@@ -30,6 +30,7 @@ PARALLEL_FROM = 4096  # points; fewer are faster on one thread than waking the p
 NEAR_RANGE = 1.0  # m
 NEAR_CELL = 0.5  # m
 NEAR_MAX_CELLS = 200_000
+SURFACE_LENGTHS = 2.0  # fish aim no higher than this many body lengths below the surface (`World.ceiling`)
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: == is identity, not NumPy's ambiguous truth
@@ -150,15 +151,21 @@ class World:
         _clearance_many(p, self, out, what)
         return out, what
 
+    def ceiling(self, length):
+        """m: the highest fish of lengths length (K,) m aim to swim, SURFACE_LENGTHS below the surface."""
+        return self.size[1] - SURFACE_LENGTHS * np.asarray(length, float)
+
+    def reach(self, length):
+        """m above the bed's lowest point that fish of lengths length (K,) m can aim to swim (`ceiling`)."""
+        return self.ceiling(length) - float(self.seabed.heights.min())
+
     def preferred_heights(self, altitude_m, length) -> tuple[float, np.ndarray]:
         """(low, high (K,)) m above the sea bed that fish of lengths length (K,) m prefer, of altitude_m (low,
-        high): the part of it they can reach over the bed's lowest point, no higher than 2 body lengths below
-        the surface, where `decide.Brain` aims them (all of it where none is: they swim as high as they may).
-        Clipping each fish's height there instead, the eels of a tank too shallow for their range all took the
-        one height 2 L below the surface, and lay in each other's way."""
+        high): the part of it they can reach (`reach`), where `decide.Brain` aims them (all of it where none is:
+        they swim as high as they may). Clipping each fish's height at the ceiling instead, the eels of a tank
+        too shallow for their range all took the one height 2 L below the surface, and lay in each other's way."""
         lo, hi = altitude_m
-        reach = self.size[1] - 2.0 * np.asarray(length, float) - float(self.seabed.heights.min())
-        return lo, np.maximum(lo, np.minimum(hi, reach))
+        return lo, np.maximum(lo, np.minimum(hi, self.reach(length)))
 
     def inside_obstacle(self, points) -> np.ndarray:
         """(M,) index of the obstacle each point (M, 3) lies inside, −1 for none."""
